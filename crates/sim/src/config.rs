@@ -1,0 +1,194 @@
+//! `EnvConfig`: every number of the world, with SPEC's (and CrowdNav's `env.config`) defaults.
+//!
+//! Deserialised from the `[env]` table of a run's TOML file; unknown fields are rejected so a
+//! typo never silently falls back to a default. [`EnvConfig::validate`] checks ranges.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+
+/// How humans are placed (SPEC §2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScenarioKind {
+    /// On a circle of radius `circle_radius` with noise, goal at the antipode (the paper's).
+    Circle,
+    /// Start in one x-half of a square of side `square_width`, goal in the other.
+    Square,
+}
+
+impl std::str::FromStr for ScenarioKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "circle" | "circle_crossing" => Ok(ScenarioKind::Circle),
+            "square" | "square_crossing" => Ok(ScenarioKind::Square),
+            _ => Err(format!("unknown scenario '{s}' (allowed: circle, square)")),
+        }
+    }
+}
+
+/// Robot kinematics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kinematics {
+    /// `p ← p + a·dt, v ← a` (the paper's robot).
+    Holonomic,
+    /// `θ ← θ + Δθ`, then move at speed v along θ (CrowdNav's `ActionRot`).
+    Unicycle,
+}
+
+/// How the discomfort penalty scales (SPEC §3 point 4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DiscomfortScale {
+    /// CrowdNav: `(dmin − d_c)·factor·dt` (default; the numbers in the references use it).
+    TimeStep,
+    /// The paper's text: `(dmin − d_c)·factor`.
+    Paper,
+}
+
+/// Reward constants (SPEC §3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// Sparse reward for reaching the goal.
+    pub success_reward: f64,
+    /// Sparse reward for a collision.
+    pub collision_penalty: f64,
+    /// Danger zone d_c (m): closer than this to a human (boundary to boundary) is a Danger step.
+    pub discomfort_dist: f64,
+    /// Factor of the discomfort penalty.
+    pub discomfort_penalty_factor: f64,
+    pub discomfort_scale: DiscomfortScale,
+    /// Reward shaping (paper eq. 6), used for training only.
+    pub shaping: bool,
+    /// Shaped reward for reaching the goal.
+    pub shaped_success_reward: f64,
+    /// Shaped reward for a collision.
+    pub shaped_collision_penalty: f64,
+    /// α of the shaped reward's distance term `−α·‖p − g‖` (per step, 1/m).
+    pub shaping_alpha: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            success_reward: 1.0,
+            collision_penalty: -0.25,
+            discomfort_dist: 0.2,
+            discomfort_penalty_factor: 0.5,
+            discomfort_scale: DiscomfortScale::TimeStep,
+            shaping: false,
+            shaped_success_reward: 2.0,
+            shaped_collision_penalty: -1.0,
+            shaping_alpha: 0.002,
+        }
+    }
+}
+
+/// The world (SPEC §1–3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// Δt (s). 0.25 s as in CrowdNav.
+    pub time_step: f64,
+    /// Episode time limit (s); Timeout is declared when the time before a step is
+    /// ≥ `time_limit − 1` (CrowdNav's rule, so at most 97 steps with the defaults).
+    pub time_limit: f64,
+    /// Number of humans (0 allowed).
+    pub humans: usize,
+    pub scenario: ScenarioKind,
+    /// Radius (m) of the circle humans start on, and of the robot's start/goal.
+    pub circle_radius: f64,
+    /// Side (m) of the square-crossing area.
+    pub square_width: f64,
+    /// Whether humans see the robot (false: the paper's setting, humans ignore it).
+    pub robot_visible: bool,
+    /// Humans draw v_pref ~ U(0.5, 1.5) and radius ~ U(0.3, 0.5).
+    pub randomize_attributes: bool,
+    pub human_radius: f64,
+    pub human_v_pref: f64,
+    pub robot_radius: f64,
+    pub robot_v_pref: f64,
+    pub kinematics: Kinematics,
+    pub reward: RewardConfig,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            time_step: 0.25,
+            time_limit: 25.0,
+            humans: 5,
+            scenario: ScenarioKind::Circle,
+            circle_radius: 4.0,
+            square_width: 10.0,
+            robot_visible: false,
+            randomize_attributes: false,
+            human_radius: 0.3,
+            human_v_pref: 1.0,
+            robot_radius: 0.3,
+            robot_v_pref: 1.0,
+            kinematics: Kinematics::Holonomic,
+            reward: RewardConfig::default(),
+        }
+    }
+}
+
+impl EnvConfig {
+    /// Checks every number for range and finiteness; `Err` names the field and what is
+    /// allowed.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let positive = [
+            ("env.time_step", self.time_step),
+            ("env.time_limit", self.time_limit),
+            ("env.circle_radius", self.circle_radius),
+            ("env.square_width", self.square_width),
+            ("env.human_radius", self.human_radius),
+            ("env.human_v_pref", self.human_v_pref),
+            ("env.robot_radius", self.robot_radius),
+            ("env.robot_v_pref", self.robot_v_pref),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SimError::invalid(field, v, "a finite number > 0"));
+            }
+        }
+        let r = &self.reward;
+        let finite = [
+            ("env.reward.success_reward", r.success_reward),
+            ("env.reward.collision_penalty", r.collision_penalty),
+            (
+                "env.reward.discomfort_penalty_factor",
+                r.discomfort_penalty_factor,
+            ),
+            ("env.reward.shaped_success_reward", r.shaped_success_reward),
+            (
+                "env.reward.shaped_collision_penalty",
+                r.shaped_collision_penalty,
+            ),
+            ("env.reward.shaping_alpha", r.shaping_alpha),
+        ];
+        for (field, v) in finite {
+            if !v.is_finite() {
+                return Err(SimError::invalid(field, v, "a finite number"));
+            }
+        }
+        if !(r.discomfort_dist.is_finite() && r.discomfort_dist >= 0.0) {
+            return Err(SimError::invalid(
+                "env.reward.discomfort_dist",
+                r.discomfort_dist,
+                "a finite number ≥ 0",
+            ));
+        }
+        if self.humans > 1000 {
+            return Err(SimError::invalid(
+                "env.humans",
+                self.humans as f64,
+                "0 to 1000",
+            ));
+        }
+        Ok(())
+    }
+}

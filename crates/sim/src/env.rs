@@ -1,0 +1,282 @@
+//! `CrowdEnv`: CrowdNav's `CrowdSim` — reset to a case, step with a robot action.
+//!
+//! One step with robot action a at time t (SPEC §3):
+//! 1. every human picks its ORCA action from the state at t (humans see each other, and the
+//!    robot only when it is visible);
+//! 2. for each human, the relative segment from `p_h − p_r` to that plus `(v_h − a)·dt`, with
+//!    the human's *current* velocity; `d_i` = its distance to the origin − r_h − r_r;
+//!    collision if some `d_i < 0` (the scan stops there, as CrowdNav's does), `dmin = min d_i`;
+//! 3. goal reached if `‖p_r + a·dt − g‖ < r_r`;
+//! 4. the event by priority (see [`crate::reward`]);
+//! 5. everyone moves (`p += v·dt`, f64) and `t += dt`.
+
+use crate::config::{EnvConfig, Kinematics};
+use crate::crowd_orca::{OrcaScratch, orca_velocity};
+use crate::reward::Event;
+use crate::scenario::{Phase, Scene, generate};
+use crate::state::{Action, FullState, ObservableState, norm};
+
+/// The result of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepResult {
+    pub event: Event,
+    /// The sparse reward (what evaluation scores).
+    pub reward: f64,
+    /// The reward used for training (shaped when `reward.shaping` is on, else `reward`).
+    pub train_reward: f64,
+    /// Whether the episode ended.
+    pub done: bool,
+}
+
+/// What a step would do, without doing it (CrowdNav's `step(action, update=False)`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Peek {
+    pub result: StepResult,
+    /// The humans after the step.
+    pub humans: Vec<ObservableState>,
+    /// The robot after the step.
+    pub robot: FullState,
+}
+
+/// The crowd world.
+#[derive(Clone, Debug)]
+pub struct CrowdEnv {
+    cfg: EnvConfig,
+    robot: FullState,
+    humans: Vec<FullState>,
+    observables: Vec<ObservableState>,
+    human_actions: Vec<(f64, f64)>,
+    global_time: f64,
+    phase: Phase,
+    case: u64,
+    seed: u64,
+    scratch: OrcaScratch,
+}
+
+impl CrowdEnv {
+    /// A world with this configuration (call [`CrowdEnv::reset`] before stepping).
+    pub fn new(cfg: EnvConfig) -> Self {
+        let scene = generate(&cfg, 0);
+        let mut env = CrowdEnv {
+            cfg,
+            robot: scene.robot,
+            humans: Vec::new(),
+            observables: Vec::new(),
+            human_actions: Vec::new(),
+            global_time: 0.0,
+            phase: Phase::Val,
+            case: 0,
+            seed: 0,
+            scratch: OrcaScratch::default(),
+        };
+        env.set_scene(scene);
+        env
+    }
+
+    /// Starts case `case` of `phase` (its seed is `phase.seed(case)`).
+    pub fn reset(&mut self, phase: Phase, case: u64) {
+        let seed = phase.seed(case);
+        self.phase = phase;
+        self.case = case;
+        self.seed = seed;
+        let scene = generate(&self.cfg, seed);
+        self.set_scene(scene);
+    }
+
+    /// Starts from a given scene (for tests and custom scenarios).
+    pub fn set_scene(&mut self, scene: Scene) {
+        self.robot = scene.robot;
+        self.humans = scene.humans;
+        self.global_time = 0.0;
+        self.refresh_observables();
+    }
+
+    fn refresh_observables(&mut self) {
+        self.observables.clear();
+        self.observables
+            .extend(self.humans.iter().map(FullState::observable));
+    }
+
+    pub fn config(&self) -> &EnvConfig {
+        &self.cfg
+    }
+    pub fn robot(&self) -> &FullState {
+        &self.robot
+    }
+    /// The humans' full states (goals included): for records and metrics, not for policies.
+    pub fn humans(&self) -> &[FullState] {
+        &self.humans
+    }
+    /// What the robot observes of the humans.
+    pub fn human_observables(&self) -> &[ObservableState] {
+        &self.observables
+    }
+    /// Time since the episode began (s).
+    pub fn global_time(&self) -> f64 {
+        self.global_time
+    }
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+    pub fn case(&self) -> u64 {
+        self.case
+    }
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Every human's ORCA action from the current state, into `human_actions`.
+    fn compute_human_actions(&mut self) {
+        let visible = self.cfg.robot_visible;
+        let robot_obs = self.robot.observable();
+        let dt = self.cfg.time_step;
+        self.human_actions.clear();
+        for i in 0..self.humans.len() {
+            let others = self
+                .observables
+                .iter()
+                .enumerate()
+                .filter(move |&(j, _)| j != i)
+                .map(|(_, o)| o)
+                .chain(visible.then_some(&robot_obs));
+            let a = orca_velocity(&self.humans[i], others, 0.0, dt, &mut self.scratch);
+            self.human_actions.push(a);
+        }
+    }
+
+    /// The robot's position after taking `action` for one step.
+    fn robot_position_after(&self, action: &Action) -> (f64, f64) {
+        let dt = self.cfg.time_step;
+        match (*action, self.cfg.kinematics) {
+            (Action::Rot { v, r }, Kinematics::Unicycle) => {
+                let theta = self.robot.theta + r;
+                (
+                    self.robot.px + theta.cos() * v * dt,
+                    self.robot.py + theta.sin() * v * dt,
+                )
+            }
+            _ => {
+                let (vx, vy) = self.robot_velocity(action);
+                (self.robot.px + vx * dt, self.robot.py + vy * dt)
+            }
+        }
+    }
+
+    /// The world-frame velocity of the robot under `action`.
+    fn robot_velocity(&self, action: &Action) -> (f64, f64) {
+        action.velocity(self.robot.theta)
+    }
+
+    /// Steps 2–4 of the step: the event and rewards of `action` from the current state.
+    fn evaluate(&self, action: &Action) -> StepResult {
+        let dt = self.cfg.time_step;
+        let (avx, avy) = self.robot_velocity(action);
+        let mut dmin = f64::INFINITY;
+        let mut collision = false;
+        for h in &self.humans {
+            let px = h.px - self.robot.px;
+            let py = h.py - self.robot.py;
+            let vx = h.vx - avx;
+            let vy = h.vy - avy;
+            let ex = px + vx * dt;
+            let ey = py + vy * dt;
+            let closest =
+                point_to_segment_dist(px, py, ex, ey, 0.0, 0.0) - h.radius - self.robot.radius;
+            if closest < 0.0 {
+                collision = true;
+                break;
+            } else if closest < dmin {
+                dmin = closest;
+            }
+        }
+        let (ex, ey) = self.robot_position_after(action);
+        let goal_distance = norm(ex - self.robot.gx, ey - self.robot.gy);
+        let reaching_goal = goal_distance < self.robot.radius;
+        let reward_cfg = &self.cfg.reward;
+        let event = if self.global_time >= self.cfg.time_limit - 1.0 {
+            Event::Timeout
+        } else if collision {
+            Event::Collision
+        } else if reaching_goal {
+            Event::ReachGoal
+        } else if dmin < reward_cfg.discomfort_dist {
+            Event::Danger { dmin }
+        } else {
+            Event::Nothing
+        };
+        StepResult {
+            event,
+            reward: reward_cfg.sparse(&event, dt),
+            train_reward: reward_cfg.training(&event, dt, goal_distance),
+            done: event.is_terminal(),
+        }
+    }
+
+    /// One step of the world with the robot taking `action`.
+    pub fn step(&mut self, action: &Action) -> StepResult {
+        self.compute_human_actions();
+        let result = self.evaluate(action);
+        let dt = self.cfg.time_step;
+        // Robot.
+        let (px, py) = self.robot_position_after(action);
+        let (vx, vy) = self.robot_velocity(action);
+        self.robot.px = px;
+        self.robot.py = py;
+        if let (Action::Rot { v, r }, Kinematics::Unicycle) = (*action, self.cfg.kinematics) {
+            let theta = (self.robot.theta + r).rem_euclid(std::f64::consts::TAU);
+            self.robot.theta = theta;
+            self.robot.vx = v * theta.cos();
+            self.robot.vy = v * theta.sin();
+        } else {
+            self.robot.vx = vx;
+            self.robot.vy = vy;
+        }
+        // Humans.
+        for (h, &(hvx, hvy)) in self.humans.iter_mut().zip(&self.human_actions) {
+            h.px += hvx * dt;
+            h.py += hvy * dt;
+            h.vx = hvx;
+            h.vy = hvy;
+        }
+        self.refresh_observables();
+        self.global_time += dt;
+        result
+    }
+
+    /// What `step(action)` would return and lead to, without changing the world (for the
+    /// `query_env` lookahead).
+    pub fn peek(&mut self, action: &Action) -> Peek {
+        let saved_robot = self.robot;
+        let saved_humans = self.humans.clone();
+        let saved_time = self.global_time;
+        let result = self.step(action);
+        let peek = Peek {
+            result,
+            humans: self.observables.clone(),
+            robot: self.robot,
+        };
+        self.robot = saved_robot;
+        self.humans = saved_humans;
+        self.global_time = saved_time;
+        self.refresh_observables();
+        peek
+    }
+}
+
+/// CrowdNav's `point_to_segment_dist`: distance from (x3, y3) to the segment (x1, y1)–(x2, y2).
+pub fn point_to_segment_dist(x1: f64, y1: f64, x2: f64, y2: f64, x3: f64, y3: f64) -> f64 {
+    let px = x2 - x1;
+    let py = y2 - y1;
+    if px == 0.0 && py == 0.0 {
+        return norm(x3 - x1, y3 - y1);
+    }
+    let mut u = ((x3 - x1) * px + (y3 - y1) * py) / (px * px + py * py);
+    if u > 1.0 {
+        u = 1.0;
+    } else if u < 0.0 {
+        u = 0.0;
+    }
+    let x = x1 + u * px;
+    let y = y1 + u * py;
+    norm(x - x3, y - y3)
+}

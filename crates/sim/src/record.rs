@@ -1,0 +1,101 @@
+//! `EpisodeRecord`: every step of an episode, saved as JSON and readable back, so that an
+//! episode can be replayed, plotted and compared later.
+//!
+//! `frames[k]` is the world at time `k·dt` (frame 0 is the start); `steps[k]` is the action
+//! taken in frame k, its sparse reward and its event, which lead to `frames[k + 1]`.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::EnvConfig;
+use crate::error::SimError;
+use crate::reward::{Event, Outcome};
+use crate::scenario::Phase;
+use crate::state::Action;
+
+/// One agent at one time: `[px, py, vx, vy]` (m, m/s).
+pub type Kin = [f64; 4];
+
+/// The world at one time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Frame {
+    /// Time (s).
+    pub t: f64,
+    pub robot: Kin,
+    pub humans: Vec<Kin>,
+}
+
+/// What a learned policy can say about one decision.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepAnnotation {
+    /// Attention weight of each human (sums to 1).
+    pub attention: Vec<f32>,
+    /// Value (reward + discounted value) of each candidate action, in action-set order.
+    pub action_values: Vec<f32>,
+}
+
+/// One step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    pub action: Action,
+    /// Sparse reward.
+    pub reward: f64,
+    pub event: Event,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub annotation: Option<StepAnnotation>,
+}
+
+/// A whole episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRecord {
+    pub policy: String,
+    pub phase: Phase,
+    pub case: u64,
+    pub seed: u64,
+    pub env: EnvConfig,
+    pub robot_radius: f64,
+    pub robot_goal: [f64; 2],
+    pub human_radii: Vec<f64>,
+    pub human_goals: Vec<[f64; 2]>,
+    pub frames: Vec<Frame>,
+    pub steps: Vec<StepRecord>,
+    pub outcome: Outcome,
+}
+
+impl EpisodeRecord {
+    /// Writes the record as JSON.
+    pub fn save(&self, path: &Path) -> Result<(), SimError> {
+        let text = serde_json::to_string(self).map_err(|e| SimError::File {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        std::fs::write(path, text).map_err(|source| SimError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Reads a record written by [`EpisodeRecord::save`].
+    pub fn load(path: &Path) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let rec: EpisodeRecord = serde_json::from_str(&text).map_err(|e| SimError::File {
+            path: path.to_path_buf(),
+            message: format!("not an episode record: {e}"),
+        })?;
+        if rec.frames.len() != rec.steps.len() + 1 {
+            return Err(SimError::File {
+                path: path.to_path_buf(),
+                message: format!(
+                    "frames: {} frames for {} steps (expected one more frame than steps)",
+                    rec.frames.len(),
+                    rec.steps.len()
+                ),
+            });
+        }
+        Ok(rec)
+    }
+}

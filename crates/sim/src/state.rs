@@ -1,0 +1,88 @@
+//! Agent states and actions, in CrowdNav's terms and world-frame units (m, m/s, rad).
+
+use serde::{Deserialize, Serialize};
+
+/// Everything about an agent: CrowdNav's `FullState`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FullState {
+    pub px: f64,
+    pub py: f64,
+    pub vx: f64,
+    pub vy: f64,
+    /// Disc radius (m).
+    pub radius: f64,
+    pub gx: f64,
+    pub gy: f64,
+    /// Preferred speed (m/s).
+    pub v_pref: f64,
+    /// Heading (rad); only unicycle kinematics uses it.
+    pub theta: f64,
+}
+
+impl FullState {
+    /// What other agents may see of this one.
+    pub fn observable(&self) -> ObservableState {
+        ObservableState {
+            px: self.px,
+            py: self.py,
+            vx: self.vx,
+            vy: self.vy,
+            radius: self.radius,
+        }
+    }
+
+    /// Distance to the goal (m).
+    pub fn goal_distance(&self) -> f64 {
+        norm(self.gx - self.px, self.gy - self.py)
+    }
+}
+
+/// What an agent sees of another: CrowdNav's `ObservableState`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObservableState {
+    pub px: f64,
+    pub py: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub radius: f64,
+}
+
+/// A robot action.
+///
+/// `XY` is a holonomic velocity command (m/s, world frame). `Rot` is the unicycle command of
+/// CrowdNav's `ActionRot`: speed `v` (m/s) along the heading after turning by `r` (rad).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Action {
+    XY { vx: f64, vy: f64 },
+    Rot { v: f64, r: f64 },
+}
+
+impl Action {
+    /// The stop action.
+    pub const STOP: Action = Action::XY { vx: 0.0, vy: 0.0 };
+
+    /// The world-frame velocity this action gives an agent of heading `theta`.
+    pub fn velocity(&self, theta: f64) -> (f64, f64) {
+        match *self {
+            Action::XY { vx, vy } => (vx, vy),
+            Action::Rot { v, r } => {
+                let th = theta + r;
+                (v * th.cos(), v * th.sin())
+            }
+        }
+    }
+
+    /// True when every component is finite.
+    pub fn is_finite(&self) -> bool {
+        match *self {
+            Action::XY { vx, vy } => vx.is_finite() && vy.is_finite(),
+            Action::Rot { v, r } => v.is_finite() && r.is_finite(),
+        }
+    }
+}
+
+/// Euclidean norm of (x, y) as numpy's `linalg.norm` computes it: `sqrt(x·x + y·y)`.
+#[inline]
+pub fn norm(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
+}
