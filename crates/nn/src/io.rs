@@ -1,0 +1,360 @@
+//! safetensors checkpoints of the network and of the optimiser state.
+//!
+//! Network files hold the 22 tensors named like CrowdNav's `state_dict`
+//! (`mlp1.0.weight`, `mlp1.0.bias`, …, `mlp3.6.bias`), little-endian F32, weights
+//! `[out, in]`, biases `[out]`, plus `__metadata__ = {"herd-sarl-config": <SarlConfig
+//! JSON>}`. Files without the metadata (e.g. written by PyTorch's
+//! `safetensors.torch.save_file(model.state_dict())`) are accepted: the layer sizes are
+//! inferred from the shapes.
+//!
+//! Optimiser files hold `momentum.<tensor name>` for all 22 tensors (absent before the
+//! first step) and metadata `{"herd-sgd": {"lr", "momentum", "steps"}}` (f32 written
+//! in shortest round-trip form, so loading restores them bit-exactly). Both formats
+//! produce identical bytes for identical state.
+//!
+//! Writes are atomic: temp file in the same directory, `fsync`, rename, `fsync` of the
+//! directory (best effort).
+
+use crate::config::SarlConfig;
+use crate::error::NnError;
+use crate::model::{Sarl, Sgd, import};
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+
+/// Metadata key holding the [`SarlConfig`] JSON.
+const CONFIG_KEY: &str = "herd-sarl-config";
+/// Metadata key holding the optimiser hyper-parameters JSON.
+const SGD_KEY: &str = "herd-sgd";
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SgdMeta {
+    lr: f32,
+    momentum: f32,
+    steps: u64,
+}
+
+fn f32_bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn serialize(
+    tensors: Vec<(String, Vec<usize>, Vec<f32>)>,
+    meta: HashMap<String, String>,
+) -> Vec<u8> {
+    let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
+        .into_iter()
+        .map(|(n, s, v)| (n, s, f32_bytes(&v)))
+        .collect();
+    let views: Vec<(String, TensorView<'_>)> = bytes
+        .iter()
+        .map(|(n, s, b)| {
+            let view = TensorView::new(Dtype::F32, s.clone(), b).expect("shape matches data");
+            (n.clone(), view)
+        })
+        .collect();
+    safetensors::tensor::serialize(views, Some(meta)).expect("in-memory serialisation cannot fail")
+}
+
+/// Writes `bytes` to `path` atomically (same-directory temp file, fsync, rename).
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), NnError> {
+    let io = |source| NnError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| io(std::io::Error::other("path has no file name")))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)?;
+        if let Ok(d) = std::fs::File::open(&dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(io)
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>, NnError> {
+    std::fs::read(path).map_err(|source| NnError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Parses the container; on failure tries to name the tensor whose data is cut off.
+type Meta = HashMap<String, String>;
+
+fn parse<'a>(bytes: &'a [u8], src: &str) -> Result<(SafeTensors<'a>, Meta), NnError> {
+    let st = SafeTensors::deserialize(bytes).map_err(|e| diagnose(bytes, src, e))?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| diagnose(bytes, src, e))?;
+    Ok((st, header.metadata().clone().unwrap_or_default()))
+}
+
+fn diagnose(bytes: &[u8], src: &str, err: safetensors::SafeTensorError) -> NnError {
+    let format = |reason: String| NnError::Format {
+        source_name: src.to_string(),
+        reason,
+    };
+    if bytes.len() < 8 {
+        return format(format!(
+            "file too short ({} bytes) for a header",
+            bytes.len()
+        ));
+    }
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes"));
+    let Some(end) = usize::try_from(n).ok().and_then(|n| n.checked_add(8)) else {
+        return format(format!("header length {n} is absurd ({err})"));
+    };
+    if end > bytes.len() {
+        return format(format!(
+            "header truncated: header needs {end} bytes, file has {} ({err})",
+            bytes.len()
+        ));
+    }
+    let data_len = bytes.len() - end;
+    let Ok(serde_json::Value::Object(map)) = serde_json::from_slice(&bytes[8..end]) else {
+        return format(format!("header is not a JSON object ({err})"));
+    };
+    let mut cut: Vec<(u64, u64, &str)> = map
+        .iter()
+        .filter(|(k, _)| k.as_str() != "__metadata__")
+        .filter_map(|(k, v)| {
+            let o = v.get("data_offsets")?.as_array()?;
+            Some((o.first()?.as_u64()?, o.get(1)?.as_u64()?, k.as_str()))
+        })
+        .filter(|&(_, e, _)| e > data_len as u64)
+        .collect();
+    cut.sort();
+    if let Some(&(s, e, name)) = cut.first() {
+        return NnError::BadTensor {
+            source_name: src.to_string(),
+            tensor: name.to_string(),
+            reason: format!(
+                "data truncated: needs bytes {s}..{e} of the data section, which has only {data_len} bytes"
+            ),
+        };
+    }
+    format(err.to_string())
+}
+
+/// Reads a tensor as f32, checking dtype, shape and finiteness.
+fn get(st: &SafeTensors<'_>, name: &str, shape: &[usize], src: &str) -> Result<Vec<f32>, NnError> {
+    let bad = |reason: String| NnError::BadTensor {
+        source_name: src.to_string(),
+        tensor: name.to_string(),
+        reason,
+    };
+    let view = st.tensor(name).map_err(|_| NnError::MissingTensor {
+        source_name: src.to_string(),
+        tensor: name.to_string(),
+    })?;
+    if view.dtype() != Dtype::F32 {
+        return Err(bad(format!("dtype is {:?}, expected F32", view.dtype())));
+    }
+    if view.shape() != shape {
+        return Err(bad(format!(
+            "shape is {:?}, expected {:?}",
+            view.shape(),
+            shape
+        )));
+    }
+    let data = view.data();
+    let values: Vec<f32> = data
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+        .collect();
+    if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(bad(format!("non-finite value {v} at flat index {i}")));
+    }
+    Ok(values)
+}
+
+fn shape_of(st: &SafeTensors<'_>, name: &str, src: &str) -> Result<Vec<usize>, NnError> {
+    let view = st.tensor(name).map_err(|_| NnError::MissingTensor {
+        source_name: src.to_string(),
+        tensor: name.to_string(),
+    })?;
+    if view.shape().len() != 2 {
+        return Err(NnError::BadTensor {
+            source_name: src.to_string(),
+            tensor: name.to_string(),
+            reason: format!(
+                "shape is {:?}, expected a 2-D [out, in] weight",
+                view.shape()
+            ),
+        });
+    }
+    Ok(view.shape().to_vec())
+}
+
+/// Layer sizes from the metadata, or inferred from the weight shapes.
+fn config_of(st: &SafeTensors<'_>, meta: &Meta, src: &str) -> Result<SarlConfig, NnError> {
+    let format = |reason: String| NnError::Format {
+        source_name: src.to_string(),
+        reason,
+    };
+    if let Some(json) = meta.get(CONFIG_KEY) {
+        return serde_json::from_str(json)
+            .map_err(|e| format(format!("bad `config` metadata: {e}")));
+    }
+    let s = |n: &str| shape_of(st, n, src);
+    let w0 = s("mlp1.0.weight")?;
+    let m30 = s("mlp3.0.weight")?;
+    let mlp2_out = s("mlp2.2.weight")?[0];
+    let self_state_dim = m30[1]
+        .checked_sub(mlp2_out)
+        .ok_or_else(|| NnError::BadTensor {
+            source_name: src.to_string(),
+            tensor: "mlp3.0.weight".into(),
+            reason: format!(
+                "input width {} is smaller than mlp2's output {mlp2_out}",
+                m30[1]
+            ),
+        })?;
+    Ok(SarlConfig {
+        input_dim: w0[1],
+        self_state_dim,
+        mlp1_dims: [w0[0], s("mlp1.2.weight")?[0]],
+        mlp2_dims: [s("mlp2.0.weight")?[0], mlp2_out],
+        attention_dims: [s("attention.0.weight")?[0], s("attention.2.weight")?[0]],
+        mlp3_dims: [m30[0], s("mlp3.2.weight")?[0], s("mlp3.4.weight")?[0]],
+    })
+}
+
+impl Sarl {
+    /// The checkpoint as safetensors bytes (see the module docs of `io`).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let tensors = Sarl::tensor_names()
+            .into_iter()
+            .map(|n| {
+                let shape = self.tensor_shape(&n).expect("known name");
+                let data = self.tensor(&n).expect("known name");
+                (n, shape, data)
+            })
+            .collect();
+        // A single metadata key keeps the file bytes deterministic.
+        let meta = HashMap::from([(
+            CONFIG_KEY.to_string(),
+            serde_json::to_string(&self.cfg).expect("config serialises"),
+        )]);
+        serialize(tensors, meta)
+    }
+
+    /// Parses safetensors bytes. `source_name` (a path or description) is used in
+    /// error messages. Validates names, dtype (F32), shapes and finiteness.
+    pub fn from_bytes(bytes: &[u8], source_name: &str) -> Result<Sarl, NnError> {
+        let (st, meta) = parse(bytes, source_name)?;
+        let cfg = config_of(&st, &meta, source_name)?;
+        cfg.validate().map_err(|e| NnError::Format {
+            source_name: source_name.to_string(),
+            reason: e.to_string(),
+        })?;
+        let mut model = Sarl::zeros(&cfg);
+        for name in Sarl::tensor_names() {
+            let shape = model.tensor_shape(&name).expect("known name");
+            let data = get(&st, &name, &shape, source_name)?;
+            let ok = model.set_tensor(&name, &data);
+            debug_assert!(ok);
+        }
+        Ok(model)
+    }
+
+    /// Writes the checkpoint atomically to `path`.
+    pub fn save_safetensors(&self, path: impl AsRef<Path>) -> Result<(), NnError> {
+        write_atomic(path.as_ref(), &self.to_bytes())
+    }
+
+    /// Reads a checkpoint written by [`Sarl::save_safetensors`] (or a PyTorch
+    /// `state_dict` saved as safetensors with the same names).
+    pub fn load_safetensors(path: impl AsRef<Path>) -> Result<Sarl, NnError> {
+        let path = path.as_ref();
+        Sarl::from_bytes(&read_file(path)?, &path.display().to_string())
+    }
+}
+
+impl Sgd {
+    /// Optimiser state as safetensors bytes: `momentum.<name>` tensors in PyTorch
+    /// layout (omitted before the first step) and `lr`/`momentum`/`steps` metadata.
+    pub fn to_bytes(&self, model: &Sarl) -> Vec<u8> {
+        let mut tensors = Vec::new();
+        if self.state.is_some() {
+            for n in Sarl::tensor_names() {
+                let shape = model.tensor_shape(&n).expect("known name");
+                let data = self.momentum_buffer(model, &n).expect("state present");
+                tensors.push((format!("momentum.{n}"), shape, data));
+            }
+        }
+        let m = SgdMeta {
+            lr: self.lr,
+            momentum: self.momentum,
+            steps: self.steps,
+        };
+        let meta = HashMap::from([(
+            SGD_KEY.to_string(),
+            serde_json::to_string(&m).expect("metadata serialises"),
+        )]);
+        serialize(tensors, meta)
+    }
+
+    /// Parses optimiser state for `model`'s configuration.
+    pub fn from_bytes(bytes: &[u8], source_name: &str, model: &Sarl) -> Result<Sgd, NnError> {
+        let (st, meta) = parse(bytes, source_name)?;
+        let format = |reason: String| NnError::Format {
+            source_name: source_name.to_string(),
+            reason,
+        };
+        let json = meta
+            .get(SGD_KEY)
+            .ok_or_else(|| format(format!("missing `{SGD_KEY}` metadata")))?;
+        let m: SgdMeta = serde_json::from_str(json)
+            .map_err(|e| format(format!("bad `{SGD_KEY}` metadata: {e}")))?;
+        let mut opt = Sgd::new(m.lr, m.momentum);
+        opt.steps = m.steps;
+        if !st.is_empty() {
+            let mut state: Vec<(Vec<f32>, Vec<f32>)> = model
+                .layers
+                .iter()
+                .map(|l| (vec![0.0; l.wt.len()], vec![0.0; l.b.len()]))
+                .collect();
+            for n in Sarl::tensor_names() {
+                let shape = model.tensor_shape(&n).expect("known name");
+                let tname = format!("momentum.{n}");
+                let data = get(&st, &tname, &shape, source_name)?;
+                let (l, is_w) = Sarl::locate(&n).expect("known name");
+                let (bw, bb) = &mut state[l];
+                import(&model.layers[l], bw, bb, is_w, &data);
+            }
+            opt.state = Some(state);
+        }
+        Ok(opt)
+    }
+
+    /// Writes the optimiser state atomically to `path`.
+    pub fn save_safetensors(&self, model: &Sarl, path: impl AsRef<Path>) -> Result<(), NnError> {
+        write_atomic(path.as_ref(), &self.to_bytes(model))
+    }
+
+    /// Reads optimiser state written by [`Sgd::save_safetensors`] for `model`.
+    pub fn load_safetensors(path: impl AsRef<Path>, model: &Sarl) -> Result<Sgd, NnError> {
+        let path = path.as_ref();
+        Sgd::from_bytes(&read_file(path)?, &path.display().to_string(), model)
+    }
+}

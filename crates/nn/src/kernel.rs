@@ -1,0 +1,653 @@
+//! Single-threaded f32 GEMM with a fused bias + ReLU epilogue.
+//!
+//! Computes, for `i < m`, `j < n`:
+//!
+//! ```text
+//! C[i, j] = mask?( relu?( (acc ? C[i, j] : 0) ⊕_{p = 0..k} A(i, p)·B[p, j]  + bias[j] ) )
+//! ```
+//!
+//! where `mask?` optionally zeroes `C[i, j]` unless `M[i·ldm + j] > 0` (the ReLU
+//! derivative when `M` is the layer's ReLU output).
+//!
+//! where `A(i, p) = a[i·rsa + p·csa]` (any strides, read as broadcast scalars),
+//! `B` is row-major with row stride `ldb` (contiguous in `j`), and `C` is row-major
+//! with row stride `ldc`. `⊕` is a *sequential* chain of fused multiply-adds in
+//! increasing `p`, starting from the initial value (0 or the old `C`); the bias is
+//! added after the chain, then ReLU. Every code path (AVX-512, AVX2+FMA, scalar
+//! `f32::mul_add`) performs exactly this sequence of IEEE operations per element, so
+//! results are bit-identical across machines and independent of blocking.
+//!
+//! The SIMD paths need `n` to be a multiple of 16 (callers pad feature dimensions);
+//! the scalar path accepts any `n`. The kernel is register-blocked (`MR` rows ×
+//! `NV` vectors of output held in registers over the whole `k` loop) without packing:
+//! the matrices of the SARL network are small enough to live in L1/L2.
+
+/// Which GEMM implementation runs. Chosen at run time by CPU feature detection
+/// (cached by `std`), unless overridden with [`force_path`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KernelPath {
+    /// AVX-512F, 16-lane vectors, 6 rows × 4 vectors register block.
+    Avx512,
+    /// AVX2 + FMA, 8-lane vectors, 4 rows × 3 vectors register block.
+    Avx2Fma,
+    /// Portable scalar loops with `f32::mul_add` (same bits, slower).
+    Scalar,
+}
+
+static FORCED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// Forces every later GEMM (process-wide) onto `path`, or back to automatic selection
+/// with `None`. All paths give bit-identical results, so this only changes speed; it
+/// exists to test that claim on one machine.
+///
+/// # Panics
+/// If the CPU does not support `path`.
+pub fn force_path(path: Option<KernelPath>) {
+    let code = match path {
+        None => 0,
+        Some(p) => {
+            assert!(supported(p), "kernel path {p:?} not supported by this CPU");
+            match p {
+                KernelPath::Avx512 => 1,
+                KernelPath::Avx2Fma => 2,
+                KernelPath::Scalar => 3,
+            }
+        }
+    };
+    FORCED.store(code, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether the running CPU can execute `path`.
+pub fn supported(path: KernelPath) -> bool {
+    match path {
+        KernelPath::Scalar => true,
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Avx2Fma => {
+            std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => false,
+    }
+}
+
+/// The path GEMMs use now: the forced one, else the fastest the CPU supports.
+pub fn active_path() -> KernelPath {
+    match FORCED.load(std::sync::atomic::Ordering::Relaxed) {
+        1 => KernelPath::Avx512,
+        2 => KernelPath::Avx2Fma,
+        3 => KernelPath::Scalar,
+        _ => detected_path(),
+    }
+}
+
+/// The fastest path supported by the running CPU.
+pub fn detected_path() -> KernelPath {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return KernelPath::Avx512;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            return KernelPath::Avx2Fma;
+        }
+    }
+    KernelPath::Scalar
+}
+
+/// Arguments of one GEMM call (see the module docs for the formula).
+#[derive(Clone, Copy)]
+pub(crate) struct Gemm {
+    pub m: usize,
+    pub n: usize,
+    pub k: usize,
+    /// Row stride of A (elements).
+    pub rsa: usize,
+    /// Column stride of A (elements).
+    pub csa: usize,
+    /// Row stride of B.
+    pub ldb: usize,
+    /// Row stride of C.
+    pub ldc: usize,
+    /// Start from the existing C instead of zero.
+    pub accumulate: bool,
+    /// Apply ReLU after the bias.
+    pub relu: bool,
+}
+
+impl Gemm {
+    /// Plain row-major `C (m×n) = A (m×k) · B (k×n)` with A row stride `lda`.
+    pub fn nn(m: usize, n: usize, k: usize, lda: usize, ldb: usize, ldc: usize) -> Self {
+        Gemm {
+            m,
+            n,
+            k,
+            rsa: lda,
+            csa: 1,
+            ldb,
+            ldc,
+            accumulate: false,
+            relu: false,
+        }
+    }
+
+    /// `C (m×n) = Aᵀ · B` where `A` is row-major `k×m` with row stride `lda`.
+    pub fn tn(m: usize, n: usize, k: usize, lda: usize, ldb: usize, ldc: usize) -> Self {
+        Gemm {
+            m,
+            n,
+            k,
+            rsa: 1,
+            csa: lda,
+            ldb,
+            ldc,
+            accumulate: false,
+            relu: false,
+        }
+    }
+
+    pub fn relu(mut self, on: bool) -> Self {
+        self.relu = on;
+        self
+    }
+
+    pub fn acc(mut self) -> Self {
+        self.accumulate = true;
+        self
+    }
+
+    /// Runs with the detected path. Panics if a slice is too short.
+    #[inline]
+    pub fn run(&self, a: &[f32], b: &[f32], c: &mut [f32], bias: Option<&[f32]>) {
+        self.run_with(active_path(), a, b, c, bias, None)
+    }
+
+    /// Runs with the detected path, zeroing outputs where `mask[i·ldm + j] <= 0`.
+    #[inline]
+    pub fn run_masked(&self, a: &[f32], b: &[f32], c: &mut [f32], mask: &[f32], ldm: usize) {
+        self.run_with(active_path(), a, b, c, None, Some((mask, ldm)))
+    }
+
+    /// Runs with an explicit path (which must be supported by the CPU).
+    pub fn run_with(
+        &self,
+        path: KernelPath,
+        a: &[f32],
+        b: &[f32],
+        c: &mut [f32],
+        bias: Option<&[f32]>,
+        mask: Option<(&[f32], usize)>,
+    ) {
+        let g = *self;
+        if g.m == 0 || g.n == 0 {
+            return;
+        }
+        if g.k > 0 {
+            assert!(
+                (g.m - 1) * g.rsa + (g.k - 1) * g.csa < a.len(),
+                "gemm: A too short"
+            );
+            assert!((g.k - 1) * g.ldb + g.n <= b.len(), "gemm: B too short");
+        }
+        assert!((g.m - 1) * g.ldc + g.n <= c.len(), "gemm: C too short");
+        if let Some(bias) = bias {
+            assert!(g.n <= bias.len(), "gemm: bias too short");
+        }
+        if let Some((m, ldm)) = mask {
+            assert!((g.m - 1) * ldm + g.n <= m.len(), "gemm: mask too short");
+        }
+        let bias_ptr = bias.map_or(std::ptr::null(), |s| s.as_ptr());
+        let (mask_ptr, ldm) = mask.map_or((std::ptr::null(), 0), |(m, l)| (m.as_ptr(), l));
+        match path {
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx512 => {
+                assert!(std::arch::is_x86_feature_detected!("avx512f"));
+                assert!(g.n.is_multiple_of(16), "gemm: n must be a multiple of 16");
+                // SAFETY: feature checked; bounds checked above.
+                unsafe {
+                    avx512::gemm(
+                        &g,
+                        a.as_ptr(),
+                        b.as_ptr(),
+                        c.as_mut_ptr(),
+                        bias_ptr,
+                        mask_ptr,
+                        ldm,
+                    )
+                }
+            }
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx2Fma => {
+                assert!(
+                    std::arch::is_x86_feature_detected!("avx2")
+                        && std::arch::is_x86_feature_detected!("fma")
+                );
+                assert!(g.n.is_multiple_of(8), "gemm: n must be a multiple of 8");
+                // SAFETY: features checked; bounds checked above.
+                unsafe {
+                    avx2::gemm(
+                        &g,
+                        a.as_ptr(),
+                        b.as_ptr(),
+                        c.as_mut_ptr(),
+                        bias_ptr,
+                        mask_ptr,
+                        ldm,
+                    )
+                }
+            }
+            _ => scalar(&g, a, b, c, bias, mask),
+        }
+    }
+}
+
+fn scalar(
+    g: &Gemm,
+    a: &[f32],
+    b: &[f32],
+    c: &mut [f32],
+    bias: Option<&[f32]>,
+    mask: Option<(&[f32], usize)>,
+) {
+    for i in 0..g.m {
+        for j in 0..g.n {
+            let ci = i * g.ldc + j;
+            let mut s = if g.accumulate { c[ci] } else { 0.0 };
+            for p in 0..g.k {
+                s = a[i * g.rsa + p * g.csa].mul_add(b[p * g.ldb + j], s);
+            }
+            if let Some(bias) = bias {
+                s += bias[j];
+            }
+            if g.relu {
+                s = s.max(0.0);
+            }
+            // Keep only where the mask is > 0 (NaN masks zero, like the SIMD compare).
+            if let Some((m, ldm)) = mask
+                && m[i * ldm + j].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+            {
+                s = 0.0;
+            }
+            c[ci] = s;
+        }
+    }
+}
+
+/// Splits `nv` vectors into at most-`max` sized chunks as evenly as possible.
+#[inline]
+fn chunks(nv: usize, max: usize) -> impl Iterator<Item = (usize, usize)> {
+    let count = nv.div_ceil(max);
+    let base = nv / count.max(1);
+    let extra = nv % count.max(1);
+    let mut start = 0;
+    (0..count).map(move |c| {
+        let len = base + usize::from(c < extra);
+        let s = start;
+        start += len;
+        (s, len)
+    })
+}
+
+macro_rules! simd_gemm {
+    ($modname:ident, $feat:literal, $vt:ty, $lanes:expr, $mr:expr, $nvmax:expr,
+     $zero:ident, $load:ident, $store:ident, $set1:ident, $fma:ident, $add:ident, $max:ident,
+     $keep:ident) => {
+        #[cfg(target_arch = "x86_64")]
+        mod $modname {
+            use super::Gemm;
+            use std::arch::x86_64::*;
+
+            const LANES: usize = $lanes;
+            const MR: usize = $mr;
+
+            /// Register-blocked micro-kernel: `R` rows × `V` vectors of C.
+            #[target_feature(enable = $feat)]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn micro<const R: usize, const V: usize>(
+                k: usize,
+                a: *const f32,
+                rsa: usize,
+                csa: usize,
+                b: *const f32,
+                ldb: usize,
+                c: *mut f32,
+                ldc: usize,
+                accumulate: bool,
+                bias: *const f32,
+                relu: bool,
+                mask: *const f32,
+                ldm: usize,
+            ) {
+                unsafe {
+                    let mut acc: [[$vt; V]; R] = [[$zero(); V]; R];
+                    if accumulate {
+                        for i in 0..R {
+                            for j in 0..V {
+                                acc[i][j] = $load(c.add(i * ldc + j * LANES));
+                            }
+                        }
+                    }
+                    let mut off = [0usize; R];
+                    for i in 0..R {
+                        off[i] = i * rsa;
+                    }
+                    let mut ap = a;
+                    let mut bp = b;
+                    for _ in 0..k {
+                        let mut bv: [$vt; V] = [$zero(); V];
+                        for j in 0..V {
+                            bv[j] = $load(bp.add(j * LANES));
+                        }
+                        for i in 0..R {
+                            let av = $set1(*ap.add(off[i]));
+                            for j in 0..V {
+                                acc[i][j] = $fma(av, bv[j], acc[i][j]);
+                            }
+                        }
+                        ap = ap.add(csa);
+                        bp = bp.add(ldb);
+                    }
+                    if !bias.is_null() {
+                        for j in 0..V {
+                            let bb = $load(bias.add(j * LANES));
+                            for i in 0..R {
+                                acc[i][j] = $add(acc[i][j], bb);
+                            }
+                        }
+                    }
+                    if relu {
+                        let z = $zero();
+                        for i in 0..R {
+                            for j in 0..V {
+                                acc[i][j] = $max(acc[i][j], z);
+                            }
+                        }
+                    }
+                    if !mask.is_null() {
+                        for i in 0..R {
+                            for j in 0..V {
+                                let m = $load(mask.add(i * ldm + j * LANES));
+                                acc[i][j] = super::$keep(acc[i][j], m);
+                            }
+                        }
+                    }
+                    for i in 0..R {
+                        for j in 0..V {
+                            $store(c.add(i * ldc + j * LANES), acc[i][j]);
+                        }
+                    }
+                }
+            }
+
+            #[target_feature(enable = $feat)]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn rows<const R: usize>(
+                v: usize,
+                g: &Gemm,
+                a: *const f32,
+                b: *const f32,
+                c: *mut f32,
+                bias: *const f32,
+                mask: *const f32,
+                ldm: usize,
+            ) {
+                macro_rules! go {
+                    ($v:literal) => {
+                        micro::<R, $v>(
+                            g.k,
+                            a,
+                            g.rsa,
+                            g.csa,
+                            b,
+                            g.ldb,
+                            c,
+                            g.ldc,
+                            g.accumulate,
+                            bias,
+                            g.relu,
+                            mask,
+                            ldm,
+                        )
+                    };
+                }
+                unsafe {
+                    match v {
+                        1 => go!(1),
+                        2 => go!(2),
+                        3 => go!(3),
+                        4 if $nvmax >= 4 => go!(4),
+                        _ => unreachable!(),
+                    }
+                }
+            }
+
+            /// # Safety
+            /// The CPU must support the target feature; all accesses described by `g`
+            /// must be in bounds; `g.n % LANES == 0`.
+            #[target_feature(enable = $feat)]
+            pub(super) unsafe fn gemm(
+                g: &Gemm,
+                a: *const f32,
+                b: *const f32,
+                c: *mut f32,
+                bias: *const f32,
+                mask: *const f32,
+                ldm: usize,
+            ) {
+                let nv = g.n / LANES;
+                unsafe {
+                    for (j0, v) in super::chunks(nv, $nvmax) {
+                        let col = j0 * LANES;
+                        let bj = b.add(col);
+                        let biasj = if bias.is_null() { bias } else { bias.add(col) };
+                        let mk = |i: usize| {
+                            if mask.is_null() {
+                                mask
+                            } else {
+                                mask.add(i * ldm + col)
+                            }
+                        };
+                        let mut i = 0;
+                        while i + MR <= g.m {
+                            let (ai, ci) = (a.add(i * g.rsa), c.add(i * g.ldc + col));
+                            rows::<MR>(v, g, ai, bj, ci, biasj, mk(i), ldm);
+                            i += MR;
+                        }
+                        let rem = g.m - i;
+                        if rem > 0 {
+                            let (ai, ci, mi) = (a.add(i * g.rsa), c.add(i * g.ldc + col), mk(i));
+                            match rem {
+                                1 => rows::<1>(v, g, ai, bj, ci, biasj, mi, ldm),
+                                2 => rows::<2>(v, g, ai, bj, ci, biasj, mi, ldm),
+                                3 => rows::<3>(v, g, ai, bj, ci, biasj, mi, ldm),
+                                4 => rows::<4>(v, g, ai, bj, ci, biasj, mi, ldm),
+                                5 => rows::<5>(v, g, ai, bj, ci, biasj, mi, ldm),
+                                6 => rows::<6>(v, g, ai, bj, ci, biasj, mi, ldm),
+                                7 => rows::<7>(v, g, ai, bj, ci, biasj, mi, ldm),
+                                _ => unreachable!(),
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    };
+}
+
+/// `v` where `m > 0`, else +0.0.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn keep_pos512(
+    v: std::arch::x86_64::__m512,
+    m: std::arch::x86_64::__m512,
+) -> std::arch::x86_64::__m512 {
+    use std::arch::x86_64::*;
+    _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(m, _mm512_setzero_ps()), v)
+}
+
+/// `v` where `m > 0`, else +0.0.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn keep_pos256(
+    v: std::arch::x86_64::__m256,
+    m: std::arch::x86_64::__m256,
+) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    _mm256_and_ps(v, _mm256_cmp_ps::<_CMP_GT_OQ>(m, _mm256_setzero_ps()))
+}
+
+simd_gemm!(
+    avx512,
+    "avx512f",
+    __m512,
+    16,
+    6,
+    4,
+    _mm512_setzero_ps,
+    _mm512_loadu_ps,
+    _mm512_storeu_ps,
+    _mm512_set1_ps,
+    _mm512_fmadd_ps,
+    _mm512_add_ps,
+    _mm512_max_ps,
+    keep_pos512
+);
+
+simd_gemm!(
+    avx2,
+    "avx2,fma",
+    __m256,
+    8,
+    4,
+    3,
+    _mm256_setzero_ps,
+    _mm256_loadu_ps,
+    _mm256_storeu_ps,
+    _mm256_set1_ps,
+    _mm256_fmadd_ps,
+    _mm256_add_ps,
+    _mm256_max_ps,
+    keep_pos256
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f32 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 40) as f32 / (1u64 << 24) as f32) - 0.5
+    }
+
+    fn paths() -> Vec<KernelPath> {
+        let mut v = vec![KernelPath::Scalar];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                v.push(KernelPath::Avx2Fma);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                v.push(KernelPath::Avx512);
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn chunking_is_even() {
+        let c: Vec<_> = chunks(10, 4).collect();
+        assert_eq!(c, vec![(0, 4), (4, 3), (7, 3)]);
+        let c: Vec<_> = chunks(7, 4).collect();
+        assert_eq!(c, vec![(0, 4), (4, 3)]);
+        let c: Vec<_> = chunks(1, 3).collect();
+        assert_eq!(c, vec![(0, 1)]);
+    }
+
+    /// Every path gives the same bits, for both A orientations, accumulate, bias, relu,
+    /// and awkward sizes.
+    #[test]
+    fn all_paths_bit_identical() {
+        let mut seed = 7u64;
+        for &(m, n, k) in &[
+            (1, 16, 1),
+            (13, 48, 7),
+            (500, 112, 150),
+            (37, 160, 13),
+            (8, 64, 0),
+        ] {
+            for &(trans, accumulate, relu, with_bias) in &[
+                (false, false, false, false),
+                (true, true, true, true),
+                (false, true, false, true),
+                (true, false, true, false),
+            ] {
+                let lda = if trans { m + 3 } else { k + 2 };
+                let a: Vec<f32> = (0..(m.max(k) + 3) * (m.max(k) + 3))
+                    .map(|_| lcg(&mut seed))
+                    .collect();
+                let ldb = n + 16;
+                let b: Vec<f32> = (0..k.max(1) * ldb).map(|_| lcg(&mut seed)).collect();
+                let bias: Vec<f32> = (0..n).map(|_| lcg(&mut seed)).collect();
+                let ldc = n + 16;
+                let c0: Vec<f32> = (0..m * ldc).map(|_| lcg(&mut seed)).collect();
+                let mut g = if trans {
+                    Gemm::tn(m, n, k, lda, ldb, ldc)
+                } else {
+                    Gemm::nn(m, n, k, lda, ldb, ldc)
+                };
+                g.accumulate = accumulate;
+                g.relu = relu;
+                let mut results = Vec::new();
+                let ldm = n + 5;
+                let maskv: Vec<f32> = (0..m * ldm).map(|_| lcg(&mut seed)).collect();
+                let use_mask = relu && accumulate;
+                for p in paths() {
+                    let mut c = c0.clone();
+                    let mk = use_mask.then_some((&maskv[..], ldm));
+                    g.run_with(p, &a, &b, &mut c, with_bias.then_some(&bias[..]), mk);
+                    results.push((p, c));
+                }
+                // Reference in f64 for sanity.
+                for i in 0..m {
+                    for j in 0..n {
+                        let mut s = if accumulate {
+                            c0[i * ldc + j] as f64
+                        } else {
+                            0.0
+                        };
+                        for p in 0..k {
+                            s += a[i * g.rsa + p * g.csa] as f64 * b[p * ldb + j] as f64;
+                        }
+                        if with_bias {
+                            s += bias[j] as f64;
+                        }
+                        if relu {
+                            s = s.max(0.0);
+                        }
+                        if use_mask && maskv[i * ldm + j] <= 0.0 {
+                            s = 0.0;
+                        }
+                        let got = results[0].1[i * ldc + j] as f64;
+                        assert!((got - s).abs() < 1e-4 * (1.0 + s.abs()), "{got} vs {s}");
+                    }
+                }
+                for (p, c) in &results[1..] {
+                    let same = c
+                        .iter()
+                        .zip(&results[0].1)
+                        .all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "path {p:?} differs from scalar for m={m} n={n} k={k}");
+                }
+            }
+        }
+    }
+}
