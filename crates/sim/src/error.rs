@@ -15,12 +15,10 @@ pub enum SimError {
     /// A file that could not be read or parsed; `message` names the field where possible.
     #[error("{}: {message}", path.display())]
     File { path: PathBuf, message: String },
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// An I/O failure on `path` (the message is included, not chained, so that one line
+    /// tells all).
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
 }
 
 impl SimError {

@@ -70,17 +70,17 @@ impl EpisodeRecord {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        std::fs::write(path, text).map_err(|source| SimError::Io {
+        std::fs::write(path, text).map_err(|err| SimError::Io {
             path: path.to_path_buf(),
-            source,
+            err,
         })
     }
 
     /// Reads a record written by [`EpisodeRecord::save`].
     pub fn load(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+        let text = std::fs::read_to_string(path).map_err(|err| SimError::Io {
             path: path.to_path_buf(),
-            source,
+            err,
         })?;
         let rec: EpisodeRecord = serde_json::from_str(&text).map_err(|e| SimError::File {
             path: path.to_path_buf(),

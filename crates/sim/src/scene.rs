@@ -125,9 +125,9 @@ impl SceneFile {
     /// Reads and validates a scene file. Errors name the file and the field
     /// (e.g. `cases[0].agents[1].radius`) and say what is allowed.
     pub fn load(path: &Path) -> Result<SceneFile, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+        let text = std::fs::read_to_string(path).map_err(|err| SimError::Io {
             path: path.to_path_buf(),
-            source,
+            err,
         })?;
         Self::parse(&text).map_err(|e| e.in_file(path))
     }

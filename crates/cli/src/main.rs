@@ -1,0 +1,73 @@
+//! `herd`: the command-line front end. Argument parsing and wiring only; the work is done by
+//! the library crates.
+
+mod progress;
+mod simulate;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "herd",
+    version,
+    about = "Human-aware robot navigation in crowds: simulate, train, evaluate"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run RVO2-style ORCA scenes from a JSON file and print every step of every agent.
+    Orca {
+        /// Scene file with `cases[]` (and optionally `linear_programs[]`), the schema of the
+        /// reference `vectors.json`.
+        scene: PathBuf,
+    },
+    /// Run a non-learned (or trained) robot policy over evaluation cases and report metrics.
+    Simulate(simulate::SimulateArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Orca { scene } => orca(&scene),
+        Command::Simulate(args) => simulate::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        // A closed pipe (`herd orca … | head`) is the reader's choice, not an error.
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// Prints one line to stdout, returning (not panicking on) a closed pipe.
+pub fn print_line(line: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(line.as_bytes())?;
+    out.write_all(b"\n")?;
+    out.flush()?;
+    Ok(())
+}
+
+fn orca(scene: &std::path::Path) -> anyhow::Result<()> {
+    let file = herd_sim::scene::SceneFile::load(scene)?;
+    let out = file.run();
+    print_line(&serde_json::to_string(&out)?)
+}
