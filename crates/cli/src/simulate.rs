@@ -99,7 +99,7 @@ impl WorldArgs {
     pub fn cases(&self) -> anyhow::Result<(Phase, std::ops::Range<u64>)> {
         let phase: Phase = self.phase.into();
         let n = self.episodes.unwrap_or_else(|| phase.default_episodes());
-        let end = self.first_case.checked_add(n).unwrap_or(u64::MAX);
+        let end = self.first_case.saturating_add(n);
         if end > phase.capacity() {
             bail!(
                 "--first-case {} with --episodes {n}: the {phase} phase has cases 0 to {} \
@@ -210,7 +210,7 @@ pub fn evaluate(
     let start = Instant::now();
     let mut summaries: Vec<EpisodeSummary> = Vec::with_capacity(cases.clone().count());
     for case in cases {
-        let (s, rec) = run_episode(&mut env, policy, phase, case, output.record.is_some());
+        let (s, rec) = run_episode(&mut env, policy, phase, case, output.record.is_some())?;
         if let (Some(dir), Some(rec)) = (&output.record, rec) {
             rec.save(&dir.join(format!("{phase}_{case:04}.json")))?;
         }
@@ -257,10 +257,7 @@ fn print_table(name: &str, phase: Phase, m: &Metrics, wall: f64) {
     println!("  navigation time    {}", opt(m.nav_time, " s"));
     println!("  danger / episode   {:.2}", m.danger_per_episode);
     println!("  danger step frac.  {:.3}", m.danger_step_fraction);
-    println!(
-        "  min danger dist.   {}",
-        opt(m.min_danger_distance, " m")
-    );
+    println!("  min danger dist.   {}", opt(m.min_danger_distance, " m"));
     println!("  discounted reward  {:.4}", m.discounted_reward);
     println!("  path length        {}", opt(m.path_length, " m"));
     println!(

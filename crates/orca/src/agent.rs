@@ -102,11 +102,15 @@ pub fn agent_line(
             let px = relative_position.x;
             let py = relative_position.y;
             direction = if det(relative_position, w) > 0.0 {
-                Vector2::new(px * leg - py * combined_radius, px * combined_radius + py * leg)
-                    / dist_sq
+                Vector2::new(
+                    px * leg - py * combined_radius,
+                    px * combined_radius + py * leg,
+                ) / dist_sq
             } else {
-                -Vector2::new(px * leg + py * combined_radius, -px * combined_radius + py * leg)
-                    / dist_sq
+                -Vector2::new(
+                    px * leg + py * combined_radius,
+                    -px * combined_radius + py * leg,
+                ) / dist_sq
             };
             let dot_product2 = relative_velocity.dot(direction);
             u = dot_product2 * direction - relative_velocity;

@@ -256,7 +256,7 @@ pub fn obstacle_lines(
         }
 
         // Project on the left leg, the right leg or the cut-off line, whichever is closest.
-        let dist_sq_cutoff = if t < 0.0 || t > 1.0 || same {
+        let dist_sq_cutoff = if !(0.0..=1.0).contains(&t) || same {
             f32::INFINITY
         } else {
             (velocity - (left_cutoff + t * cutoff_vec)).abs_sq()

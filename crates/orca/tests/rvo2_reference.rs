@@ -153,8 +153,16 @@ fn every_linear_program_is_bit_exact_with_rvo2_f32() {
             lp["direction_opt"].as_bool().unwrap(),
             &mut result,
         );
-        assert_eq!(ret as u64, want["lp2_ret"].as_u64().unwrap(), "{name}: lp2_ret");
-        assert_eq!(bits(result), bits(v2(&want["lp2"])), "{name}: lp2 {result:?}");
+        assert_eq!(
+            ret as u64,
+            want["lp2_ret"].as_u64().unwrap(),
+            "{name}: lp2_ret"
+        );
+        assert_eq!(
+            bits(result),
+            bits(v2(&want["lp2"])),
+            "{name}: lp2 {result:?}"
+        );
         if let Some(lp3) = want.get("lp3") {
             let mut proj = Vec::new();
             linear_program3(

@@ -12,6 +12,7 @@
 
 use crate::config::{EnvConfig, Kinematics};
 use crate::crowd_orca::{OrcaScratch, orca_velocity};
+use crate::error::SimError;
 use crate::reward::Event;
 use crate::scenario::{Phase, Scene, generate};
 use crate::state::{Action, FullState, ObservableState, norm};
@@ -54,9 +55,13 @@ pub struct CrowdEnv {
 }
 
 impl CrowdEnv {
-    /// A world with this configuration (call [`CrowdEnv::reset`] before stepping).
+    /// A world with this configuration, with no humans until [`CrowdEnv::reset`].
     pub fn new(cfg: EnvConfig) -> Self {
-        let scene = generate(&cfg, 0);
+        let empty = EnvConfig {
+            humans: 0,
+            ..cfg.clone()
+        };
+        let scene = generate(&empty, 0).expect("a scene with no humans always exists");
         let mut env = CrowdEnv {
             cfg,
             robot: scene.robot,
@@ -73,14 +78,16 @@ impl CrowdEnv {
         env
     }
 
-    /// Starts case `case` of `phase` (its seed is `phase.seed(case)`).
-    pub fn reset(&mut self, phase: Phase, case: u64) {
+    /// Starts case `case` of `phase` (its seed is `phase.seed(case)`). Fails only when the
+    /// humans cannot all be placed (see [`crate::scenario::MAX_DRAWS`]).
+    pub fn reset(&mut self, phase: Phase, case: u64) -> Result<(), SimError> {
         let seed = phase.seed(case);
         self.phase = phase;
         self.case = case;
         self.seed = seed;
-        let scene = generate(&self.cfg, seed);
+        let scene = generate(&self.cfg, seed)?;
         self.set_scene(scene);
+        Ok(())
     }
 
     /// Starts from a given scene (for tests and custom scenarios).
@@ -270,12 +277,7 @@ pub fn point_to_segment_dist(x1: f64, y1: f64, x2: f64, y2: f64, x3: f64, y3: f6
     if px == 0.0 && py == 0.0 {
         return norm(x3 - x1, y3 - y1);
     }
-    let mut u = ((x3 - x1) * px + (y3 - y1) * py) / (px * px + py * py);
-    if u > 1.0 {
-        u = 1.0;
-    } else if u < 0.0 {
-        u = 0.0;
-    }
+    let u = (((x3 - x1) * px + (y3 - y1) * py) / (px * px + py * py)).clamp(0.0, 1.0);
     let x = x1 + u * px;
     let y = y1 + u * py;
     norm(x - x3, y - y3)

@@ -58,9 +58,8 @@ impl Metrics {
             .iter()
             .filter(|e| e.outcome == Outcome::ReachGoal)
             .collect();
-        let mean = |v: &mut dyn Iterator<Item = f64>, n: usize| {
-            (n > 0).then(|| v.sum::<f64>() / n as f64)
-        };
+        let mean =
+            |v: &mut dyn Iterator<Item = f64>, n: usize| (n > 0).then(|| v.sum::<f64>() / n as f64);
         let steps: u64 = eps.iter().map(|e| e.steps).sum();
         let danger: u64 = eps.iter().map(|e| e.danger_steps).sum();
         let rate = |x: f64| if k > 0.0 { x / k } else { 0.0 };

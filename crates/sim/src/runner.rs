@@ -1,6 +1,7 @@
 //! Running episodes: a policy in an environment, over the cases of a phase.
 
 use crate::env::CrowdEnv;
+use crate::error::SimError;
 use crate::metrics::EpisodeSummary;
 use crate::policy::RobotPolicy;
 use crate::record::{EpisodeRecord, Frame, Kin, StepRecord};
@@ -24,7 +25,7 @@ fn frame(env: &CrowdEnv) -> Frame {
 }
 
 /// Runs case `case` of `phase` to its end. Returns its summary, and its full record when
-/// `record` is true. An action with a NaN or ∞ ends the episode as a Collision: a policy bug
+/// `record` is true; fails only if the case's scene cannot be drawn. An action with a NaN or ∞ ends the episode as a Collision: a policy bug
 /// must not poison the world.
 pub fn run_episode(
     env: &mut CrowdEnv,
@@ -32,8 +33,8 @@ pub fn run_episode(
     phase: Phase,
     case: u64,
     record: bool,
-) -> (EpisodeSummary, Option<EpisodeRecord>) {
-    env.reset(phase, case);
+) -> Result<(EpisodeSummary, Option<EpisodeRecord>), SimError> {
+    env.reset(phase, case)?;
     policy.begin_episode(env.seed());
     let dt = env.config().time_step;
     let v_pref = env.robot().v_pref;
@@ -103,5 +104,5 @@ pub fn run_episode(
         steps,
         outcome: summary.outcome,
     });
-    (summary, rec)
+    Ok((summary, rec))
 }

@@ -13,6 +13,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{EnvConfig, ScenarioKind};
+use crate::error::SimError;
 use crate::rng::Mt19937;
 use crate::state::{FullState, norm};
 
@@ -85,8 +86,13 @@ pub struct Scene {
     pub humans: Vec<FullState>,
 }
 
+/// Redraws allowed per human before giving up. CrowdNav has no limit and hangs when the humans
+/// cannot all fit; herd stops with an error instead (the stream drawn before the limit is
+/// CrowdNav's, so results are unchanged wherever CrowdNav terminates within it).
+pub const MAX_DRAWS: u32 = 100_000;
+
 /// Draws the scene of seed `seed` exactly as CrowdNav's `reset` does.
-pub fn generate(cfg: &EnvConfig, seed: u64) -> Scene {
+pub fn generate(cfg: &EnvConfig, seed: u64) -> Result<Scene, SimError> {
     let mut rng = Mt19937::new(seed as u32);
     let r = cfg.circle_radius;
     let robot = FullState {
@@ -111,9 +117,21 @@ pub fn generate(cfg: &EnvConfig, seed: u64) -> Scene {
             ScenarioKind::Circle => circle_human(cfg, &mut rng, &robot, &humans, radius, v_pref),
             ScenarioKind::Square => square_human(cfg, &mut rng, &robot, &humans, radius, v_pref),
         };
+        let Some(human) = human else {
+            return Err(SimError::invalid(
+                "env.humans",
+                cfg.humans,
+                &format!(
+                    "small enough to place every human: human {} found no free spot in \
+                     {MAX_DRAWS} draws (seed {seed}); lower env.humans or enlarge \
+                     env.circle_radius / env.square_width",
+                    humans.len()
+                ),
+            ));
+        };
         humans.push(human);
     }
-    Scene { robot, humans }
+    Ok(Scene { robot, humans })
 }
 
 fn circle_human(
@@ -123,9 +141,9 @@ fn circle_human(
     humans: &[FullState],
     radius: f64,
     v_pref: f64,
-) -> FullState {
+) -> Option<FullState> {
     let d_c = cfg.reward.discomfort_dist;
-    loop {
+    for _ in 0..MAX_DRAWS {
         let angle = rng.random() * std::f64::consts::PI * 2.0;
         let px_noise = (rng.random() - 0.5) * v_pref;
         let py_noise = (rng.random() - 0.5) * v_pref;
@@ -136,9 +154,10 @@ fn circle_human(
             norm(px - a.px, py - a.py) < min_dist || norm(px - a.gx, py - a.gy) < min_dist
         });
         if !collide {
-            return human_state(px, py, -px, -py, radius, v_pref);
+            return Some(human_state(px, py, -px, -py, radius, v_pref));
         }
     }
+    None
 }
 
 fn square_human(
@@ -148,31 +167,29 @@ fn square_human(
     humans: &[FullState],
     radius: f64,
     v_pref: f64,
-) -> FullState {
+) -> Option<FullState> {
     let d_c = cfg.reward.discomfort_dist;
     let w = cfg.square_width;
     let sign = if rng.random() > 0.5 { -1.0 } else { 1.0 };
-    let (px, py) = loop {
+    let start = (0..MAX_DRAWS).find_map(|_| {
         let px = rng.random() * w * 0.5 * sign;
         let py = (rng.random() - 0.5) * w;
         let collide = std::iter::once(robot)
             .chain(humans)
             .any(|a| norm(px - a.px, py - a.py) < radius + a.radius + d_c);
-        if !collide {
-            break (px, py);
-        }
-    };
-    let (gx, gy) = loop {
+        (!collide).then_some((px, py))
+    });
+    let (px, py) = start?;
+    let goal = (0..MAX_DRAWS).find_map(|_| {
         let gx = rng.random() * w * 0.5 * -sign;
         let gy = (rng.random() - 0.5) * w;
         let collide = std::iter::once(robot)
             .chain(humans)
             .any(|a| norm(gx - a.gx, gy - a.gy) < radius + a.radius + d_c);
-        if !collide {
-            break (gx, gy);
-        }
-    };
-    human_state(px, py, gx, gy, radius, v_pref)
+        (!collide).then_some((gx, gy))
+    });
+    let (gx, gy) = goal?;
+    Some(human_state(px, py, gx, gy, radius, v_pref))
 }
 
 fn human_state(px: f64, py: f64, gx: f64, gy: f64, radius: f64, v_pref: f64) -> FullState {

@@ -33,7 +33,7 @@ fn the_500_test_scenarios_are_crowdnavs_bit_for_bit() {
     assert_eq!(cases.len(), 500);
     let mut env = CrowdEnv::new(EnvConfig::default());
     for (k, case) in cases.iter().enumerate() {
-        env.reset(Phase::Test, k as u64);
+        env.reset(Phase::Test, k as u64).unwrap();
         assert_eq!(env.seed(), case["seed"].as_u64().unwrap());
         let humans = case["humans"].as_array().unwrap();
         assert_eq!(env.humans().len(), humans.len());
@@ -53,12 +53,7 @@ fn orca_predict_matches_crowdnav_on_every_vector() {
     assert_eq!(preds.len(), 8);
     let mut scratch = OrcaScratch::default();
     for p in preds {
-        let s: Vec<f64> = p["self_state"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(f)
-            .collect();
+        let s: Vec<f64> = p["self_state"].as_array().unwrap().iter().map(f).collect();
         let me = FullState {
             px: s[0],
             py: s[1],
@@ -117,7 +112,7 @@ fn the_four_orca_episodes_match_crowdnav_step_by_step() {
             ..EnvConfig::default()
         };
         let mut env = CrowdEnv::new(cfg);
-        env.reset(Phase::Test, case);
+        env.reset(Phase::Test, case).unwrap();
         let mut policy = OrcaPolicy::new(ss);
         let rec = &ep["record"];
         let mut rewards = Vec::new();
@@ -130,7 +125,10 @@ fn the_four_orca_episodes_match_crowdnav_step_by_step() {
             let Action::XY { vx, vy } = action else {
                 panic!()
             };
-            assert_eq!([vx, vy], [f(&want["robot_action"][0]), f(&want["robot_action"][1])]);
+            assert_eq!(
+                [vx, vy],
+                [f(&want["robot_action"][0]), f(&want["robot_action"][1])]
+            );
             let rb = env.robot();
             same_kin(
                 [rb.px, rb.py, rb.vx, rb.vy],
@@ -148,7 +146,10 @@ fn the_four_orca_episodes_match_crowdnav_step_by_step() {
                 rewards.push((step, r.reward));
             }
             if r.done {
-                assert_eq!(r.event.outcome().unwrap(), outcome(ep["outcome"].as_str().unwrap()));
+                assert_eq!(
+                    r.event.outcome().unwrap(),
+                    outcome(ep["outcome"].as_str().unwrap())
+                );
                 break;
             }
         }
@@ -175,7 +176,7 @@ fn the_three_trajectories_match_crowdnav_step_by_step() {
     assert_eq!(trajs.len(), 3);
     let mut env = CrowdEnv::new(EnvConfig::default());
     for (case, traj) in trajs.iter().enumerate() {
-        env.reset(Phase::Test, case as u64);
+        env.reset(Phase::Test, case as u64).unwrap();
         let mut policy = OrcaPolicy::new(0.0);
         for (k, st) in traj.as_array().unwrap().iter().enumerate() {
             let tag = format!("case {case} step {k}");
@@ -189,7 +190,11 @@ fn the_three_trajectories_match_crowdnav_step_by_step() {
             let Action::XY { vx, vy } = action else {
                 panic!()
             };
-            assert_eq!([vx, vy], [f(&st["action"][0]), f(&st["action"][1])], "{tag}");
+            assert_eq!(
+                [vx, vy],
+                [f(&st["action"][0]), f(&st["action"][1])],
+                "{tag}"
+            );
             let r = env.step(&action);
             assert!((r.reward - f(&st["reward"])).abs() < 1e-12, "{tag}");
             let info = match r.event {
@@ -252,9 +257,13 @@ fn orca_robot_outcomes_on_test_cases_0_to_99_match_crowdnav_exactly() {
     let mut env = CrowdEnv::new(EnvConfig::default());
     let mut policy = OrcaPolicy::new(0.0);
     for (k, w) in want.iter().enumerate() {
-        let (s, _) = run_episode(&mut env, &mut policy, Phase::Test, k as u64, false);
+        let (s, _) = run_episode(&mut env, &mut policy, Phase::Test, k as u64, false).unwrap();
         assert_eq!(s.seed, w["seed"].as_u64().unwrap());
-        assert_eq!(s.outcome, outcome(w["outcome"].as_str().unwrap()), "case {k}");
+        assert_eq!(
+            s.outcome,
+            outcome(w["outcome"].as_str().unwrap()),
+            "case {k}"
+        );
         assert_eq!(s.steps, w["steps"].as_u64().unwrap(), "case {k}");
         assert_eq!(s.time, f(&w["global_time"]), "case {k}");
     }
@@ -265,7 +274,11 @@ fn orca_robot_on_all_500_test_cases_gives_crowdnavs_totals() {
     let mut env = CrowdEnv::new(EnvConfig::default());
     let mut policy = OrcaPolicy::new(0.0);
     let eps: Vec<_> = (0..500)
-        .map(|k| run_episode(&mut env, &mut policy, Phase::Test, k, false).0)
+        .map(|k| {
+            run_episode(&mut env, &mut policy, Phase::Test, k, false)
+                .unwrap()
+                .0
+        })
         .collect();
     let count = |o| eps.iter().filter(|e| e.outcome == o).count();
     assert_eq!(count(Outcome::ReachGoal), 213);

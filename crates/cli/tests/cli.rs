@@ -1,0 +1,200 @@
+//! The `herd` binary end to end: outputs, and one clear error line (exit 2) for bad input.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn herd(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_herd"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("herd-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+const GOOD_AGENT: &str = r#"{"position":[0,0],"velocity":[0,0],"pref_velocity":[1,0],"radius":0.3,"max_speed":1,"neighbor_dist":10,"max_neighbors":10,"time_horizon":5,"time_horizon_obst":5}"#;
+
+fn scene(agent: &str, extra: &str) -> String {
+    format!(r#"{{"cases":[{{"name":"x","time_step":0.25,"agents":[{agent}],"steps":2{extra}}}]}}"#)
+}
+
+/// Runs `herd orca` on `text` and returns (status, stderr).
+fn orca_error(name: &str, text: &str) -> (i32, String) {
+    let path = tmp(name);
+    std::fs::write(&path, text).unwrap();
+    let out = herd(&["orca", path.to_str().unwrap()]);
+    (
+        out.status.code().unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn assert_one_line_error(name: &str, text: &str, needles: &[&str]) {
+    let (code, err) = orca_error(name, text);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains(name), "no file name: {err}");
+    for n in needles {
+        assert!(err.contains(n), "no '{n}' in: {err}");
+    }
+}
+
+#[test]
+fn orca_reproduces_the_reference_vectors_file() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../orca/tests/fixtures/vectors.json"
+    );
+    let out = herd(&["orca", path]);
+    assert!(out.status.success());
+    let got: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let want: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let cases = want["cases"].as_array().unwrap();
+    assert_eq!(got["cases"].as_array().unwrap().len(), cases.len());
+    for (g, w) in got["cases"].as_array().unwrap().iter().zip(cases) {
+        assert_eq!(g["name"], w["name"]);
+        for (step, agents) in w["expected"]["f32"].as_object().unwrap() {
+            assert_eq!(&g["steps"][step], agents, "{} step {step}", w["name"]);
+        }
+    }
+    for (g, w) in got["linear_programs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(want["linear_programs"].as_array().unwrap())
+    {
+        assert_eq!(g["lp2"], w["expected"]["f32"]["lp2"]);
+    }
+}
+
+#[test]
+fn orca_rejects_a_malformed_file() {
+    assert_one_line_error("malformed.json", "{\"cases\": [", &["EOF"]);
+}
+
+#[test]
+fn orca_rejects_nan() {
+    let text = scene(&GOOD_AGENT.replace("\"radius\":0.3", "\"radius\":NaN"), "");
+    assert_one_line_error("nan.json", &text, &["cases[0].agents[0].radius", "finite"]);
+}
+
+#[test]
+fn orca_rejects_infinity() {
+    let text = scene(&GOOD_AGENT.replace("[1,0]", "[1e999,0]"), "");
+    assert_one_line_error("inf.json", &text, &["cases[0].agents[0].pref_velocity"]);
+}
+
+#[test]
+fn orca_rejects_a_negative_radius() {
+    let text = scene(&GOOD_AGENT.replace("\"radius\":0.3", "\"radius\":-0.3"), "");
+    assert_one_line_error(
+        "negradius.json",
+        &text,
+        &["cases[0].agents[0].radius", "≥ 0"],
+    );
+}
+
+#[test]
+fn orca_rejects_a_negative_time_step() {
+    let text = scene(GOOD_AGENT, "").replace("\"time_step\":0.25", "\"time_step\":-0.25");
+    assert_one_line_error("negdt.json", &text, &["cases[0].time_step", "> 0"]);
+}
+
+#[test]
+fn orca_rejects_an_unknown_field() {
+    let text = scene(GOOD_AGENT, ",\"colour\":\"red\"");
+    assert_one_line_error("unknown.json", &text, &["cases[0].colour", "unknown field"]);
+}
+
+#[test]
+fn orca_rejects_a_missing_file() {
+    let out = herd(&["orca", "/nonexistent/scene.json"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("/nonexistent/scene.json"), "{err}");
+}
+
+#[test]
+fn simulate_json_reports_crowdnavs_orca_numbers() {
+    let out = herd(&["simulate", "--policy", "orca", "--phase", "test", "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "success_rate",
+        "collision_rate",
+        "timeout_rate",
+        "nav_time",
+        "danger_per_episode",
+        "danger_step_fraction",
+        "min_danger_distance",
+        "discounted_reward",
+        "path_length",
+        "episodes",
+        "steps",
+        "wall_seconds",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["episodes"], 500);
+    assert_eq!(v["success_rate"], 0.426);
+    assert_eq!(v["timeout_rate"], 0.006);
+}
+
+#[test]
+fn simulate_per_episode_and_records() {
+    let per = tmp("per.jsonl");
+    let rec = tmp("records");
+    let out = herd(&[
+        "simulate",
+        "--policy",
+        "random",
+        "--phase",
+        "val",
+        "--episodes",
+        "4",
+        "--first-case",
+        "10",
+        "--per-episode",
+        per.to_str().unwrap(),
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&per).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 4);
+    assert_eq!(lines[0]["case"], 10);
+    assert_eq!(lines[0]["seed"], 10);
+    let first = herd_sim::EpisodeRecord::load(&rec.join("val_0010.json")).unwrap();
+    assert_eq!(
+        first.steps.len() as u64,
+        lines[0]["steps"].as_u64().unwrap()
+    );
+}
+
+#[test]
+fn simulate_rejects_cases_beyond_capacity() {
+    let out = herd(&["simulate", "--first-case", "999", "--episodes", "2"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("--first-case") && err.contains("999"), "{err}");
+}
+
+#[test]
+fn unknown_options_exit_with_status_2() {
+    let out = herd(&["simulate", "--polcy", "orca"]);
+    assert_eq!(out.status.code(), Some(2));
+}
