@@ -3,6 +3,7 @@
 
 mod progress;
 mod simulate;
+mod train;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -30,6 +31,10 @@ enum Command {
     },
     /// Run a non-learned (or trained) robot policy over evaluation cases and report metrics.
     Simulate(simulate::SimulateArgs),
+    /// Train a SARL robot with one of the paper's recipes (configs/*.toml).
+    Train(train::TrainArgs),
+    /// Evaluate a trained run on the test cases (SPEC §8 metrics).
+    Test(train::TestArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +42,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Orca { scene } => orca(&scene),
         Command::Simulate(args) => simulate::run(args),
+        Command::Train(args) => train::run_train(args),
+        Command::Test(args) => train::run_test(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -19,6 +19,8 @@ pub enum PolicyKind {
     Orca,
     Linear,
     Random,
+    /// A trained SARL robot (needs --model).
+    Sarl,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -142,6 +144,9 @@ pub struct SimulateArgs {
     /// Seed of the random policy.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Run folder of a trained model, for --policy sarl.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     #[command(flatten)]
     pub output: OutputArgs,
 }
@@ -153,9 +158,17 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             args.safety_space
         );
     }
-    let cfg = args.world.apply(EnvConfig::default());
-    cfg.validate()?;
+    let mut cfg = args.world.apply(EnvConfig::default());
     let mut policy: Box<dyn RobotPolicy> = match args.policy {
+        PolicyKind::Sarl => {
+            let Some(dir) = &args.model else {
+                bail!("--policy sarl needs --model RUN_DIR (a folder written by `herd train`)");
+            };
+            let (env, mut p) = crate::train::load_policy(dir)?;
+            cfg = args.world.apply(env);
+            p.annotate = args.output.record.is_some();
+            Box::new(p)
+        }
         PolicyKind::Orca => Box::new(OrcaPolicy::new(args.safety_space)),
         PolicyKind::Linear => Box::new(LinearPolicy),
         PolicyKind::Random => Box::new(RandomPolicy::new(
@@ -166,6 +179,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             args.seed,
         )),
     };
+    cfg.validate()?;
     evaluate(cfg, policy.as_mut(), &args.world, &args.output)
 }
 

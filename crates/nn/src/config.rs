@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 /// state; mlp1 `13→150→100`; mlp2 `100→100→50`; attention `200→100→100→1`; mlp3
 /// `56→150→100→100→1`. Total 96,502 parameters.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SarlConfig {
     /// Features per (robot, human) row: self state followed by the human's state (13).
     pub input_dim: usize,

@@ -1,0 +1,332 @@
+//! `RunConfig`: one TOML file per run, every field defaulting to SPEC's value.
+//!
+//! ```toml
+//! seed = 0
+//! [env]      # herd_sim::EnvConfig: humans, scenario, rewards, …
+//! [policy]   # action set, lookahead model, γ
+//! [model]    # herd_nn::SarlConfig: layer widths
+//! [train]    # episodes, memory, ε schedule, IL, HER, curriculum, …
+//! ```
+//! Unknown fields are errors (a typo must not silently fall back to a default), and
+//! `--set key=value` overrides any field by its dotted path (`train.episodes=200`).
+
+use serde::{Deserialize, Serialize};
+
+use herd_nn::SarlConfig;
+use herd_sim::{ActionSpace, EnvConfig};
+
+use crate::error::LearnError;
+
+/// How the lookahead predicts the humans' next states (SPEC §5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Lookahead {
+    /// Constant-velocity model: `p + v·dt` (the paper's).
+    Cvm,
+    /// CrowdNav's `query_env`: the true simulator step, without advancing it.
+    QueryEnv,
+}
+
+/// The value-based policy (SPEC §5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PolicyConfig {
+    pub action_space: ActionSpace,
+    pub lookahead: Lookahead,
+    /// Discount γ per second at 1 m/s (the exponent is `dt·v_pref`).
+    pub gamma: f64,
+    /// Drop the value term when the predicted step ends the episode (CrowdNav and the paper's
+    /// eq. 5 keep it).
+    pub mask_terminal: bool,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        PolicyConfig {
+            action_space: ActionSpace::Paper,
+            lookahead: Lookahead::Cvm,
+            gamma: 0.9,
+            mask_terminal: false,
+        }
+    }
+}
+
+/// What fills the replay memory before RL (SPEC §7).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MemoryInit {
+    /// Episodes of the ORCA robot ("with demo" rows).
+    Demo,
+    /// Episodes of uniformly random actions ("without demo" rows).
+    Random,
+    /// Nothing.
+    None,
+}
+
+/// When TD targets are computed (SPEC §7).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TdTarget {
+    /// At sampling time with the current target network (paper Algorithm 1).
+    Sampled,
+    /// Once, when pushed, with the target network of that time (CrowdNav).
+    Stored,
+}
+
+/// Training (SPEC §7).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// RL episodes per stage.
+    pub episodes: u64,
+    /// Human counts of the curriculum's earlier stages, e.g. `[1]`: stage 1 trains with 1
+    /// human, then the last stage with `env.humans`, starting from stage 1's weights.
+    pub curriculum: Vec<usize>,
+    pub memory_init: MemoryInit,
+    /// Episodes run to fill the memory before RL (3000, as CrowdNav's IL episodes).
+    pub init_episodes: u64,
+    /// Safety space of the ORCA demonstrator (m); CrowdNav uses 0.15 with an invisible robot
+    /// so that it keeps clear of humans who will not yield.
+    pub demo_safety_space: f64,
+    /// Imitation-learning epochs over the initial memory before RL (0: none; 50 for RL+IL).
+    pub il_epochs: u64,
+    pub il_learning_rate: f64,
+    pub rl_learning_rate: f64,
+    pub momentum: f64,
+    pub batch_size: usize,
+    /// Gradient steps after each training episode.
+    pub batches_per_episode: u64,
+    /// Copy the model into the target network every this many episodes.
+    pub target_update_every: u64,
+    pub epsilon_start: f64,
+    pub epsilon_end: f64,
+    /// ε decays linearly over this many episodes (the paper's 5000; CrowdNav's 4000).
+    pub epsilon_decay_episodes: u64,
+    pub memory_capacity: usize,
+    pub td_target: TdTarget,
+    /// Hindsight experience replay: relabel Timeout episodes with the final position as goal.
+    pub her: bool,
+    /// Skip relabelling a Timeout that ends with a human within the danger zone (the paper's
+    /// "Timeout without causing discomfort to humans"); Algorithm 1 itself has no such
+    /// condition.
+    pub her_skip_danger: bool,
+    /// Validate every this many episodes (and at the start and end of each stage).
+    pub val_every: u64,
+    pub val_episodes: u64,
+    pub test_episodes: u64,
+    /// Write a checkpoint every this many episodes.
+    pub checkpoint_every: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            episodes: 10_000,
+            curriculum: Vec::new(),
+            memory_init: MemoryInit::Demo,
+            init_episodes: 3000,
+            demo_safety_space: 0.15,
+            il_epochs: 0,
+            il_learning_rate: 0.01,
+            rl_learning_rate: 0.001,
+            momentum: 0.9,
+            batch_size: 100,
+            batches_per_episode: 100,
+            target_update_every: 50,
+            epsilon_start: 0.5,
+            epsilon_end: 0.1,
+            epsilon_decay_episodes: 5000,
+            memory_capacity: 100_000,
+            td_target: TdTarget::Sampled,
+            her: false,
+            her_skip_danger: true,
+            val_every: 1000,
+            val_episodes: 100,
+            test_episodes: 500,
+            checkpoint_every: 500,
+        }
+    }
+}
+
+/// One run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    /// Seeds network initialisation, exploration and batch sampling (scenarios are seeded by
+    /// case, as in CrowdNav).
+    pub seed: u64,
+    pub env: EnvConfig,
+    pub policy: PolicyConfig,
+    pub model: SarlConfig,
+    pub train: TrainConfig,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            seed: 0,
+            env: EnvConfig::default(),
+            policy: PolicyConfig::default(),
+            model: SarlConfig::default(),
+            train: TrainConfig::default(),
+        }
+    }
+}
+
+impl RunConfig {
+    /// Parses TOML text (`source_name` names it in errors), applies `--set` overrides, and
+    /// validates.
+    pub fn from_toml(text: &str, source_name: &str, sets: &[String]) -> Result<Self, LearnError> {
+        let err = |message: String| LearnError::Config {
+            source_name: source_name.to_string(),
+            message,
+        };
+        let mut value: toml::Table =
+            toml::from_str(text).map_err(|e| err(format!("not valid TOML: {e}")))?;
+        for s in sets {
+            apply_set(&mut value, s).map_err(|m| LearnError::Config {
+                source_name: format!("--set {s}"),
+                message: m,
+            })?;
+        }
+        let cfg: RunConfig =
+            serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| {
+                let path = e.path().to_string();
+                err(format!("field `{path}`: {}", e.into_inner()))
+            })?;
+        cfg.validate().map_err(err)?;
+        Ok(cfg)
+    }
+
+    /// Reads a config file.
+    pub fn load(path: &std::path::Path, sets: &[String]) -> Result<Self, LearnError> {
+        let text = std::fs::read_to_string(path).map_err(|e| LearnError::io(path, e))?;
+        Self::from_toml(&text, &path.display().to_string(), sets)
+    }
+
+    /// The resolved configuration as TOML (every field written out).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a RunConfig always serialises")
+    }
+
+    /// The `--quick` variant of a recipe: the same code path with fewer episodes and
+    /// demonstrations, so that it finishes in a few minutes.
+    pub fn quick(mut self) -> Self {
+        let t = &mut self.train;
+        t.episodes = t.episodes.min(300);
+        t.init_episodes = t.init_episodes.min(300);
+        t.il_epochs = t.il_epochs.min(10);
+        t.epsilon_decay_episodes = t.epsilon_decay_episodes.min(150);
+        t.val_every = t.val_every.min(100);
+        t.checkpoint_every = t.checkpoint_every.min(100);
+        self
+    }
+
+    /// Range checks; the message names the field and what is allowed.
+    pub fn validate(&self) -> Result<(), String> {
+        self.env.validate().map_err(|e| e.to_string())?;
+        self.model.validate().map_err(|e| format!("model: {e}"))?;
+        let p = &self.policy;
+        if !(p.gamma > 0.0 && p.gamma <= 1.0) {
+            return Err(format!("policy.gamma = {}: must be in (0, 1]", p.gamma));
+        }
+        if self.model.input_dim != herd_sim::observe::ROW || self.model.self_state_dim != 6 {
+            return Err(format!(
+                "model.input_dim = {}, model.self_state_dim = {}: the observation has 13 values \
+                 per row of which 6 are the robot's; leave these at 13 and 6",
+                self.model.input_dim, self.model.self_state_dim
+            ));
+        }
+        let t = &self.train;
+        let pos = [
+            ("train.batch_size", t.batch_size as f64),
+            ("train.memory_capacity", t.memory_capacity as f64),
+            ("train.target_update_every", t.target_update_every as f64),
+            ("train.val_every", t.val_every as f64),
+            ("train.checkpoint_every", t.checkpoint_every as f64),
+        ];
+        for (f, v) in pos {
+            if v < 1.0 {
+                return Err(format!("{f} = {v}: must be at least 1"));
+            }
+        }
+        let lrs = [
+            ("train.il_learning_rate", t.il_learning_rate),
+            ("train.rl_learning_rate", t.rl_learning_rate),
+        ];
+        for (f, v) in lrs {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{f} = {v}: must be a finite number > 0"));
+            }
+        }
+        if !(0.0..1.0).contains(&t.momentum) {
+            return Err(format!("train.momentum = {}: must be in [0, 1)", t.momentum));
+        }
+        for (f, v) in [
+            ("train.epsilon_start", t.epsilon_start),
+            ("train.epsilon_end", t.epsilon_end),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("{f} = {v}: must be in [0, 1]"));
+            }
+        }
+        if !(t.demo_safety_space.is_finite() && t.demo_safety_space >= 0.0) {
+            return Err(format!(
+                "train.demo_safety_space = {}: must be a finite number ≥ 0",
+                t.demo_safety_space
+            ));
+        }
+        if t.val_episodes > herd_sim::scenario::CASE_CAPACITY {
+            return Err(format!(
+                "train.val_episodes = {}: at most 1000 (the val phase's case capacity)",
+                t.val_episodes
+            ));
+        }
+        if t.test_episodes > herd_sim::scenario::CASE_CAPACITY {
+            return Err(format!(
+                "train.test_episodes = {}: at most 1000 (the test phase's case capacity)",
+                t.test_episodes
+            ));
+        }
+        if t.curriculum.iter().any(|&h| h > 1000) {
+            return Err("train.curriculum: human counts must be at most 1000".to_string());
+        }
+        Ok(())
+    }
+
+    /// Human counts of every stage, in order (the last is `env.humans`).
+    pub fn stages(&self) -> Vec<usize> {
+        let mut s = self.train.curriculum.clone();
+        s.push(self.env.humans);
+        s
+    }
+}
+
+/// Applies one `key=value` override to a TOML table. The value is parsed as TOML (a number,
+/// boolean, array, or quoted string); anything else is taken as a bare string.
+fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), String> {
+    let (key, raw) = set
+        .split_once('=')
+        .ok_or_else(|| "expected key=value, e.g. train.episodes=200".to_string())?;
+    let key = key.trim();
+    let raw = raw.trim();
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        Ok(mut t) => t.remove("v").expect("just parsed"),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("bad key `{key}`"));
+    }
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{p}` in `{key}` is not a table"))?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}

@@ -1,0 +1,29 @@
+//! herd-learn: SARL value-based navigation and the paper's training recipes.
+//!
+//! Principal types and the flow between them:
+//! - [`RunConfig`]: one TOML file per run (`[env]`, `[policy]`, `[model]`, `[train]`), every
+//!   field defaulting to SPEC's value, `--set key=value` overrides.
+//! - [`SarlPolicy`]: a `herd_sim::RobotPolicy` that scores every candidate action by
+//!   one-step lookahead with the `herd_nn::Sarl` value network in one batched pass.
+//! - [`Trace`]: one training episode in world frame; [`Trace::relabel`] is HER,
+//!   [`Trace::mc_returns`] the IL targets.
+//! - [`ReplayMemory`]: the ring buffer of transitions the trainer samples.
+//! - [`train`]: the whole run (memory init, IL, RL with target network and ε schedule,
+//!   curriculum stages, validation, checkpoints, final test), resumable bit-exactly.
+//!
+//! `RunConfig → train → (rollout: CrowdEnv + SarlPolicy → Trace → ReplayMemory →
+//! Sarl::train_step) → model.safetensors + test.json`.
+
+pub mod config;
+pub mod error;
+pub mod experience;
+pub mod memory;
+pub mod policy;
+pub mod trainer;
+
+pub use config::{Lookahead, MemoryInit, PolicyConfig, RunConfig, TdTarget, TrainConfig};
+pub use error::LearnError;
+pub use experience::Trace;
+pub use memory::ReplayMemory;
+pub use policy::SarlPolicy;
+pub use trainer::{Progress, TestReport, TrainEnd, TrainOptions, evaluate, load_run, train};

@@ -1,0 +1,844 @@
+//! `Trainer`: the paper's training recipes end to end, resumable from checkpoints.
+//!
+//! For each stage (the curriculum's earlier stages, then `env.humans`):
+//! 1. a fresh replay memory is filled from `init_episodes` episodes of the ORCA demonstrator
+//!    or of random actions, stored by the usual rules (ReachGoal and Collision as they are,
+//!    Timeout dropped unless HER relabels it);
+//! 2. optionally, imitation learning: `il_epochs` epochs of SGD on the Monte-Carlo returns;
+//! 3. RL: for each episode, ε from the linear schedule; validation every `val_every`
+//!    episodes; one ε-greedy episode into memory; `batches_per_episode` SGD steps on
+//!    `y = r + γ̄·V̂(J')` (`y = r` at episode end) with the target network V̂, copied from the
+//!    model every `target_update_every` episodes.
+//!
+//! Then the final model is tested on the test cases. Every run folder holds `config.toml`
+//! (resolved), `train.csv`, `val.csv`, `il.csv`, `timing.csv`, `checkpoint/`,
+//! `model.safetensors` and `test.json`. Checkpoints are written atomically (new folder, then
+//! the pointer file is replaced), and every random stream is derived from
+//! `(seed, stage, episode)`, so a resumed run gives the same bytes as one that never stopped.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use herd_nn::{Sarl, Sgd, Workspace};
+use herd_sim::policy::mix;
+use herd_sim::{
+    CrowdEnv, EnvConfig, Metrics, OrcaPolicy, Outcome, Phase, RandomPolicy, RobotPolicy,
+    run_episode,
+};
+
+use crate::config::{MemoryInit, RunConfig, TdTarget};
+use crate::error::{LearnError, write_atomic};
+use crate::experience::Trace;
+use crate::memory::ReplayMemory;
+use crate::policy::{SarlPolicy, joint_rows};
+
+/// Headers of the run folder's CSV files.
+pub const TRAIN_HEADER: &str =
+    "episode,stage,stage_episode,humans,epsilon,outcome,steps,time,discounted_reward,loss";
+pub const VAL_HEADER: &str = "episode,stage,stage_episode,success_rate,collision_rate,timeout_rate,nav_time,danger_per_episode,discounted_reward";
+pub const IL_HEADER: &str = "stage,epoch,loss";
+pub const TIMING_HEADER: &str = "episode,act_seconds,train_seconds";
+
+/// What the trainer reports as it goes (for progress bars).
+#[derive(Clone, Debug)]
+pub enum Progress {
+    /// Filling the memory: `done` of `total` initial episodes of stage `stage`.
+    Init { stage: usize, done: u64, total: u64 },
+    /// Imitation learning epoch finished.
+    Imitation { stage: usize, epoch: u64, loss: f64 },
+    /// An RL episode finished.
+    Episode {
+        stage: usize,
+        stage_episode: u64,
+        episodes: u64,
+        epsilon: f64,
+        outcome: Outcome,
+        recent_success: f64,
+    },
+    /// A validation finished.
+    Validation {
+        stage: usize,
+        stage_episode: u64,
+        metrics: Metrics,
+    },
+    /// The final test is running.
+    Testing,
+}
+
+/// Options of one `train` call.
+pub struct TrainOptions<'a> {
+    /// Continue the run in the folder from its last checkpoint.
+    pub resume: bool,
+    /// Stop (as if killed) once this many RL episodes are done in total: for tests of resume.
+    pub stop_after: Option<u64>,
+    pub progress: Option<&'a mut dyn FnMut(&Progress)>,
+}
+
+/// How a `train` call ended.
+#[derive(Debug)]
+pub enum TrainEnd {
+    /// Trained and tested; `test.json` holds the metrics.
+    Finished { test: Metrics, wall_seconds: f64 },
+    /// Stopped by `stop_after`.
+    Stopped { episodes: u64 },
+}
+
+/// Where in the schedule a checkpoint stands.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct CheckpointState {
+    /// Stage index (0-based).
+    stage: usize,
+    /// Next RL episode of that stage (its memory is initialised and IL is done).
+    stage_episode: u64,
+    /// RL episodes done in all stages.
+    global_episode: u64,
+    /// Next training case (seed 2000 + case).
+    train_case: u64,
+}
+
+/// The `test.json` of a run.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct TestReport {
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    pub wall_seconds: f64,
+}
+
+/// `train(cfg, dir, opts)`: runs (or resumes) a whole training run in `dir`.
+pub fn train(cfg: &RunConfig, dir: &Path, opts: TrainOptions) -> Result<TrainEnd, LearnError> {
+    Trainer::open(cfg, dir, opts.resume)?.run(opts.stop_after, opts.progress)
+}
+
+struct Trainer {
+    cfg: RunConfig,
+    dir: PathBuf,
+    policy: SarlPolicy,
+    target: Sarl,
+    opt: Sgd,
+    memory: ReplayMemory,
+    state: CheckpointState,
+    /// Whether `memory`/`opt` are live for `state.stage` (false: the stage must be initialised).
+    stage_ready: bool,
+    ws: Workspace,
+    logs: Logs,
+}
+
+struct Logs {
+    train: std::io::BufWriter<std::fs::File>,
+    val: std::io::BufWriter<std::fs::File>,
+    il: std::io::BufWriter<std::fs::File>,
+    timing: std::io::BufWriter<std::fs::File>,
+}
+
+fn open_append(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::File>, LearnError> {
+    let exists = path.exists();
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| LearnError::io(path, e))?;
+    let mut w = std::io::BufWriter::new(f);
+    if !exists {
+        writeln!(w, "{header}").map_err(|e| LearnError::io(path, e))?;
+    }
+    Ok(w)
+}
+
+impl Logs {
+    fn open(dir: &Path) -> Result<Logs, LearnError> {
+        Ok(Logs {
+            train: open_append(&dir.join("train.csv"), TRAIN_HEADER)?,
+            val: open_append(&dir.join("val.csv"), VAL_HEADER)?,
+            il: open_append(&dir.join("il.csv"), IL_HEADER)?,
+            timing: open_append(&dir.join("timing.csv"), TIMING_HEADER)?,
+        })
+    }
+
+    fn flush(&mut self, dir: &Path) -> Result<(), LearnError> {
+        for w in [&mut self.train, &mut self.val, &mut self.il, &mut self.timing] {
+            w.flush().map_err(|e| LearnError::io(dir, e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Keeps the rows of a log that come before a checkpoint; `pos` maps a row's fields to its
+/// position in the schedule (`None` keeps the row).
+fn truncate_log(
+    path: &Path,
+    header: &str,
+    keep: impl Fn(&[&str]) -> Result<bool, String>,
+) -> Result<(), LearnError> {
+    if !path.exists() {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| LearnError::io(path, e))?;
+    let mut out = String::new();
+    let mut lines = text.lines();
+    match lines.next() {
+        Some(h) if h == header => {}
+        Some(h) => {
+            return Err(LearnError::run(
+                path,
+                format!("unexpected header `{h}` (expected `{header}`): not a herd run log"),
+            ));
+        }
+        None => {}
+    }
+    out.push_str(header);
+    out.push('\n');
+    for (i, line) in lines.enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        match keep(&fields) {
+            Ok(true) => {
+                out.push_str(line);
+                out.push('\n');
+            }
+            Ok(false) => {}
+            Err(m) => {
+                return Err(LearnError::run(path, format!("line {}: {m}", i + 2)));
+            }
+        }
+    }
+    write_atomic(path, out.as_bytes())
+}
+
+fn field<T: std::str::FromStr>(fields: &[&str], i: usize, name: &str) -> Result<T, String> {
+    fields
+        .get(i)
+        .and_then(|s| s.parse().ok())
+        .ok_or_else(|| format!("column `{name}` is missing or not a number"))
+}
+
+impl Trainer {
+    fn open(cfg: &RunConfig, dir: &Path, resume: bool) -> Result<Trainer, LearnError> {
+        let config_path = dir.join("config.toml");
+        let resolved = cfg.to_toml();
+        let checkpoint = dir.join("checkpoint").join("latest.json");
+        if resume {
+            if !config_path.exists() {
+                return Err(LearnError::run(
+                    dir,
+                    "no run to resume here (config.toml is missing); start it without --resume",
+                ));
+            }
+            let old = std::fs::read_to_string(&config_path)
+                .map_err(|e| LearnError::io(&config_path, e))?;
+            if old != resolved {
+                return Err(LearnError::run(
+                    &config_path,
+                    "this run was made with a different configuration; resume with the same \
+                     CONFIG, --set and --quick, or train into a new --out folder",
+                ));
+            }
+            if dir.join("test.json").exists() {
+                return Err(LearnError::run(
+                    dir,
+                    "this run is finished (test.json exists); nothing to resume",
+                ));
+            }
+        } else if config_path.exists() {
+            return Err(LearnError::run(
+                dir,
+                "already holds a run; continue it with --resume, or choose another --out",
+            ));
+        }
+        std::fs::create_dir_all(dir.join("checkpoint")).map_err(|e| LearnError::io(dir, e))?;
+        let model = Sarl::new(&cfg.model, mix(cfg.seed, 0x5eed));
+        let target = model.clone();
+        let humans = cfg.stages()[0].max(1);
+        let mut trainer = Trainer {
+            policy: SarlPolicy::new(model, cfg.policy.clone(), mix(cfg.seed, 1)),
+            target,
+            opt: Sgd::new(cfg.train.rl_learning_rate as f32, cfg.train.momentum as f32),
+            memory: ReplayMemory::new(cfg.train.memory_capacity, humans),
+            state: CheckpointState {
+                stage: 0,
+                stage_episode: 0,
+                global_episode: 0,
+                train_case: 0,
+            },
+            stage_ready: false,
+            ws: Workspace::new(),
+            logs: Logs::open(dir)?,
+            cfg: cfg.clone(),
+            dir: dir.to_path_buf(),
+        };
+        if resume && checkpoint.exists() {
+            trainer.load_checkpoint(&checkpoint)?;
+        } else {
+            // A fresh start (or a resume before the first checkpoint): no rows survive.
+            trainer.truncate_logs(None)?;
+            write_atomic(&config_path, resolved.as_bytes())?;
+        }
+        Ok(trainer)
+    }
+
+    /// Drops log rows at or after the checkpoint position (all rows for `None`).
+    fn truncate_logs(&mut self, at: Option<&CheckpointState>) -> Result<(), LearnError> {
+        self.logs.flush(&self.dir)?;
+        // Logs number stages from 1, checkpoints from 0.
+        let before = |stage: usize, phase: u8, ep: u64| match at {
+            None => false,
+            Some(c) => (stage, phase, ep) < (c.stage + 1, 1, c.stage_episode),
+        };
+        truncate_log(&self.dir.join("train.csv"), TRAIN_HEADER, |f| {
+            Ok(before(field(f, 1, "stage")?, 1, field(f, 2, "stage_episode")?))
+        })?;
+        truncate_log(&self.dir.join("val.csv"), VAL_HEADER, |f| {
+            Ok(before(field(f, 1, "stage")?, 1, field(f, 2, "stage_episode")?))
+        })?;
+        truncate_log(&self.dir.join("il.csv"), IL_HEADER, |f| {
+            Ok(before(field(f, 0, "stage")?, 0, field(f, 1, "epoch")?))
+        })?;
+        let global = at.map_or(0, |c| c.global_episode);
+        truncate_log(&self.dir.join("timing.csv"), TIMING_HEADER, |f| {
+            Ok(field::<u64>(f, 0, "episode")? < global)
+        })?;
+        self.logs = Logs::open(&self.dir)?;
+        Ok(())
+    }
+
+    fn save_checkpoint(&mut self) -> Result<(), LearnError> {
+        self.logs.flush(&self.dir)?;
+        let ck = self.dir.join("checkpoint");
+        let name = format!(
+            "ckpt-{}-{:06}",
+            self.state.stage + 1,
+            self.state.stage_episode
+        );
+        let d = ck.join(&name);
+        std::fs::create_dir_all(&d).map_err(|e| LearnError::io(&d, e))?;
+        self.policy.model.save_safetensors(d.join("model.safetensors"))?;
+        self.target.save_safetensors(d.join("target.safetensors"))?;
+        self.opt
+            .save_safetensors(&self.policy.model, d.join("optimizer.safetensors"))?;
+        self.memory.save(&d.join("memory.safetensors"))?;
+        let state = serde_json::json!({ "name": name, "state": self.state });
+        write_atomic(&ck.join("latest.json"), state.to_string().as_bytes())?;
+        // Older checkpoints are no longer needed once the pointer names the new one.
+        if let Ok(entries) = std::fs::read_dir(&ck) {
+            for e in entries.flatten() {
+                let n = e.file_name().to_string_lossy().into_owned();
+                if n.starts_with("ckpt-") && n != name {
+                    let _ = std::fs::remove_dir_all(e.path());
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn load_checkpoint(&mut self, pointer: &Path) -> Result<(), LearnError> {
+        let text = std::fs::read_to_string(pointer).map_err(|e| LearnError::io(pointer, e))?;
+        #[derive(Deserialize)]
+        struct Pointer {
+            name: String,
+            state: CheckpointState,
+        }
+        let p: Pointer = serde_json::from_str(&text).map_err(|e| {
+            LearnError::run(
+                pointer,
+                format!("corrupt checkpoint pointer ({e}); delete the checkpoint folder to restart"),
+            )
+        })?;
+        let d = pointer.with_file_name(&p.name);
+        if p.state.stage >= self.cfg.stages().len() {
+            return Err(LearnError::run(pointer, "checkpoint stage beyond the configuration"));
+        }
+        let model = Sarl::load_safetensors(d.join("model.safetensors"))?;
+        let target = Sarl::load_safetensors(d.join("target.safetensors"))?;
+        if model.config() != &self.cfg.model || target.config() != &self.cfg.model {
+            return Err(LearnError::run(&d, "checkpoint network sizes differ from config.toml"));
+        }
+        let opt = Sgd::load_safetensors(d.join("optimizer.safetensors"), &model)?;
+        let memory = ReplayMemory::load(&d.join("memory.safetensors"))?;
+        self.policy.model = model;
+        self.target = target;
+        self.opt = opt;
+        self.memory = memory;
+        self.state = p.state;
+        self.stage_ready = true;
+        let state = self.state.clone();
+        self.truncate_logs(Some(&state))
+    }
+
+    fn stage_env(&self, humans: usize) -> EnvConfig {
+        EnvConfig {
+            humans,
+            ..self.cfg.env.clone()
+        }
+    }
+
+    fn gamma_bar(&self) -> f64 {
+        self.policy
+            .gamma_bar(self.cfg.env.time_step, self.cfg.env.robot_v_pref)
+    }
+
+    fn run(
+        mut self,
+        stop_after: Option<u64>,
+        mut progress: Option<&mut dyn FnMut(&Progress)>,
+    ) -> Result<TrainEnd, LearnError> {
+        let mut report = |p: Progress| {
+            if let Some(f) = progress.as_mut() {
+                f(&p)
+            }
+        };
+        let start = Instant::now();
+        let stages = self.cfg.stages();
+        while self.state.stage < stages.len() {
+            let stage = self.state.stage;
+            let humans = stages[stage];
+            let mut env = CrowdEnv::new(self.stage_env(humans));
+            if !self.stage_ready {
+                self.init_stage(&mut env, &mut report)?;
+                self.stage_ready = true;
+                self.save_checkpoint()?;
+            }
+            let episodes = self.cfg.train.episodes;
+            let mut recent: std::collections::VecDeque<bool> = Default::default();
+            while self.state.stage_episode < episodes {
+                if stop_after.is_some_and(|n| self.state.global_episode >= n) {
+                    self.logs.flush(&self.dir)?;
+                    return Ok(TrainEnd::Stopped {
+                        episodes: self.state.global_episode,
+                    });
+                }
+                let e = self.state.stage_episode;
+                if e % self.cfg.train.val_every == 0 {
+                    let m = self.validate(humans)?;
+                    report(Progress::Validation {
+                        stage,
+                        stage_episode: e,
+                        metrics: m,
+                    });
+                }
+                let epsilon = self.epsilon(e);
+                let t0 = Instant::now();
+                let (trace, summary_reward) = self.train_episode(&mut env, epsilon)?;
+                let t1 = Instant::now();
+                let loss = self.optimize(e)?;
+                let t2 = Instant::now();
+                if (e + 1) % self.cfg.train.target_update_every == 0 {
+                    self.target.copy_from(&self.policy.model);
+                }
+                let outcome = trace.outcome().unwrap_or(Outcome::Timeout);
+                writeln!(
+                    self.logs.train,
+                    "{},{},{},{},{},{},{},{},{},{}",
+                    self.state.global_episode,
+                    stage + 1,
+                    e,
+                    humans,
+                    epsilon,
+                    outcome.as_str(),
+                    trace.steps(),
+                    trace.steps() as f64 * self.cfg.env.time_step,
+                    summary_reward,
+                    loss.map_or(String::new(), |l| l.to_string()),
+                )
+                .map_err(|err| LearnError::io(&self.dir, err))?;
+                writeln!(
+                    self.logs.timing,
+                    "{},{:.6},{:.6}",
+                    self.state.global_episode,
+                    (t1 - t0).as_secs_f64(),
+                    (t2 - t1).as_secs_f64()
+                )
+                .map_err(|err| LearnError::io(&self.dir, err))?;
+                recent.push_back(outcome == Outcome::ReachGoal);
+                if recent.len() > 100 {
+                    recent.pop_front();
+                }
+                self.state.stage_episode += 1;
+                self.state.global_episode += 1;
+                report(Progress::Episode {
+                    stage,
+                    stage_episode: e,
+                    episodes,
+                    epsilon,
+                    outcome,
+                    recent_success: recent.iter().filter(|&&s| s).count() as f64
+                        / recent.len() as f64,
+                });
+                if self.state.stage_episode % self.cfg.train.checkpoint_every == 0 {
+                    self.save_checkpoint()?;
+                }
+            }
+            let m = self.validate(humans)?;
+            report(Progress::Validation {
+                stage,
+                stage_episode: episodes,
+                metrics: m,
+            });
+            self.state.stage += 1;
+            self.state.stage_episode = 0;
+            self.stage_ready = false;
+        }
+        self.logs.flush(&self.dir)?;
+        self.policy
+            .model
+            .save_safetensors(self.dir.join("model.safetensors"))?;
+        report(Progress::Testing);
+        let t = Instant::now();
+        let test = evaluate(
+            &mut self.policy,
+            &self.cfg.env,
+            Phase::Test,
+            0..self.cfg.train.test_episodes,
+        )?;
+        let report_json = TestReport {
+            metrics: test.clone(),
+            wall_seconds: t.elapsed().as_secs_f64(),
+        };
+        let text = serde_json::to_string_pretty(&report_json).expect("serialisable");
+        write_atomic(&self.dir.join("test.json"), text.as_bytes())?;
+        Ok(TrainEnd::Finished {
+            test,
+            wall_seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// ε for RL episode `e` of a stage: linear from start to end over the decay episodes.
+    fn epsilon(&self, e: u64) -> f64 {
+        epsilon_schedule(&self.cfg.train, e)
+    }
+
+    /// Fresh memory for the stage, filled by demonstrations or random episodes, then IL.
+    fn init_stage(
+        &mut self,
+        env: &mut CrowdEnv,
+        report: &mut impl FnMut(Progress),
+    ) -> Result<(), LearnError> {
+        let stage = self.state.stage;
+        let t = self.cfg.train.clone();
+        let humans = env.config().humans;
+        self.memory = ReplayMemory::new(t.memory_capacity, humans.max(1));
+        self.target.copy_from(&self.policy.model);
+        let mut demo = OrcaPolicy::new(t.demo_safety_space);
+        let mut random = RandomPolicy::new(
+            self.cfg.policy.action_space,
+            mix(self.cfg.seed, 100 + stage as u64),
+        );
+        let init: Option<&mut dyn RobotPolicy> = match t.memory_init {
+            MemoryInit::Demo => Some(&mut demo),
+            MemoryInit::Random => Some(&mut random),
+            MemoryInit::None => None,
+        };
+        if let Some(policy) = init {
+            let imitation = t.il_epochs > 0;
+            for k in 0..t.init_episodes {
+                let trace = rollout(env, policy, self.state.train_case)?;
+                self.state.train_case += 1;
+                self.store(&trace, imitation)?;
+                if (k + 1) % 100 == 0 || k + 1 == t.init_episodes {
+                    report(Progress::Init {
+                        stage,
+                        done: k + 1,
+                        total: t.init_episodes,
+                    });
+                }
+            }
+        }
+        if t.il_epochs > 0 && !self.memory.is_empty() {
+            let mut il_opt = Sgd::new(t.il_learning_rate as f32, t.momentum as f32);
+            for epoch in 0..t.il_epochs {
+                let loss = self.imitation_epoch(&mut il_opt, epoch)?;
+                writeln!(self.logs.il, "{},{},{}", stage + 1, epoch, loss)
+                    .map_err(|e| LearnError::io(&self.dir, e))?;
+                report(Progress::Imitation { stage, epoch, loss });
+            }
+            self.target.copy_from(&self.policy.model);
+        }
+        // RL starts with a fresh optimiser, as CrowdNav's `set_learning_rate` does.
+        self.opt = Sgd::new(t.rl_learning_rate as f32, t.momentum as f32);
+        Ok(())
+    }
+
+    /// One epoch over the whole memory in a shuffled order, on the stored MC returns.
+    fn imitation_epoch(&mut self, opt: &mut Sgd, epoch: u64) -> Result<f64, LearnError> {
+        let n = self.memory.len();
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(mix(
+            self.cfg.seed,
+            mix(200 + self.state.stage as u64, epoch),
+        ));
+        for i in (1..n).rev() {
+            let j = rng.random_range(0..=i);
+            order.swap(i, j);
+        }
+        let b = self.cfg.train.batch_size;
+        let humans = self.memory.humans();
+        let mut x = Vec::new();
+        let mut y = Vec::new();
+        let mut total = 0.0;
+        let mut batches = 0;
+        for chunk in order.chunks(b) {
+            x.clear();
+            y.clear();
+            for &i in chunk {
+                x.extend_from_slice(self.memory.state(i));
+                y.push(self.memory.target(i));
+            }
+            total += self.policy.model.train_step(&x, chunk.len(), humans, &y, opt, &mut self.ws)
+                as f64;
+            batches += 1;
+        }
+        Ok(total / batches.max(1) as f64)
+    }
+
+    /// One ε-greedy training episode into memory; returns its trace and discounted reward.
+    fn train_episode(
+        &mut self,
+        env: &mut CrowdEnv,
+        epsilon: f64,
+    ) -> Result<(Trace, f64), LearnError> {
+        self.policy.epsilon = epsilon;
+        let trace = rollout(env, &mut self.policy, self.state.train_case);
+        self.policy.epsilon = 0.0;
+        let trace = trace?;
+        self.state.train_case += 1;
+        let gamma = self.cfg.policy.gamma;
+        let dt = self.cfg.env.time_step;
+        let v_pref = self.cfg.env.robot_v_pref;
+        let discounted: f64 = trace
+            .sparse_rewards
+            .iter()
+            .enumerate()
+            .map(|(t, r)| gamma.powf(t as f64 * dt * v_pref) * r)
+            .sum();
+        self.store(&trace, false)?;
+        Ok((trace, discounted))
+    }
+
+    /// Puts an episode into memory by SPEC §7's rules. `imitation`: store MC returns as
+    /// targets (for IL); otherwise TD targets at push time in CrowdNav's `stored` mode.
+    fn store(&mut self, trace: &Trace, imitation: bool) -> Result<(), LearnError> {
+        match trace.outcome() {
+            Some(Outcome::ReachGoal) | Some(Outcome::Collision) => self.push(trace, imitation),
+            Some(Outcome::Timeout) if self.cfg.train.her => {
+                let t = &self.cfg.train;
+                let skip = t
+                    .her_skip_danger
+                    .then_some(self.cfg.env.reward.discomfort_dist);
+                let success = if self.cfg.env.reward.shaping {
+                    self.cfg.env.reward.shaped_success_reward
+                } else {
+                    self.cfg.env.reward.success_reward
+                };
+                match trace.relabel(skip, success) {
+                    Some(relabelled) => self.push(&relabelled, imitation),
+                    None => Ok(()),
+                }
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn push(&mut self, trace: &Trace, imitation: bool) -> Result<(), LearnError> {
+        let unicycle = self.cfg.env.kinematics == herd_sim::Kinematics::Unicycle;
+        let steps = trace.steps();
+        let mut rows = Vec::new();
+        for t in 0..=steps {
+            joint_rows(
+                &trace.robots[t],
+                trace.goal,
+                trace.humans_at(t),
+                unicycle,
+                &mut rows,
+            );
+        }
+        let n = self.memory.humans();
+        let row_len = n * herd_sim::observe::ROW;
+        let gamma_bar = self.gamma_bar();
+        let targets: Vec<f64> = if imitation {
+            trace.mc_returns(gamma_bar)
+        } else if self.cfg.train.td_target == TdTarget::Stored {
+            let mut v = vec![0.0f32; steps];
+            self.target
+                .forward(&rows[row_len..], steps, n, &mut self.ws, &mut v);
+            (0..steps)
+                .map(|t| {
+                    if t + 1 == steps {
+                        trace.rewards[t]
+                    } else {
+                        trace.rewards[t] + gamma_bar * v[t] as f64
+                    }
+                })
+                .collect()
+        } else {
+            trace.mc_returns(gamma_bar)
+        };
+        for t in 0..steps {
+            self.memory.push(
+                &rows[t * row_len..(t + 1) * row_len],
+                &rows[(t + 1) * row_len..(t + 2) * row_len],
+                trace.rewards[t] as f32,
+                t + 1 == steps,
+                targets[t] as f32,
+            );
+        }
+        Ok(())
+    }
+
+    /// `batches_per_episode` SGD steps; returns the mean loss (None with an empty memory).
+    fn optimize(&mut self, e: u64) -> Result<Option<f64>, LearnError> {
+        if self.memory.is_empty() {
+            return Ok(None);
+        }
+        let t = &self.cfg.train;
+        let (b, batches) = (t.batch_size, t.batches_per_episode);
+        let sampled = t.td_target == TdTarget::Sampled;
+        let gamma_bar = self.gamma_bar() as f32;
+        let mut rng = ChaCha8Rng::seed_from_u64(mix(
+            self.cfg.seed,
+            mix(300 + self.state.stage as u64, e),
+        ));
+        let n = self.memory.humans();
+        let len = self.memory.len();
+        let mut x = Vec::with_capacity(b * n * 13);
+        let mut next = Vec::with_capacity(b * n * 13);
+        let mut y = vec![0.0f32; b];
+        let mut v = vec![0.0f32; b];
+        let mut idx = vec![0usize; b];
+        let mut total = 0.0;
+        for _ in 0..batches {
+            x.clear();
+            next.clear();
+            for i in idx.iter_mut() {
+                *i = rng.random_range(0..len);
+                x.extend_from_slice(self.memory.state(*i));
+                if sampled {
+                    next.extend_from_slice(self.memory.next_state(*i));
+                }
+            }
+            if sampled {
+                self.target.forward(&next, b, n, &mut self.ws, &mut v);
+                for (k, &i) in idx.iter().enumerate() {
+                    y[k] = if self.memory.done(i) {
+                        self.memory.reward(i)
+                    } else {
+                        self.memory.reward(i) + gamma_bar * v[k]
+                    };
+                }
+            } else {
+                for (k, &i) in idx.iter().enumerate() {
+                    y[k] = self.memory.target(i);
+                }
+            }
+            let opt = &mut self.opt;
+            total += self.policy.model.train_step(&x, b, n, &y, opt, &mut self.ws) as f64;
+        }
+        Ok(Some(total / batches.max(1) as f64))
+    }
+
+    fn validate(&mut self, humans: usize) -> Result<Metrics, LearnError> {
+        let env = self.stage_env(humans);
+        let m = evaluate(
+            &mut self.policy,
+            &env,
+            Phase::Val,
+            0..self.cfg.train.val_episodes,
+        )?;
+        let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+        writeln!(
+            self.logs.val,
+            "{},{},{},{},{},{},{},{},{}",
+            self.state.global_episode,
+            self.state.stage + 1,
+            self.state.stage_episode,
+            m.success_rate,
+            m.collision_rate,
+            m.timeout_rate,
+            opt(m.nav_time),
+            m.danger_per_episode,
+            m.discounted_reward
+        )
+        .map_err(|e| LearnError::io(&self.dir, e))?;
+        Ok(m)
+    }
+}
+
+/// ε for RL episode `e` of a stage (SPEC §7): `start − (start − end)·e/decay` for
+/// `e < decay`, then `end`.
+pub fn epsilon_schedule(t: &crate::config::TrainConfig, e: u64) -> f64 {
+    if e < t.epsilon_decay_episodes {
+        t.epsilon_start
+            - (t.epsilon_start - t.epsilon_end) / t.epsilon_decay_episodes as f64 * e as f64
+    } else {
+        t.epsilon_end
+    }
+}
+
+/// Plays training case `case` with `policy`, recording the trace.
+pub fn rollout(
+    env: &mut CrowdEnv,
+    policy: &mut dyn RobotPolicy,
+    case: u64,
+) -> Result<Trace, LearnError> {
+    env.reset(Phase::Train, case)?;
+    policy.begin_episode(env.seed());
+    let mut trace = Trace::start(env);
+    loop {
+        let a = policy.act(env);
+        let r = env.step(&a);
+        trace.rewards.push(r.train_reward);
+        trace.sparse_rewards.push(r.reward);
+        trace.events.push(r.event);
+        trace.record_state(env);
+        if r.done {
+            return Ok(trace);
+        }
+    }
+}
+
+/// The SPEC §8 metrics of a greedy policy on `cases` of `phase`.
+pub fn evaluate(
+    policy: &mut SarlPolicy,
+    env_cfg: &EnvConfig,
+    phase: Phase,
+    cases: std::ops::Range<u64>,
+) -> Result<Metrics, LearnError> {
+    let saved = policy.epsilon;
+    policy.epsilon = 0.0;
+    let mut env = CrowdEnv::new(env_cfg.clone());
+    let mut eps = Vec::new();
+    for case in cases {
+        eps.push(run_episode(&mut env, policy, phase, case, false)?.0);
+    }
+    policy.epsilon = saved;
+    Ok(Metrics::from_episodes(&eps))
+}
+
+/// Loads the final model of a finished run folder: its `config.toml` and `model.safetensors`.
+pub fn load_run(dir: &Path) -> Result<(RunConfig, Sarl), LearnError> {
+    let config_path = dir.join("config.toml");
+    if !config_path.exists() {
+        return Err(LearnError::run(
+            dir,
+            "not a herd run folder (no config.toml); pass the --out folder of `herd train`",
+        ));
+    }
+    let cfg = RunConfig::load(&config_path, &[])?;
+    let model_path = dir.join("model.safetensors");
+    if !model_path.exists() {
+        return Err(LearnError::run(
+            dir,
+            "has no final model.safetensors yet: the run is not finished (continue it with \
+             `herd train CONFIG --out DIR --resume`)",
+        ));
+    }
+    let model = Sarl::load_safetensors(&model_path)?;
+    if model.config() != &cfg.model {
+        return Err(LearnError::run(
+            &model_path,
+            "network sizes differ from the run's config.toml",
+        ));
+    }
+    Ok((cfg, model))
+}

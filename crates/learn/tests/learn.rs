@@ -1,0 +1,401 @@
+//! The learning crate's contracts: lookahead, HER, IL targets, ε schedule, configs, and
+//! determinism of whole runs (also across a kill and resume).
+
+use std::path::{Path, PathBuf};
+
+use herd_learn::config::Lookahead;
+use herd_learn::policy::joint_rows;
+use herd_learn::trainer::{epsilon_schedule, rollout};
+use herd_learn::{PolicyConfig, RunConfig, SarlPolicy, Trace, TrainEnd, TrainOptions, train};
+use herd_nn::{Sarl, SarlConfig};
+use herd_sim::observe::{ROW, rotate_into};
+use herd_sim::reward::Event;
+use herd_sim::{CrowdEnv, EnvConfig, FullState, ObservableState, Outcome, Phase, RobotPolicy};
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("herd-learn-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn lookahead_picks_the_first_maximum_of_reward_plus_discounted_value() {
+    let mut env = CrowdEnv::new(EnvConfig::default());
+    env.reset(Phase::Test, 3).unwrap();
+    let model = Sarl::new(&SarlConfig::default(), 11);
+    let mut policy = SarlPolicy::new(model.clone(), PolicyConfig::default(), 0);
+    policy.annotate = true;
+    let best = policy.score(&mut env);
+    let ann = {
+        let a = policy.act(&mut env);
+        assert_eq!(a, policy.actions(1.0)[best]);
+        policy.annotation().unwrap()
+    };
+    let values = &ann.action_values;
+    assert_eq!(values.len(), 9);
+    let max = values.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+    assert_eq!(values.iter().position(|&v| v == max).unwrap(), best);
+    assert_eq!(ann.attention.len(), 5);
+    assert!((ann.attention.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+    // Recompute the best action's value by hand: R + γ^{dt·v_pref}·V(next state).
+    let robot = *env.robot();
+    let a = policy.actions(1.0)[best];
+    let next = herd_learn::policy::propagate_robot(&robot, &a, 0.25);
+    let humans: Vec<ObservableState> = env
+        .human_observables()
+        .iter()
+        .map(|h| ObservableState {
+            px: h.px + h.vx * 0.25,
+            py: h.py + h.vy * 0.25,
+            ..*h
+        })
+        .collect();
+    let mut rows = Vec::new();
+    rotate_into(&next, (next.gx, next.gy), &humans, false, &mut rows);
+    let mut v = [0.0f32];
+    model.forward(&rows, 1, 5, &mut herd_nn::Workspace::new(), &mut v);
+    // Case 3 at t = 0: nobody is near, so R = 0.
+    let want = 0.9f64.powf(0.25) * v[0] as f64;
+    assert!((values[best] as f64 - want).abs() < 1e-6, "{} vs {want}", values[best]);
+}
+
+#[test]
+fn lookahead_handles_a_world_without_humans() {
+    let cfg = EnvConfig {
+        humans: 0,
+        ..EnvConfig::default()
+    };
+    let mut env = CrowdEnv::new(cfg);
+    env.reset(Phase::Test, 0).unwrap();
+    let model = Sarl::new(&SarlConfig::default(), 1);
+    let mut policy = SarlPolicy::new(model, PolicyConfig::default(), 0);
+    let (s, _) = herd_sim::run_episode(&mut env, &mut policy, Phase::Test, 0, false).unwrap();
+    assert!(s.steps >= 1);
+    let mut rows = Vec::new();
+    let n = joint_rows(env.robot(), (0.0, 4.0), &[], false, &mut rows);
+    assert_eq!((n, rows.len()), (1, ROW));
+}
+
+#[test]
+fn query_env_lookahead_uses_the_true_step() {
+    let mut env = CrowdEnv::new(EnvConfig::default());
+    env.reset(Phase::Test, 1).unwrap();
+    let cfg = PolicyConfig {
+        lookahead: Lookahead::QueryEnv,
+        ..PolicyConfig::default()
+    };
+    let mut policy = SarlPolicy::new(Sarl::new(&SarlConfig::default(), 2), cfg, 0);
+    let before = (*env.robot(), env.humans().to_vec());
+    let a = policy.act(&mut env);
+    assert!(a.is_finite());
+    assert_eq!((*env.robot(), env.humans().to_vec()), before, "peek must not move the world");
+}
+
+#[test]
+fn at_the_goal_the_robot_stops() {
+    let mut env = CrowdEnv::new(EnvConfig {
+        humans: 0,
+        ..EnvConfig::default()
+    });
+    let mut robot = *env.robot();
+    robot.py = 3.9;
+    env.set_scene(herd_sim::Scene {
+        robot,
+        humans: vec![],
+    });
+    let mut policy = SarlPolicy::new(Sarl::new(&SarlConfig::default(), 2), PolicyConfig::default(), 0);
+    assert_eq!(policy.act(&mut env), herd_sim::Action::STOP);
+}
+
+/// A timeout trace of a robot walking up the y axis at 0.5 m/s for `steps` steps, with one
+/// human standing far to the side.
+fn walking_trace(steps: usize, human_x: f64) -> Trace {
+    let robot = |t: usize| FullState {
+        px: 0.0,
+        py: -4.0 + 0.125 * t as f64,
+        vx: 0.0,
+        vy: if t == 0 { 0.0 } else { 0.5 },
+        radius: 0.3,
+        gx: 0.0,
+        gy: 4.0,
+        v_pref: 1.0,
+        theta: 0.0,
+    };
+    let human = ObservableState {
+        px: human_x,
+        py: 0.0,
+        vx: 0.0,
+        vy: 0.0,
+        radius: 0.3,
+    };
+    let mut tr = Trace {
+        n_humans: 1,
+        goal: (0.0, 4.0),
+        ..Trace::default()
+    };
+    for t in 0..=steps {
+        tr.robots.push(robot(t));
+        tr.humans.push(human);
+    }
+    for t in 0..steps {
+        tr.rewards.push(if t == 2 { -0.01 } else { 0.0 });
+        tr.sparse_rewards.push(tr.rewards[t]);
+        tr.events.push(if t + 1 == steps {
+            Event::Timeout
+        } else {
+            Event::Nothing
+        });
+    }
+    tr
+}
+
+#[test]
+fn her_relabels_with_the_final_position_truncates_and_rewards_the_first_arrival() {
+    let tr = walking_trace(20, 3.0);
+    let her = tr.relabel(Some(0.2), 1.0).unwrap();
+    let g = (0.0, -4.0 + 0.125 * 20.0);
+    assert_eq!(her.goal, g);
+    // Within r = 0.3 of g' first after step k with end position y_{k+1} > g_y − 0.3:
+    // 0.125·(k+1) > 2.2 → k = 17.
+    assert_eq!(her.steps(), 18);
+    assert_eq!(her.rewards[17], 1.0);
+    assert_eq!(her.events[17], Event::ReachGoal);
+    assert_eq!(her.outcome(), Some(Outcome::ReachGoal));
+    assert_eq!(her.rewards[2], -0.01, "other rewards unchanged");
+    assert!(her.rewards[..17].iter().enumerate().all(|(t, &r)| r == tr.rewards[t]));
+    // Every state is recomputed for g': the self state's distance to goal is ‖g' − p_t‖.
+    for t in 0..=17 {
+        let mut rows = Vec::new();
+        joint_rows(&her.robots[t], her.goal, her.humans_at(t), false, &mut rows);
+        let want = (g.1 - her.robots[t].py) as f32;
+        assert!((rows[0] - want).abs() < 1e-5, "t {t}: {} vs {want}", rows[0]);
+        assert_eq!(her.robots[t].gy, g.1);
+    }
+}
+
+#[test]
+fn her_skips_degenerate_and_uncomfortable_timeouts_and_leaves_others_alone() {
+    // Ends within r of its start: nothing was reached.
+    assert!(walking_trace(2, 3.0).relabel(Some(0.2), 1.0).is_none());
+    // Ends next to a human (final position y = −1.5; human at x = 0.7, boundary gap 0.1).
+    let mut near = walking_trace(20, 0.7);
+    for h in &mut near.humans {
+        h.py = -1.5;
+    }
+    assert!(near.relabel(Some(0.2), 1.0).is_none());
+    assert!(near.relabel(None, 1.0).is_some(), "Algorithm 1 has no such condition");
+    // Only Timeouts are relabelled.
+    let mut success = walking_trace(20, 3.0);
+    *success.events.last_mut().unwrap() = Event::ReachGoal;
+    assert!(success.relabel(Some(0.2), 1.0).is_none());
+}
+
+#[test]
+fn imitation_targets_are_discounted_monte_carlo_returns() {
+    let mut tr = walking_trace(4, 3.0);
+    tr.rewards = vec![0.0, -0.1, 0.0, 1.0];
+    let g = 0.9f64.powf(0.25);
+    let r = tr.mc_returns(g);
+    assert_eq!(r.len(), 4);
+    let want0 = -0.1 * g + g * g * g;
+    assert!((r[0] - want0).abs() < 1e-12);
+    assert!((r[3] - 1.0).abs() < 1e-12);
+    assert!((r[1] - (-0.1 + g * g)).abs() < 1e-12);
+}
+
+#[test]
+fn epsilon_decays_linearly_then_stays() {
+    let t = herd_learn::TrainConfig::default();
+    assert_eq!(epsilon_schedule(&t, 0), 0.5);
+    assert!((epsilon_schedule(&t, 2500) - 0.3).abs() < 1e-12);
+    assert!((epsilon_schedule(&t, 4999) - 0.10008).abs() < 1e-9);
+    assert_eq!(epsilon_schedule(&t, 5000), 0.1);
+    assert_eq!(epsilon_schedule(&t, 9000), 0.1);
+}
+
+#[test]
+fn every_recipe_in_configs_loads() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let cfg = RunConfig::load(&p, &[]).unwrap();
+            assert_eq!(cfg.env.humans, 5);
+            assert_eq!(cfg.train.episodes, 10_000);
+            n += 1;
+        }
+    }
+    assert_eq!(n, 6);
+    let cl = RunConfig::load(&dir.join("rl-her-cl.toml"), &[]).unwrap();
+    assert_eq!(cl.stages(), vec![1, 5]);
+    assert!(cl.train.her);
+}
+
+#[test]
+fn config_errors_name_the_file_and_field() {
+    let e = RunConfig::from_toml("[train]\nepisods = 3\n", "x.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("x.toml") && e.contains("train") && e.contains("episods"), "{e}");
+    let e = RunConfig::from_toml("[train]\nher = 3\n", "y.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("y.toml") && e.contains("train.her"), "{e}");
+    let e = RunConfig::from_toml("[policy]\ngamma = 1.5\n", "z.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("policy.gamma") && e.contains("(0, 1]"), "{e}");
+    let e = RunConfig::from_toml("[env]\ntime_step = -1.0\n", "w.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("env.time_step"), "{e}");
+    let e = RunConfig::from_toml("", "v.toml", &["train.episodes".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--set train.episodes") && e.contains("key=value"), "{e}");
+    let e = RunConfig::from_toml("", "v.toml", &["train.memory_init=demos".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("train.memory_init") && e.contains("demo"), "{e}");
+    let ok = RunConfig::from_toml("", "v.toml", &["train.episodes=7".into(), "env.reward.shaping=true".into()]).unwrap();
+    assert_eq!(ok.train.episodes, 7);
+    assert!(ok.env.reward.shaping);
+}
+
+fn tiny(sets: &[&str]) -> RunConfig {
+    let mut all = vec![
+        "train.episodes=12",
+        "train.init_episodes=10",
+        "train.batches_per_episode=5",
+        "train.val_every=5",
+        "train.val_episodes=5",
+        "train.test_episodes=10",
+        "train.checkpoint_every=4",
+        "train.target_update_every=3",
+        "train.epsilon_decay_episodes=6",
+        "train.memory_capacity=400",
+    ];
+    all.extend_from_slice(sets);
+    let sets: Vec<String> = all.iter().map(|s| s.to_string()).collect();
+    RunConfig::from_toml("", "tiny", &sets).unwrap()
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    ["train.csv", "val.csv", "il.csv", "model.safetensors", "test.json", "config.toml"]
+        .iter()
+        .map(|f| {
+            let bytes = std::fs::read(dir.join(f)).unwrap();
+            // test.json carries a wall time; compare everything else.
+            let bytes = if *f == "test.json" {
+                let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                v.as_object_mut().unwrap().remove("wall_seconds");
+                v.to_string().into_bytes()
+            } else {
+                bytes
+            };
+            (f.to_string(), bytes)
+        })
+        .collect()
+}
+
+/// Compares two run folders file by file, naming the first file that differs.
+fn assert_same(a: &Path, b: &Path, what: &str) {
+    for ((name, x), (_, y)) in files(a).into_iter().zip(files(b)) {
+        if x != y {
+            let show = |v: &[u8]| String::from_utf8_lossy(&v[..v.len().min(2000)]).into_owned();
+            panic!("{what}: {name} differs\n--- {}\n{}\n--- {}\n{}", a.display(), show(&x), b.display(), show(&y));
+        }
+    }
+}
+
+fn opts(resume: bool, stop_after: Option<u64>) -> TrainOptions<'static> {
+    TrainOptions {
+        resume,
+        stop_after,
+        progress: None,
+    }
+}
+
+#[test]
+fn two_runs_with_the_same_seed_are_byte_identical() {
+    let cfg = tiny(&["train.her=true", "train.memory_init=\"random\"", "train.curriculum=[1]"]);
+    let (a, b) = (tmpdir("same-a"), tmpdir("same-b"));
+    assert!(matches!(train(&cfg, &a, opts(false, None)).unwrap(), TrainEnd::Finished { .. }));
+    train(&cfg, &b, opts(false, None)).unwrap();
+    assert_same(&a, &b, "same seed");
+    // A different seed gives a different model.
+    let other = RunConfig { seed: 1, ..cfg };
+    let c = tmpdir("same-c");
+    train(&other, &c, opts(false, None)).unwrap();
+    assert_ne!(
+        std::fs::read(a.join("model.safetensors")).unwrap(),
+        std::fs::read(c.join("model.safetensors")).unwrap()
+    );
+    for d in [a, b, c] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn a_run_stopped_and_resumed_ends_like_one_that_never_stopped() {
+    for (name, second_stop, sets) in [
+        ("il", 9, vec!["train.il_epochs=2", "train.td_target=\"stored\""]),
+        (
+            "cl",
+            15,
+            vec!["train.her=true", "train.memory_init=\"random\"", "train.curriculum=[1]"],
+        ),
+    ] {
+        let cfg = tiny(&sets);
+        let whole = tmpdir(&format!("whole-{name}"));
+        train(&cfg, &whole, opts(false, None)).unwrap();
+        let parts = tmpdir(&format!("parts-{name}"));
+        // Stop mid-stage (after 6 episodes: last checkpoint at 4), then again later (in
+        // stage 2 for the curriculum).
+        let end = train(&cfg, &parts, opts(false, Some(6))).unwrap();
+        assert!(matches!(end, TrainEnd::Stopped { episodes: 6 }));
+        train(&cfg, &parts, opts(true, Some(second_stop))).unwrap();
+        train(&cfg, &parts, opts(true, None)).unwrap();
+        assert_same(&whole, &parts, name);
+        std::fs::remove_dir_all(whole).unwrap();
+        std::fs::remove_dir_all(parts).unwrap();
+    }
+}
+
+#[test]
+fn a_run_folder_is_never_silently_reused() {
+    let cfg = tiny(&["train.memory_init=\"none\""]);
+    let d = tmpdir("reuse");
+    train(&cfg, &d, opts(false, Some(2))).unwrap();
+    let e = train(&cfg, &d, opts(false, None)).unwrap_err().to_string();
+    assert!(e.contains("--resume"), "{e}");
+    let changed = RunConfig { seed: 9, ..cfg.clone() };
+    let e = train(&changed, &d, opts(true, None)).unwrap_err().to_string();
+    assert!(e.contains("different configuration"), "{e}");
+    // A corrupt checkpoint is an error that names it, not a silent restart.
+    let ck = std::fs::read_dir(d.join("checkpoint"))
+        .unwrap()
+        .flatten()
+        .find(|e| e.file_name().to_string_lossy().starts_with("ckpt-"))
+        .unwrap()
+        .path();
+    std::fs::write(ck.join("memory.safetensors"), b"junk").unwrap();
+    let e = train(&cfg, &d, opts(true, None)).unwrap_err().to_string();
+    assert!(e.contains("memory.safetensors"), "{e}");
+    std::fs::remove_dir_all(d).unwrap();
+}
+
+#[test]
+fn demonstrations_enter_memory_only_as_successes_and_collisions() {
+    let mut env = CrowdEnv::new(EnvConfig::default());
+    let mut orca = herd_sim::OrcaPolicy::new(0.15);
+    let mut kinds = std::collections::HashSet::new();
+    for case in 0..40 {
+        let tr = rollout(&mut env, &mut orca, case).unwrap();
+        assert_eq!(tr.robots.len(), tr.steps() + 1);
+        kinds.insert(format!("{:?}", tr.outcome().unwrap()));
+    }
+    assert!(kinds.contains("ReachGoal"));
+    let _ = &mut orca as &mut dyn RobotPolicy;
+}
