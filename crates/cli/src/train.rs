@@ -54,7 +54,11 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<()> {
             bar.set_message(format!("stage {} memory {done}/{total}", stage + 1));
         }
         Progress::Imitation { stage, epoch, loss } => {
-            bar.set_message(format!("stage {} IL epoch {} loss {loss:.5}", stage + 1, epoch + 1));
+            bar.set_message(format!(
+                "stage {} IL epoch {} loss {loss:.5}",
+                stage + 1,
+                epoch + 1
+            ));
         }
         Progress::Episode {
             stage,

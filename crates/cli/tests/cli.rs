@@ -198,3 +198,155 @@ fn unknown_options_exit_with_status_2() {
     let out = herd(&["simulate", "--polcy", "orca"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+const TINY: &[&str] = &[
+    "--set",
+    "train.episodes=16",
+    "--set",
+    "train.init_episodes=20",
+    "--set",
+    "train.batches_per_episode=10",
+    "--set",
+    "train.val_every=8",
+    "--set",
+    "train.val_episodes=5",
+    "--set",
+    "train.test_episodes=20",
+    "--set",
+    "train.checkpoint_every=2",
+    "--set",
+    "train.memory_capacity=2000",
+];
+
+fn train_cmd(config: &str, out: &std::path::Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_herd"));
+    let config = format!("{}/../../configs/{config}", env!("CARGO_MANIFEST_DIR"));
+    c.args(["train", &config, "--out", out.to_str().unwrap()]);
+    c.args(TINY).args(extra);
+    c
+}
+
+#[test]
+fn train_then_test_and_simulate_a_sarl_model() {
+    let out = tmp("run-her-cl");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = train_cmd("rl-her-cl.toml", &out, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "config.toml",
+        "train.csv",
+        "val.csv",
+        "model.safetensors",
+        "test.json",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    // Two stages of 16 episodes each, logged with their stage.
+    let log = std::fs::read_to_string(out.join("train.csv")).unwrap();
+    assert_eq!(log.lines().count(), 1 + 32);
+    assert!(log.lines().nth(1).unwrap().starts_with("0,1,0,1,"));
+    assert!(log.lines().last().unwrap().starts_with("31,2,15,5,"));
+    let o = herd(&[
+        "test",
+        "--model",
+        out.to_str().unwrap(),
+        "--episodes",
+        "20",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("test.json")).unwrap()).unwrap();
+    assert_eq!(v["success_rate"], t["success_rate"]);
+    assert_eq!(v["steps"], t["steps"]);
+    assert!(v.get("wall_seconds").is_some());
+    let rec = tmp("sarl-records");
+    let o = herd(&[
+        "simulate",
+        "--policy",
+        "sarl",
+        "--model",
+        out.to_str().unwrap(),
+        "--episodes",
+        "2",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = herd_sim::EpisodeRecord::load(&rec.join("test_0000.json")).unwrap();
+    let ann = r.steps[0]
+        .annotation
+        .as_ref()
+        .expect("SARL records carry annotations");
+    assert_eq!(ann.action_values.len(), 9);
+    assert_eq!(ann.attention.len(), 5);
+    // Training again into the same folder without --resume is refused.
+    let o = train_cmd("rl-her-cl.toml", &out, &[]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+}
+
+#[test]
+fn a_killed_training_run_resumes_to_the_same_model() {
+    let whole = tmp("run-whole");
+    let parts = tmp("run-parts");
+    for d in [&whole, &parts] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+    let extra = ["--set", "train.episodes=30"];
+    let o = train_cmd("rl-il-demo.toml", &whole, &extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Kill -9 once a few checkpoints exist, wherever the run happens to be.
+    let mut child = train_cmd("rl-il-demo.toml", &parts, &extra)
+        .spawn()
+        .unwrap();
+    let log = parts.join("train.csv");
+    let t0 = std::time::Instant::now();
+    loop {
+        let rows = std::fs::read_to_string(&log).map_or(0, |s| s.lines().count());
+        if rows > 8 || t0.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let o = train_cmd("rl-il-demo.toml", &parts, &extra)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["model.safetensors", "train.csv", "val.csv", "il.csv"] {
+        assert_eq!(
+            std::fs::read(whole.join(f)).unwrap(),
+            std::fs::read(parts.join(f)).unwrap(),
+            "{f} differs after kill and resume"
+        );
+    }
+}
+
+#[test]
+fn train_rejects_a_bad_config_with_one_line() {
+    let cfg = tmp("bad.toml");
+    std::fs::write(&cfg, "[train]\nepisodes = \"many\"\n").unwrap();
+    let out = tmp("bad-run");
+    let o = herd(&[
+        "train",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("train.episodes"),
+        "{err}"
+    );
+    let o = herd(&["test", "--model", "/nonexistent/run"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("config.toml"));
+}

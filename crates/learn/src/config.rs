@@ -149,7 +149,7 @@ impl Default for TrainConfig {
 }
 
 /// One run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunConfig {
     /// Seeds network initialisation, exploration and batch sampling (scenarios are seeded by
@@ -161,18 +161,6 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-impl Default for RunConfig {
-    fn default() -> Self {
-        RunConfig {
-            seed: 0,
-            env: EnvConfig::default(),
-            policy: PolicyConfig::default(),
-            model: SarlConfig::default(),
-            train: TrainConfig::default(),
-        }
-    }
-}
-
 impl RunConfig {
     /// Parses TOML text (`source_name` names it in errors), applies `--set` overrides, and
     /// validates.
@@ -181,8 +169,13 @@ impl RunConfig {
             source_name: source_name.to_string(),
             message,
         };
-        let mut value: toml::Table =
-            toml::from_str(text).map_err(|e| err(format!("not valid TOML: {e}")))?;
+        let mut value: toml::Table = toml::from_str(text).map_err(|e| {
+            let at = e
+                .span()
+                .map(|s| format!(" at line {}", text[..s.start].lines().count().max(1)))
+                .unwrap_or_default();
+            err(format!("not valid TOML{at}: {}", e.message()))
+        })?;
         for s in sets {
             apply_set(&mut value, s).map_err(|m| LearnError::Config {
                 source_name: format!("--set {s}"),
@@ -192,7 +185,7 @@ impl RunConfig {
         let cfg: RunConfig =
             serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| {
                 let path = e.path().to_string();
-                err(format!("field `{path}`: {}", e.into_inner()))
+                err(format!("field `{path}`: {}", e.into_inner().message()))
             })?;
         cfg.validate().map_err(err)?;
         Ok(cfg)
@@ -260,7 +253,10 @@ impl RunConfig {
             }
         }
         if !(0.0..1.0).contains(&t.momentum) {
-            return Err(format!("train.momentum = {}: must be in [0, 1)", t.momentum));
+            return Err(format!(
+                "train.momentum = {}: must be in [0, 1)",
+                t.momentum
+            ));
         }
         for (f, v) in [
             ("train.epsilon_start", t.epsilon_start),

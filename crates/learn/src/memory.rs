@@ -104,7 +104,11 @@ impl ReplayMemory {
         let bytes = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
         let data = [
             ("states", bytes(&self.states), vec![n, self.row_len]),
-            ("next_states", bytes(&self.next_states), vec![n, self.row_len]),
+            (
+                "next_states",
+                bytes(&self.next_states),
+                vec![n, self.row_len],
+            ),
             ("rewards", bytes(&self.rewards), vec![n]),
             ("dones", bytes(&self.dones), vec![n]),
             ("targets", bytes(&self.targets), vec![n]),
@@ -174,7 +178,13 @@ impl ReplayMemory {
         if !consistent {
             return Err(bad("tensor sizes disagree with the metadata".to_string()));
         }
-        if m.states.iter().chain(&m.next_states).chain(&m.rewards).chain(&m.targets).any(|x| !x.is_finite()) {
+        if m.states
+            .iter()
+            .chain(&m.next_states)
+            .chain(&m.rewards)
+            .chain(&m.targets)
+            .any(|x| !x.is_finite())
+        {
             return Err(bad("a value is NaN or infinite".to_string()));
         }
         Ok(m)

@@ -40,7 +40,11 @@ pub fn joint_rows(
         let gx = goal.0 - robot.px;
         let gy = goal.1 - robot.py;
         let d = norm(gx, gy);
-        let (ux, uy) = if d > 0.0 { (gx / d, gy / d) } else { (0.0, 1.0) };
+        let (ux, uy) = if d > 0.0 {
+            (gx / d, gy / d)
+        } else {
+            (0.0, 1.0)
+        };
         let placeholder = [ObservableState {
             px: robot.px - PLACEHOLDER_DISTANCE * ux,
             py: robot.py - PLACEHOLDER_DISTANCE * uy,

@@ -160,7 +160,12 @@ impl Logs {
     }
 
     fn flush(&mut self, dir: &Path) -> Result<(), LearnError> {
-        for w in [&mut self.train, &mut self.val, &mut self.il, &mut self.timing] {
+        for w in [
+            &mut self.train,
+            &mut self.val,
+            &mut self.il,
+            &mut self.timing,
+        ] {
             w.flush().map_err(|e| LearnError::io(dir, e))?;
         }
         Ok(())
@@ -288,10 +293,18 @@ impl Trainer {
             Some(c) => (stage, phase, ep) < (c.stage + 1, 1, c.stage_episode),
         };
         truncate_log(&self.dir.join("train.csv"), TRAIN_HEADER, |f| {
-            Ok(before(field(f, 1, "stage")?, 1, field(f, 2, "stage_episode")?))
+            Ok(before(
+                field(f, 1, "stage")?,
+                1,
+                field(f, 2, "stage_episode")?,
+            ))
         })?;
         truncate_log(&self.dir.join("val.csv"), VAL_HEADER, |f| {
-            Ok(before(field(f, 1, "stage")?, 1, field(f, 2, "stage_episode")?))
+            Ok(before(
+                field(f, 1, "stage")?,
+                1,
+                field(f, 2, "stage_episode")?,
+            ))
         })?;
         truncate_log(&self.dir.join("il.csv"), IL_HEADER, |f| {
             Ok(before(field(f, 0, "stage")?, 0, field(f, 1, "epoch")?))
@@ -314,7 +327,9 @@ impl Trainer {
         );
         let d = ck.join(&name);
         std::fs::create_dir_all(&d).map_err(|e| LearnError::io(&d, e))?;
-        self.policy.model.save_safetensors(d.join("model.safetensors"))?;
+        self.policy
+            .model
+            .save_safetensors(d.join("model.safetensors"))?;
         self.target.save_safetensors(d.join("target.safetensors"))?;
         self.opt
             .save_safetensors(&self.policy.model, d.join("optimizer.safetensors"))?;
@@ -343,17 +358,25 @@ impl Trainer {
         let p: Pointer = serde_json::from_str(&text).map_err(|e| {
             LearnError::run(
                 pointer,
-                format!("corrupt checkpoint pointer ({e}); delete the checkpoint folder to restart"),
+                format!(
+                    "corrupt checkpoint pointer ({e}); delete the checkpoint folder to restart"
+                ),
             )
         })?;
         let d = pointer.with_file_name(&p.name);
         if p.state.stage >= self.cfg.stages().len() {
-            return Err(LearnError::run(pointer, "checkpoint stage beyond the configuration"));
+            return Err(LearnError::run(
+                pointer,
+                "checkpoint stage beyond the configuration",
+            ));
         }
         let model = Sarl::load_safetensors(d.join("model.safetensors"))?;
         let target = Sarl::load_safetensors(d.join("target.safetensors"))?;
         if model.config() != &self.cfg.model || target.config() != &self.cfg.model {
-            return Err(LearnError::run(&d, "checkpoint network sizes differ from config.toml"));
+            return Err(LearnError::run(
+                &d,
+                "checkpoint network sizes differ from config.toml",
+            ));
         }
         let opt = Sgd::load_safetensors(d.join("optimizer.safetensors"), &model)?;
         let memory = ReplayMemory::load(&d.join("memory.safetensors"))?;
@@ -410,7 +433,7 @@ impl Trainer {
                     });
                 }
                 let e = self.state.stage_episode;
-                if e % self.cfg.train.val_every == 0 {
+                if e.is_multiple_of(self.cfg.train.val_every) {
                     let m = self.validate(humans)?;
                     report(Progress::Validation {
                         stage,
@@ -424,7 +447,7 @@ impl Trainer {
                 let t1 = Instant::now();
                 let loss = self.optimize(e)?;
                 let t2 = Instant::now();
-                if (e + 1) % self.cfg.train.target_update_every == 0 {
+                if (e + 1).is_multiple_of(self.cfg.train.target_update_every) {
                     self.target.copy_from(&self.policy.model);
                 }
                 let outcome = trace.outcome().unwrap_or(Outcome::Timeout);
@@ -466,7 +489,11 @@ impl Trainer {
                     recent_success: recent.iter().filter(|&&s| s).count() as f64
                         / recent.len() as f64,
                 });
-                if self.state.stage_episode % self.cfg.train.checkpoint_every == 0 {
+                if self
+                    .state
+                    .stage_episode
+                    .is_multiple_of(self.cfg.train.checkpoint_every)
+                {
                     self.save_checkpoint()?;
                 }
             }
@@ -585,7 +612,10 @@ impl Trainer {
                 x.extend_from_slice(self.memory.state(i));
                 y.push(self.memory.target(i));
             }
-            total += self.policy.model.train_step(&x, chunk.len(), humans, &y, opt, &mut self.ws)
+            total += self
+                .policy
+                .model
+                .train_step(&x, chunk.len(), humans, &y, opt, &mut self.ws)
                 as f64;
             batches += 1;
         }
@@ -695,10 +725,8 @@ impl Trainer {
         let (b, batches) = (t.batch_size, t.batches_per_episode);
         let sampled = t.td_target == TdTarget::Sampled;
         let gamma_bar = self.gamma_bar() as f32;
-        let mut rng = ChaCha8Rng::seed_from_u64(mix(
-            self.cfg.seed,
-            mix(300 + self.state.stage as u64, e),
-        ));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(mix(self.cfg.seed, mix(300 + self.state.stage as u64, e)));
         let n = self.memory.humans();
         let len = self.memory.len();
         let mut x = Vec::with_capacity(b * n * 13);
@@ -732,7 +760,10 @@ impl Trainer {
                 }
             }
             let opt = &mut self.opt;
-            total += self.policy.model.train_step(&x, b, n, &y, opt, &mut self.ws) as f64;
+            total += self
+                .policy
+                .model
+                .train_step(&x, b, n, &y, opt, &mut self.ws) as f64;
         }
         Ok(Some(total / batches.max(1) as f64))
     }

@@ -56,7 +56,11 @@ fn lookahead_picks_the_first_maximum_of_reward_plus_discounted_value() {
     model.forward(&rows, 1, 5, &mut herd_nn::Workspace::new(), &mut v);
     // Case 3 at t = 0: nobody is near, so R = 0.
     let want = 0.9f64.powf(0.25) * v[0] as f64;
-    assert!((values[best] as f64 - want).abs() < 1e-6, "{} vs {want}", values[best]);
+    assert!(
+        (values[best] as f64 - want).abs() < 1e-6,
+        "{} vs {want}",
+        values[best]
+    );
 }
 
 #[test]
@@ -88,7 +92,11 @@ fn query_env_lookahead_uses_the_true_step() {
     let before = (*env.robot(), env.humans().to_vec());
     let a = policy.act(&mut env);
     assert!(a.is_finite());
-    assert_eq!((*env.robot(), env.humans().to_vec()), before, "peek must not move the world");
+    assert_eq!(
+        (*env.robot(), env.humans().to_vec()),
+        before,
+        "peek must not move the world"
+    );
 }
 
 #[test]
@@ -103,7 +111,11 @@ fn at_the_goal_the_robot_stops() {
         robot,
         humans: vec![],
     });
-    let mut policy = SarlPolicy::new(Sarl::new(&SarlConfig::default(), 2), PolicyConfig::default(), 0);
+    let mut policy = SarlPolicy::new(
+        Sarl::new(&SarlConfig::default(), 2),
+        PolicyConfig::default(),
+        0,
+    );
     assert_eq!(policy.act(&mut env), herd_sim::Action::STOP);
 }
 
@@ -162,13 +174,22 @@ fn her_relabels_with_the_final_position_truncates_and_rewards_the_first_arrival(
     assert_eq!(her.events[17], Event::ReachGoal);
     assert_eq!(her.outcome(), Some(Outcome::ReachGoal));
     assert_eq!(her.rewards[2], -0.01, "other rewards unchanged");
-    assert!(her.rewards[..17].iter().enumerate().all(|(t, &r)| r == tr.rewards[t]));
+    assert!(
+        her.rewards[..17]
+            .iter()
+            .enumerate()
+            .all(|(t, &r)| r == tr.rewards[t])
+    );
     // Every state is recomputed for g': the self state's distance to goal is ‖g' − p_t‖.
     for t in 0..=17 {
         let mut rows = Vec::new();
         joint_rows(&her.robots[t], her.goal, her.humans_at(t), false, &mut rows);
         let want = (g.1 - her.robots[t].py) as f32;
-        assert!((rows[0] - want).abs() < 1e-5, "t {t}: {} vs {want}", rows[0]);
+        assert!(
+            (rows[0] - want).abs() < 1e-5,
+            "t {t}: {} vs {want}",
+            rows[0]
+        );
         assert_eq!(her.robots[t].gy, g.1);
     }
 }
@@ -183,7 +204,10 @@ fn her_skips_degenerate_and_uncomfortable_timeouts_and_leaves_others_alone() {
         h.py = -1.5;
     }
     assert!(near.relabel(Some(0.2), 1.0).is_none());
-    assert!(near.relabel(None, 1.0).is_some(), "Algorithm 1 has no such condition");
+    assert!(
+        near.relabel(None, 1.0).is_some(),
+        "Algorithm 1 has no such condition"
+    );
     // Only Timeouts are relabelled.
     let mut success = walking_trace(20, 3.0);
     *success.events.last_mut().unwrap() = Event::ReachGoal;
@@ -237,7 +261,10 @@ fn config_errors_name_the_file_and_field() {
     let e = RunConfig::from_toml("[train]\nepisods = 3\n", "x.toml", &[])
         .unwrap_err()
         .to_string();
-    assert!(e.contains("x.toml") && e.contains("train") && e.contains("episods"), "{e}");
+    assert!(
+        e.contains("x.toml") && e.contains("train") && e.contains("episods"),
+        "{e}"
+    );
     let e = RunConfig::from_toml("[train]\nher = 3\n", "y.toml", &[])
         .unwrap_err()
         .to_string();
@@ -253,12 +280,20 @@ fn config_errors_name_the_file_and_field() {
     let e = RunConfig::from_toml("", "v.toml", &["train.episodes".into()])
         .unwrap_err()
         .to_string();
-    assert!(e.contains("--set train.episodes") && e.contains("key=value"), "{e}");
+    assert!(
+        e.contains("--set train.episodes") && e.contains("key=value"),
+        "{e}"
+    );
     let e = RunConfig::from_toml("", "v.toml", &["train.memory_init=demos".into()])
         .unwrap_err()
         .to_string();
     assert!(e.contains("train.memory_init") && e.contains("demo"), "{e}");
-    let ok = RunConfig::from_toml("", "v.toml", &["train.episodes=7".into(), "env.reward.shaping=true".into()]).unwrap();
+    let ok = RunConfig::from_toml(
+        "",
+        "v.toml",
+        &["train.episodes=7".into(), "env.reward.shaping=true".into()],
+    )
+    .unwrap();
     assert_eq!(ok.train.episodes, 7);
     assert!(ok.env.reward.shaping);
 }
@@ -282,21 +317,28 @@ fn tiny(sets: &[&str]) -> RunConfig {
 }
 
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    ["train.csv", "val.csv", "il.csv", "model.safetensors", "test.json", "config.toml"]
-        .iter()
-        .map(|f| {
-            let bytes = std::fs::read(dir.join(f)).unwrap();
-            // test.json carries a wall time; compare everything else.
-            let bytes = if *f == "test.json" {
-                let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                v.as_object_mut().unwrap().remove("wall_seconds");
-                v.to_string().into_bytes()
-            } else {
-                bytes
-            };
-            (f.to_string(), bytes)
-        })
-        .collect()
+    [
+        "train.csv",
+        "val.csv",
+        "il.csv",
+        "model.safetensors",
+        "test.json",
+        "config.toml",
+    ]
+    .iter()
+    .map(|f| {
+        let bytes = std::fs::read(dir.join(f)).unwrap();
+        // test.json carries a wall time; compare everything else.
+        let bytes = if *f == "test.json" {
+            let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+            v.as_object_mut().unwrap().remove("wall_seconds");
+            v.to_string().into_bytes()
+        } else {
+            bytes
+        };
+        (f.to_string(), bytes)
+    })
+    .collect()
 }
 
 /// Compares two run folders file by file, naming the first file that differs.
@@ -304,7 +346,13 @@ fn assert_same(a: &Path, b: &Path, what: &str) {
     for ((name, x), (_, y)) in files(a).into_iter().zip(files(b)) {
         if x != y {
             let show = |v: &[u8]| String::from_utf8_lossy(&v[..v.len().min(2000)]).into_owned();
-            panic!("{what}: {name} differs\n--- {}\n{}\n--- {}\n{}", a.display(), show(&x), b.display(), show(&y));
+            panic!(
+                "{what}: {name} differs\n--- {}\n{}\n--- {}\n{}",
+                a.display(),
+                show(&x),
+                b.display(),
+                show(&y)
+            );
         }
     }
 }
@@ -319,9 +367,16 @@ fn opts(resume: bool, stop_after: Option<u64>) -> TrainOptions<'static> {
 
 #[test]
 fn two_runs_with_the_same_seed_are_byte_identical() {
-    let cfg = tiny(&["train.her=true", "train.memory_init=\"random\"", "train.curriculum=[1]"]);
+    let cfg = tiny(&[
+        "train.her=true",
+        "train.memory_init=\"random\"",
+        "train.curriculum=[1]",
+    ]);
     let (a, b) = (tmpdir("same-a"), tmpdir("same-b"));
-    assert!(matches!(train(&cfg, &a, opts(false, None)).unwrap(), TrainEnd::Finished { .. }));
+    assert!(matches!(
+        train(&cfg, &a, opts(false, None)).unwrap(),
+        TrainEnd::Finished { .. }
+    ));
     train(&cfg, &b, opts(false, None)).unwrap();
     assert_same(&a, &b, "same seed");
     // A different seed gives a different model.
@@ -340,11 +395,19 @@ fn two_runs_with_the_same_seed_are_byte_identical() {
 #[test]
 fn a_run_stopped_and_resumed_ends_like_one_that_never_stopped() {
     for (name, second_stop, sets) in [
-        ("il", 9, vec!["train.il_epochs=2", "train.td_target=\"stored\""]),
+        (
+            "il",
+            9,
+            vec!["train.il_epochs=2", "train.td_target=\"stored\""],
+        ),
         (
             "cl",
             15,
-            vec!["train.her=true", "train.memory_init=\"random\"", "train.curriculum=[1]"],
+            vec![
+                "train.her=true",
+                "train.memory_init=\"random\"",
+                "train.curriculum=[1]",
+            ],
         ),
     ] {
         let cfg = tiny(&sets);
@@ -370,8 +433,13 @@ fn a_run_folder_is_never_silently_reused() {
     train(&cfg, &d, opts(false, Some(2))).unwrap();
     let e = train(&cfg, &d, opts(false, None)).unwrap_err().to_string();
     assert!(e.contains("--resume"), "{e}");
-    let changed = RunConfig { seed: 9, ..cfg.clone() };
-    let e = train(&changed, &d, opts(true, None)).unwrap_err().to_string();
+    let changed = RunConfig {
+        seed: 9,
+        ..cfg.clone()
+    };
+    let e = train(&changed, &d, opts(true, None))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("different configuration"), "{e}");
     // A corrupt checkpoint is an error that names it, not a silent restart.
     let ck = std::fs::read_dir(d.join("checkpoint"))
