@@ -2,6 +2,7 @@
 //! the library crates.
 
 mod progress;
+mod reproduce;
 mod simulate;
 mod train;
 
@@ -35,6 +36,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained run on the test cases (SPEC §8 metrics).
     Test(train::TestArgs),
+    /// Reproduce the paper's Table I: every recipe for several seeds, resumable.
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +47,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(args),
         Command::Train(args) => train::run_train(args),
         Command::Test(args) => train::run_test(args),
+        Command::Reproduce(args) => reproduce::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

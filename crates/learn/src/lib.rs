@@ -19,6 +19,7 @@ pub mod error;
 pub mod experience;
 pub mod memory;
 pub mod policy;
+pub mod reproduce;
 pub mod trainer;
 
 pub use config::{Lookahead, MemoryInit, PolicyConfig, RunConfig, TdTarget, TrainConfig};

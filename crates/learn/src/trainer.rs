@@ -99,6 +99,9 @@ struct CheckpointState {
     global_episode: u64,
     /// Next training case (seed 2000 + case).
     train_case: u64,
+    /// Wall time (s) spent on the run up to this checkpoint, over all sittings.
+    #[serde(default)]
+    train_seconds: f64,
 }
 
 /// The `test.json` of a run.
@@ -106,7 +109,12 @@ struct CheckpointState {
 pub struct TestReport {
     #[serde(flatten)]
     pub metrics: Metrics,
+    /// Wall time of the final test (s).
     pub wall_seconds: f64,
+    /// Wall time of the whole run (s), summed over sittings (work redone after a kill is
+    /// counted again, as it was spent again).
+    #[serde(default)]
+    pub run_wall_seconds: f64,
 }
 
 /// `train(cfg, dir, opts)`: runs (or resumes) a whole training run in `dir`.
@@ -126,6 +134,8 @@ struct Trainer {
     stage_ready: bool,
     ws: Workspace,
     logs: Logs,
+    /// When this sitting began (for `train_seconds`).
+    started: Instant,
 }
 
 struct Logs {
@@ -267,7 +277,9 @@ impl Trainer {
                 stage_episode: 0,
                 global_episode: 0,
                 train_case: 0,
+                train_seconds: 0.0,
             },
+            started: Instant::now(),
             stage_ready: false,
             ws: Workspace::new(),
             logs: Logs::open(dir)?,
@@ -317,8 +329,15 @@ impl Trainer {
         Ok(())
     }
 
+    /// Wall time of the run so far, over all sittings.
+    fn run_seconds(&self) -> f64 {
+        self.state.train_seconds + self.started.elapsed().as_secs_f64()
+    }
+
     fn save_checkpoint(&mut self) -> Result<(), LearnError> {
         self.logs.flush(&self.dir)?;
+        let mut state = self.state.clone();
+        state.train_seconds = self.run_seconds();
         let ck = self.dir.join("checkpoint");
         let name = format!(
             "ckpt-{}-{:06}",
@@ -334,7 +353,7 @@ impl Trainer {
         self.opt
             .save_safetensors(&self.policy.model, d.join("optimizer.safetensors"))?;
         self.memory.save(&d.join("memory.safetensors"))?;
-        let state = serde_json::json!({ "name": name, "state": self.state });
+        let state = serde_json::json!({ "name": name, "state": state });
         write_atomic(&ck.join("latest.json"), state.to_string().as_bytes())?;
         // Older checkpoints are no longer needed once the pointer names the new one.
         if let Ok(entries) = std::fs::read_dir(&ck) {
@@ -385,6 +404,7 @@ impl Trainer {
         self.opt = opt;
         self.memory = memory;
         self.state = p.state;
+        self.started = Instant::now();
         self.stage_ready = true;
         let state = self.state.clone();
         self.truncate_logs(Some(&state))
@@ -522,6 +542,7 @@ impl Trainer {
         let report_json = TestReport {
             metrics: test.clone(),
             wall_seconds: t.elapsed().as_secs_f64(),
+            run_wall_seconds: self.run_seconds(),
         };
         let text = serde_json::to_string_pretty(&report_json).expect("serialisable");
         write_atomic(&self.dir.join("test.json"), text.as_bytes())?;
@@ -790,6 +811,7 @@ impl Trainer {
             m.danger_per_episode,
             m.discounted_reward
         )
+        .and_then(|_| self.logs.val.flush())
         .map_err(|e| LearnError::io(&self.dir, e))?;
         Ok(m)
     }

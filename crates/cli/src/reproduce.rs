@@ -1,0 +1,91 @@
+//! `herd reproduce`: Table I over seeds.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use herd_learn::reproduce::{ReproduceOptions, RunEvent, markdown, reproduce};
+use herd_learn::trainer::Progress;
+
+use crate::progress;
+
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Seeds per recipe (seed 0, 1, …).
+    #[arg(long, default_value_t = 3)]
+    pub seeds: u64,
+    /// RL episodes per stage [default: the paper's 10,000].
+    #[arg(long)]
+    pub episodes: Option<u64>,
+    /// Folder of the runs and of table1.md / table1.json.
+    #[arg(long, default_value = "runs/table1")]
+    pub out: PathBuf,
+    /// Only these recipes, comma-separated (rl-demo, rl-il-demo, rl-her-demo, rl, rl-rs,
+    /// rl-her-cl).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Override a configuration field of every run (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+}
+
+pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
+    let opts = ReproduceOptions {
+        seeds: args.seeds,
+        episodes: args.episodes,
+        out: args.out.clone(),
+        only: args.only.clone(),
+        sets: args.sets.clone(),
+    };
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let mut on_event = |e: RunEvent| match e {
+        RunEvent::Skipped { dir } => eprintln!("{}: finished, skipped", dir.display()),
+        RunEvent::Started { dir, resumed } => {
+            eprintln!(
+                "{}: {}",
+                dir.display(),
+                if resumed { "resuming" } else { "starting" }
+            );
+            bar = Some(progress::bar(0, &dir.display().to_string()));
+        }
+        RunEvent::Progress { progress: p, .. } => {
+            if let (
+                Some(b),
+                Progress::Episode {
+                    stage,
+                    stage_episode,
+                    episodes,
+                    recent_success,
+                    ..
+                },
+            ) = (&bar, p)
+            {
+                b.set_length(*episodes);
+                b.set_position(stage_episode + 1);
+                b.set_message(format!(
+                    "stage {} success(100) {recent_success:.2}",
+                    stage + 1
+                ));
+            }
+        }
+        RunEvent::Finished { dir, report } => {
+            if let Some(b) = bar.take() {
+                b.finish_and_clear();
+            }
+            eprintln!(
+                "{}: success {:.3} collision {:.3} in {:.0} s",
+                dir.display(),
+                report.metrics.success_rate,
+                report.metrics.collision_rate,
+                report.run_wall_seconds
+            );
+        }
+    };
+    let rows = reproduce(&opts, &mut on_event)?;
+    print!("{}", markdown(&rows));
+    eprintln!(
+        "wrote {} and {}",
+        args.out.join("table1.md").display(),
+        args.out.join("table1.json").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,37 @@
+//! `herd-viz`: the figures of the paper reproduction.
+//!
+//! - **Learning curves** (the paper's Figures 2–4): [`plot_learning_curves`] reads each
+//!   run folder's `train.csv` and `val.csv` ([`TrainRow`], [`ValRow`]; [`read_train_csv`],
+//!   [`read_val_csv`], and [`write_train_csv`], [`write_val_csv`] for the trainer) and draws
+//!   success rate, collision rate, navigation time and discounted reward against training
+//!   episodes in one 2×2 figure, training curves smoothed by [`smooth_training`] and
+//!   validations ([`validation_curves`]) as markers, with [`CurveOptions`].
+//! - **Trajectories** (the paper's Figure 5): [`plot_trajectories`] draws one x–y panel per
+//!   [`herd_sim::EpisodeRecord`], the agents as circles of their true radius every
+//!   [`TrajectoryOptions::every`] seconds labelled with the time, their paths and the
+//!   robot's goal.
+//! - **Animations**: [`render_gif`] writes an annotated GIF of one record (one frame per
+//!   record frame; attention weights and action values when the record has
+//!   [`herd_sim::StepAnnotation`]s), with [`RenderOptions`], returning a [`RenderSummary`];
+//!   [`render_frame_png`] writes one of its frames as a PNG.
+//!
+//! The curve and trajectory figures are written twice, as `<stem>.png` and `<stem>.svg`.
+//! Every failure is a [`VizError`] naming the file concerned (and, for CSV files, the line).
+//! Text uses an embedded DejaVu Sans, so figures look the same on every machine.
+
+mod anim;
+mod curves;
+pub mod data;
+mod error;
+mod gifenc;
+mod style;
+mod trajectory;
+
+pub use anim::{RenderOptions, RenderSummary, render_frame_png, render_gif};
+pub use curves::{CurveOptions, Curves, plot_learning_curves, smooth_training, validation_curves};
+pub use data::{
+    RunLogs, TRAIN_HEADER, TrainRow, VAL_HEADER, ValRow, label_runs, load_run, read_train_csv,
+    read_val_csv, write_train_csv, write_val_csv,
+};
+pub use error::VizError;
+pub use trajectory::{TrajectoryOptions, plot_trajectories};
