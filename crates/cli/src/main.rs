@@ -1,6 +1,7 @@
 //! `herd`: the command-line front end. Argument parsing and wiring only; the work is done by
 //! the library crates.
 
+mod figures;
 mod progress;
 mod reproduce;
 mod simulate;
@@ -38,6 +39,10 @@ enum Command {
     Test(train::TestArgs),
     /// Reproduce the paper's Table I: every recipe for several seeds, resumable.
     Reproduce(reproduce::ReproduceArgs),
+    /// Learning curves of training runs (PNG and SVG), and their trajectories on a test case.
+    Plot(figures::PlotArgs),
+    /// Animate an episode record as a GIF.
+    Render(figures::RenderArgs),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +53,8 @@ fn main() -> ExitCode {
         Command::Train(args) => train::run_train(args),
         Command::Test(args) => train::run_test(args),
         Command::Reproduce(args) => reproduce::run(args),
+        Command::Plot(args) => figures::run_plot(args),
+        Command::Render(args) => figures::run_render(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -81,11 +81,51 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         }
     };
     let rows = reproduce(&opts, &mut on_event)?;
+    figures(&opts)?;
     print!("{}", markdown(&rows));
     eprintln!(
         "wrote {} and {}",
         args.out.join("table1.md").display(),
         args.out.join("table1.json").display()
     );
+    Ok(())
+}
+
+/// The paper's figures from the seed-0 runs that are finished: learning curves of the rows
+/// with demonstrations (Fig. 2) and without (Figs. 3–4), and trajectories of RL+IL and
+/// RL+HER+CL on one test case (Fig. 5).
+fn figures(opts: &ReproduceOptions) -> anyhow::Result<()> {
+    use herd_learn::reproduce::{RECIPES, read_test, run_dir};
+    let dir = opts.out.join("figures");
+    std::fs::create_dir_all(&dir)?;
+    let finished = |name: &str| -> anyhow::Result<Option<(String, PathBuf)>> {
+        let d = run_dir(&opts.out, name, 0);
+        Ok(read_test(&d)?.map(|_| (name.to_string(), d)))
+    };
+    for (stem, demo) in [("curves-with-demo", true), ("curves-without-demo", false)] {
+        let mut runs = Vec::new();
+        for r in RECIPES.iter().filter(|r| r.demo == demo) {
+            if let Some(run) = finished(r.name)? {
+                runs.push(run);
+            }
+        }
+        if !runs.is_empty() {
+            for p in herd_viz::plot_learning_curves(&runs, &dir.join(stem), &Default::default())? {
+                eprintln!("wrote {}", p.display());
+            }
+        }
+    }
+    let mut pair = Vec::new();
+    for name in ["rl-il-demo", "rl-her-cl"] {
+        if let Some(run) = finished(name)? {
+            pair.push(run);
+        }
+    }
+    if !pair.is_empty() {
+        let stem = dir.join("trajectories-case0");
+        for p in crate::figures::trajectories_of_runs(&pair, 0, &stem)? {
+            eprintln!("wrote {}", p.display());
+        }
+    }
     Ok(())
 }

@@ -126,6 +126,14 @@ pub struct OutputArgs {
     /// Print one JSON object with the metrics instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// A gallery of failures: the record, trajectory figure (PNG, SVG) and animation (GIF)
+    /// of every Collision and Timeout episode, in this directory.
+    #[arg(long)]
+    pub failures: Option<PathBuf>,
+    /// Also write an animated GIF of this case (into --record, --failures or the current
+    /// directory).
+    #[arg(long, value_name = "CASE")]
+    pub render: Option<u64>,
 }
 
 #[derive(Args, Debug)]
@@ -209,9 +217,18 @@ pub fn evaluate(
     output: &OutputArgs,
 ) -> anyhow::Result<()> {
     let (phase, cases) = world.cases()?;
-    if let Some(dir) = &output.record {
+    for dir in [&output.record, &output.failures].into_iter().flatten() {
         std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create record directory {}", dir.display()))?;
+            .with_context(|| format!("cannot create directory {}", dir.display()))?;
+    }
+    if let Some(case) = output.render
+        && !cases.contains(&case)
+    {
+        bail!(
+            "--render {case}: not among the cases run ({} to {}); widen --first-case/--episodes",
+            cases.start,
+            cases.end.saturating_sub(1)
+        );
     }
     let mut per_episode = match &output.per_episode {
         Some(p) => Some(std::io::BufWriter::new(
@@ -224,9 +241,29 @@ pub fn evaluate(
     let start = Instant::now();
     let mut summaries: Vec<EpisodeSummary> = Vec::with_capacity(cases.clone().count());
     for case in cases {
-        let (s, rec) = run_episode(&mut env, policy, phase, case, output.record.is_some())?;
-        if let (Some(dir), Some(rec)) = (&output.record, rec) {
-            rec.save(&dir.join(format!("{phase}_{case:04}.json")))?;
+        let render = output.render == Some(case);
+        let record = output.record.is_some() || output.failures.is_some() || render;
+        let (s, rec) = run_episode(&mut env, policy, phase, case, record)?;
+        if let Some(rec) = rec {
+            if let Some(dir) = &output.record {
+                rec.save(&dir.join(format!("{phase}_{case:04}.json")))?;
+            }
+            if let Some(dir) = &output.failures
+                && rec.outcome != herd_sim::Outcome::ReachGoal
+            {
+                crate::figures::gallery_entry(&rec, dir)?;
+            }
+            if render {
+                let dir = output
+                    .record
+                    .as_ref()
+                    .or(output.failures.as_ref())
+                    .cloned()
+                    .unwrap_or_else(|| PathBuf::from("."));
+                let path = dir.join(format!("{phase}_{case:04}.gif"));
+                crate::figures::gif(&rec, &path)?;
+                eprintln!("wrote {}", path.display());
+            }
         }
         if let Some(w) = per_episode.as_mut() {
             let line = EpisodeLine {

@@ -350,3 +350,166 @@ fn train_rejects_a_bad_config_with_one_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("config.toml"));
 }
+
+/// Frames and size of a GIF file.
+fn gif_info(path: &std::path::Path) -> (usize, u16, u16) {
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::Indexed);
+    let mut d = opts.read_info(std::fs::File::open(path).unwrap()).unwrap();
+    let (w, h) = (d.width(), d.height());
+    let mut n = 0;
+    while d.read_next_frame().unwrap().is_some() {
+        n += 1;
+    }
+    (n, w, h)
+}
+
+/// Width and height from a PNG header.
+fn png_size(path: &std::path::Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
+    assert_eq!(&b[1..4], b"PNG");
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn failures_gallery_render_and_plot() {
+    let gallery = tmp("gallery");
+    let _ = std::fs::remove_dir_all(&gallery);
+    let o = herd(&[
+        "simulate",
+        "--policy",
+        "linear",
+        "--episodes",
+        "6",
+        "--failures",
+        gallery.to_str().unwrap(),
+        "--render",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The linear robot collides on test case 0 (it ignores the humans).
+    let rec_path = gallery.join("test_0000_collision.json");
+    let rec = herd_sim::EpisodeRecord::load(&rec_path).unwrap();
+    assert!(gallery.join("test_0000_collision.png").exists());
+    assert!(gallery.join("test_0000_collision.svg").exists());
+    let (frames, w, h) = gif_info(&gallery.join("test_0000_collision.gif"));
+    assert_eq!(frames, rec.frames.len());
+    assert_eq!((w, h), (640, 640));
+    assert!(gallery.join("test_0004.gif").exists());
+    // herd render: one GIF frame per record frame.
+    let out = tmp("render.gif");
+    let o = herd(&[
+        "render",
+        rec_path.to_str().unwrap(),
+        "--gif",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(gif_info(&out).0, rec.frames.len());
+    // herd plot on a trained run, with its trajectory on a test case.
+    let run = tmp("plot-run");
+    let _ = std::fs::remove_dir_all(&run);
+    let o = train_cmd("rl.toml", &run, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stem = tmp("curves");
+    let o = herd(&[
+        "plot",
+        run.to_str().unwrap(),
+        "--out",
+        stem.to_str().unwrap(),
+        "--case",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(png_size(&stem.with_extension("png")), (1600, 1000));
+    let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+    assert!(svg.contains("training episode") && svg.contains("plot-run"));
+    let case = PathBuf::from(format!("{}-case1.png", stem.display()));
+    assert!(png_size(&case).0 > 0);
+    // A corrupt record is a clear error.
+    std::fs::write(&rec_path, "{").unwrap();
+    let o = herd(&[
+        "render",
+        rec_path.to_str().unwrap(),
+        "--gif",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("test_0000_collision.json"));
+}
+
+#[test]
+fn reproduce_runs_end_to_end_and_resumes_by_skipping_finished_runs() {
+    let out = tmp("table1");
+    let _ = std::fs::remove_dir_all(&out);
+    let args = |extra: &[&str]| {
+        let mut v = vec![
+            "reproduce",
+            "--seeds",
+            "2",
+            "--episodes",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+            "--only",
+            "rl,rl-il-demo",
+            "--set",
+            "train.init_episodes=8",
+            "--set",
+            "train.batches_per_episode=4",
+            "--set",
+            "train.il_epochs=1",
+            "--set",
+            "train.val_episodes=3",
+            "--set",
+            "train.test_episodes=6",
+        ];
+        v.extend_from_slice(extra);
+        v.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let run = |a: Vec<String>| {
+        Command::new(env!("CARGO_BIN_EXE_herd"))
+            .args(a)
+            .output()
+            .unwrap()
+    };
+    let o = run(args(&[]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("table1.md")).unwrap();
+    assert!(
+        md.contains("| not use | RL |") && md.contains("| use | RL+IL |"),
+        "{md}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("table1.json")).unwrap()).unwrap();
+    assert_eq!(json.as_array().unwrap().len(), 2);
+    assert_eq!(json[0]["seeds"], 2);
+    assert!(out.join("figures/curves-with-demo.png").exists());
+    assert!(out.join("figures/curves-without-demo.png").exists());
+    assert!(out.join("figures/trajectories-case0.png").exists());
+    // Run again: every run is skipped, nothing retrained.
+    let before = std::fs::read(out.join("rl-seed0/model.safetensors")).unwrap();
+    let o = run(args(&[]));
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches("finished, skipped").count(), 4, "{err}");
+    assert_eq!(
+        before,
+        std::fs::read(out.join("rl-seed0/model.safetensors")).unwrap()
+    );
+    // A half-written test.json is an error naming it, never mixed into the table.
+    std::fs::write(out.join("rl-seed1/test.json"), "{\"success_rate\": 1").unwrap();
+    let o = run(args(&[]));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("rl-seed1/test.json") && err.contains("corrupt"),
+        "{err}"
+    );
+    // An interrupted run (config but no test.json) is resumed, then the table is complete.
+    std::fs::remove_file(out.join("rl-seed1/test.json")).unwrap();
+    let o = run(args(&[]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("rl-seed1: resuming"));
+}

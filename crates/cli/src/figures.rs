@@ -1,0 +1,121 @@
+//! `herd plot` and `herd render`, and the figures `test`/`simulate` write on request.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Args;
+use herd_sim::{CrowdEnv, EpisodeRecord, Phase, run_episode};
+use herd_viz::{
+    CurveOptions, RenderOptions, TrajectoryOptions, label_runs, plot_learning_curves,
+    plot_trajectories, render_gif,
+};
+
+#[derive(Args, Debug)]
+pub struct PlotArgs {
+    /// Run folders of `herd train` (each with train.csv and val.csv), overlaid.
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Output stem: writes <OUT>.png and <OUT>.svg (and <OUT>-case<K>.png/.svg for
+    /// --case).
+    #[arg(long, default_value = "curves")]
+    pub out: PathBuf,
+    /// Smoothing window of the training curves (episodes).
+    #[arg(long, default_value_t = 200)]
+    pub window: usize,
+    /// Also draw each run's trajectory on this test case, side by side (needs finished
+    /// runs with a model).
+    #[arg(long)]
+    pub case: Option<u64>,
+}
+
+pub fn run_plot(args: PlotArgs) -> anyhow::Result<()> {
+    let runs = label_runs(&args.runs);
+    let opts = CurveOptions {
+        window: args.window,
+        ..CurveOptions::default()
+    };
+    for p in plot_learning_curves(&runs, &args.out, &opts)? {
+        eprintln!("wrote {}", p.display());
+    }
+    if let Some(case) = args.case {
+        let stem = PathBuf::from(format!("{}-case{case}", args.out.display()));
+        for p in trajectories_of_runs(&runs, case, &stem)? {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// Plays test case `case` with each run's final model and draws the episodes side by side.
+pub fn trajectories_of_runs(
+    runs: &[(String, PathBuf)],
+    case: u64,
+    stem: &Path,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let mut panels = Vec::new();
+    for (label, dir) in runs {
+        let (env_cfg, mut policy) = crate::train::load_policy(dir)?;
+        let mut env = CrowdEnv::new(env_cfg);
+        let (_, rec) = run_episode(&mut env, &mut policy, Phase::Test, case, true)?;
+        panels.push((format!("{label}, test case {case}"), rec.expect("recorded")));
+    }
+    Ok(plot_trajectories(
+        &panels,
+        stem,
+        &TrajectoryOptions::default(),
+    )?)
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// An episode record (JSON) written by --record or --failures.
+    pub record: PathBuf,
+    /// The animated GIF to write.
+    #[arg(long)]
+    pub gif: PathBuf,
+    /// Milliseconds per frame (250 = real time at dt = 0.25 s).
+    #[arg(long, default_value_t = 250)]
+    pub frame_ms: u32,
+}
+
+pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
+    let rec = EpisodeRecord::load(&args.record)?;
+    let opts = RenderOptions {
+        frame_delay_ms: args.frame_ms,
+        ..RenderOptions::default()
+    };
+    let s = render_gif(&rec, &args.gif, &opts)?;
+    eprintln!(
+        "wrote {} ({} frames, {}×{})",
+        args.gif.display(),
+        s.frames,
+        s.width,
+        s.height
+    );
+    Ok(())
+}
+
+/// Writes an episode's GIF.
+pub fn gif(rec: &EpisodeRecord, path: &Path) -> anyhow::Result<()> {
+    render_gif(rec, path, &RenderOptions::default())
+        .with_context(|| format!("cannot render {}", path.display()))?;
+    Ok(())
+}
+
+/// A failed episode into the gallery: its record, trajectory figure and animation.
+pub fn gallery_entry(rec: &EpisodeRecord, dir: &Path) -> anyhow::Result<()> {
+    let stem = dir.join(format!(
+        "{}_{:04}_{}",
+        rec.phase,
+        rec.case,
+        rec.outcome.as_str().to_lowercase()
+    ));
+    rec.save(&stem.with_extension("json"))?;
+    let title = format!("{} on {} case {}", rec.policy, rec.phase, rec.case);
+    plot_trajectories(
+        &[(title, rec.clone())],
+        &stem,
+        &TrajectoryOptions::default(),
+    )?;
+    gif(rec, &stem.with_extension("gif"))
+}
