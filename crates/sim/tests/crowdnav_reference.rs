@@ -17,6 +17,21 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap()
 }
 
+/// CrowdNav's FullState order: px, py, vx, vy, radius, gx, gy, v_pref, theta.
+fn full_state(s: &[f64]) -> FullState {
+    FullState {
+        px: s[0],
+        py: s[1],
+        vx: s[2],
+        vy: s[3],
+        radius: s[4],
+        gx: s[5],
+        gy: s[6],
+        v_pref: s[7],
+        theta: s[8],
+    }
+}
+
 fn outcome(s: &str) -> Outcome {
     match s {
         "ReachGoal" => Outcome::ReachGoal,
@@ -54,17 +69,7 @@ fn orca_predict_matches_crowdnav_on_every_vector() {
     let mut scratch = OrcaScratch::default();
     for p in preds {
         let s: Vec<f64> = p["self_state"].as_array().unwrap().iter().map(f).collect();
-        let me = FullState {
-            px: s[0],
-            py: s[1],
-            vx: s[2],
-            vy: s[3],
-            radius: s[4],
-            gx: s[5],
-            gy: s[6],
-            v_pref: s[7],
-            theta: s[8],
-        };
+        let me = full_state(&s);
         let humans: Vec<ObservableState> = p["humans"]
             .as_array()
             .unwrap()
@@ -218,17 +223,7 @@ fn rotate_matches_crowdnavs_f32_rows() {
     assert_eq!(inputs.len(), 4);
     for (inp, out) in inputs.iter().zip(outputs) {
         let s: Vec<f64> = inp.as_array().unwrap().iter().map(f).collect();
-        let robot = FullState {
-            px: s[0],
-            py: s[1],
-            vx: s[2],
-            vy: s[3],
-            radius: s[4],
-            gx: s[5],
-            gy: s[6],
-            v_pref: s[7],
-            theta: s[8],
-        };
+        let robot = full_state(&s);
         let human = ObservableState {
             px: s[9],
             py: s[10],
