@@ -328,10 +328,12 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     .iter()
     .map(|f| {
         let bytes = std::fs::read(dir.join(f)).unwrap();
-        // test.json carries a wall time; compare everything else.
         let bytes = if *f == "test.json" {
             let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-            v.as_object_mut().unwrap().remove("wall_seconds");
+            // test.json carries wall times; compare everything else.
+            let obj = v.as_object_mut().unwrap();
+            obj.remove("wall_seconds");
+            obj.remove("run_wall_seconds");
             v.to_string().into_bytes()
         } else {
             bytes
