@@ -136,6 +136,14 @@ pub struct OutputArgs {
     pub render: Option<u64>,
 }
 
+impl OutputArgs {
+    /// Whether any episode will be recorded (so a learned policy should keep its
+    /// attention weights and action values).
+    pub fn records_anything(&self) -> bool {
+        self.record.is_some() || self.failures.is_some() || self.render.is_some()
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
     /// The robot's policy.
@@ -174,7 +182,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             };
             let (env, mut p) = crate::train::load_policy(dir)?;
             cfg = args.world.apply(env);
-            p.annotate = args.output.record.is_some();
+            p.annotate = args.output.records_anything();
             Box::new(p)
         }
         PolicyKind::Orca => Box::new(OrcaPolicy::new(args.safety_space)),

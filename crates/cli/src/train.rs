@@ -135,7 +135,7 @@ pub fn load_policy(dir: &std::path::Path) -> anyhow::Result<(herd_sim::EnvConfig
 
 pub fn run_test(args: TestArgs) -> anyhow::Result<()> {
     let (env, mut policy) = load_policy(&args.model)?;
-    policy.annotate = args.output.record.is_some();
+    policy.annotate = args.output.records_anything();
     let env = args.world.apply(env);
     env.validate()?;
     evaluate(env, &mut policy, &args.world, &args.output)
