@@ -317,10 +317,12 @@ pub fn reproduce(
     Ok(rows)
 }
 
-/// The table from whatever runs are finished (rows with no finished run are left out).
+/// The table from whatever runs are finished in `opts.out`, for every recipe (not only the
+/// selected ones, so that a table computed over several sittings is whole); rows with no
+/// finished run are left out.
 pub fn table(opts: &ReproduceOptions) -> Result<Vec<TableRow>, LearnError> {
     let mut rows = Vec::new();
-    for r in selected(opts)? {
+    for r in RECIPES {
         let mut reports = Vec::new();
         let mut runs = Vec::new();
         for seed in 0..opts.seeds {
