@@ -175,13 +175,16 @@ impl SarlPolicy {
             let next = propagate_robot(&robot, &a, dt);
             let (reward, terminal) = match self.cfg.lookahead {
                 Lookahead::Cvm => {
-                    self.predicted.clear();
-                    self.predicted
-                        .extend(env.human_observables().iter().map(|h| ObservableState {
-                            px: h.px + h.vx * dt,
-                            py: h.py + h.vy * dt,
-                            ..*h
-                        }));
+                    // The humans' prediction does not depend on the action: made once.
+                    if k == 0 {
+                        self.predicted.clear();
+                        self.predicted
+                            .extend(env.human_observables().iter().map(|h| ObservableState {
+                                px: h.px + h.vx * dt,
+                                py: h.py + h.vy * dt,
+                                ..*h
+                            }));
+                    }
                     let event = predicted_event(&next, &self.predicted, &reward_cfg);
                     let goal_distance = norm(next.px - next.gx, next.py - next.gy);
                     (
