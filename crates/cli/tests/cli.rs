@@ -513,3 +513,16 @@ fn reproduce_runs_end_to_end_and_resumes_by_skipping_finished_runs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("rl-seed1: resuming"));
 }
+
+#[test]
+fn the_trainer_writes_the_csv_headers_the_plotter_reads() {
+    // Two crates meet at these files: a header drift must fail here, not in a user's plot.
+    assert_eq!(
+        herd_learn::trainer::TRAIN_HEADER,
+        herd_viz::TRAIN_HEADER.join(",")
+    );
+    assert_eq!(
+        herd_learn::trainer::VAL_HEADER,
+        herd_viz::VAL_HEADER.join(",")
+    );
+}

@@ -92,6 +92,9 @@ pub struct RandomPolicy {
     space: ActionSpace,
     seed: u64,
     rng: ChaCha8Rng,
+    /// The action set and the v_pref it was built for (rebuilt only when that changes).
+    actions: Vec<Action>,
+    actions_v_pref: f64,
 }
 
 impl RandomPolicy {
@@ -100,6 +103,8 @@ impl RandomPolicy {
             space,
             seed,
             rng: ChaCha8Rng::seed_from_u64(seed),
+            actions: Vec::new(),
+            actions_v_pref: f64::NAN,
         }
     }
 }
@@ -112,8 +117,12 @@ impl RobotPolicy for RandomPolicy {
         self.rng = ChaCha8Rng::seed_from_u64(mix(self.seed, seed));
     }
     fn act(&mut self, env: &mut CrowdEnv) -> Action {
-        let actions = self.space.build(env.robot().v_pref);
-        actions[self.rng.random_range(0..actions.len())]
+        let v_pref = env.robot().v_pref;
+        if self.actions_v_pref != v_pref {
+            self.actions = self.space.build(v_pref);
+            self.actions_v_pref = v_pref;
+        }
+        self.actions[self.rng.random_range(0..self.actions.len())]
     }
 }
 
