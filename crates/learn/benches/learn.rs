@@ -45,7 +45,9 @@ fn training_episode_acting(bencher: divan::Bencher) {
 }
 
 /// The learning half of an RL training episode: 100 batches of 100 × 5 humans, each a
-/// target-network forward for the TD targets plus a train step.
+/// target-network forward for the TD targets plus a train step. This is the cost without the
+/// trainer's `TargetCache`, which evaluates each memory slot once per target copy instead of
+/// once per draw; the trainer's `timing.csv` gives the cost with it.
 #[divan::bench(sample_count = 10)]
 fn training_episode_100_batches(bencher: divan::Bencher) {
     let mut env = CrowdEnv::new(EnvConfig::default());

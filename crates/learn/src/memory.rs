@@ -57,6 +57,10 @@ impl ReplayMemory {
     pub fn humans(&self) -> usize {
         self.humans
     }
+    /// The slot the next `push` writes (what it overwrites once the memory is full).
+    pub fn next_slot(&self) -> usize {
+        self.head
+    }
 
     /// Adds a transition, overwriting the oldest when full.
     pub fn push(&mut self, state: &[f32], next: &[f32], reward: f32, done: bool, target: f32) {

@@ -129,6 +129,10 @@ struct Trainer {
     target: Sarl,
     opt: Sgd,
     memory: ReplayMemory,
+    /// `V̂(J')` per memory slot under the current target network (see [`TargetCache`]).
+    cache: TargetCache,
+    /// Off only in a test that checks the cache against evaluating every batch afresh.
+    reuse_targets: bool,
     state: CheckpointState,
     /// Whether `memory`/`opt` are live for `state.stage` (false: the stage must be initialised).
     stage_ready: bool,
@@ -136,6 +140,43 @@ struct Trainer {
     logs: Logs,
     /// When this sitting began (for `train_seconds`).
     started: Instant,
+}
+
+/// `V̂(J')` of memory slots under the current target network.
+///
+/// The sampled TD target `y = r + γ̄·V̂(J')` only changes when the target network is copied
+/// (every 50 episodes) or the slot is overwritten, yet 50 episodes draw 500,000 samples from at
+/// most 100,000 slots. Evaluating each slot once per copy instead of once per draw removes
+/// about four fifths of the target-network work. The values are bit-identical to evaluating
+/// them in the sampled batch, because the network's forward pass computes each sample
+/// independently of the others in its batch (tested). The cache is not checkpointed: after a
+/// resume it is refilled with the same numbers.
+#[derive(Default)]
+struct TargetCache {
+    values: Vec<f32>,
+    fresh: Vec<bool>,
+}
+
+impl TargetCache {
+    fn get(&self, slot: usize) -> Option<f32> {
+        (self.fresh.get(slot) == Some(&true)).then(|| self.values[slot])
+    }
+    fn set(&mut self, slot: usize, value: f32) {
+        if slot >= self.fresh.len() {
+            self.fresh.resize(slot + 1, false);
+            self.values.resize(slot + 1, 0.0);
+        }
+        self.values[slot] = value;
+        self.fresh[slot] = true;
+    }
+    fn forget(&mut self, slot: usize) {
+        if let Some(f) = self.fresh.get_mut(slot) {
+            *f = false;
+        }
+    }
+    fn forget_all(&mut self) {
+        self.fresh.fill(false);
+    }
 }
 
 struct Logs {
@@ -272,6 +313,8 @@ impl Trainer {
             target,
             opt: Sgd::new(cfg.train.rl_learning_rate as f32, cfg.train.momentum as f32),
             memory: ReplayMemory::new(cfg.train.memory_capacity, humans),
+            cache: TargetCache::default(),
+            reuse_targets: true,
             state: CheckpointState {
                 stage: 0,
                 stage_episode: 0,
@@ -401,6 +444,7 @@ impl Trainer {
         let memory = ReplayMemory::load(&d.join("memory.safetensors"))?;
         self.policy.model = model;
         self.target = target;
+        self.cache.forget_all();
         self.opt = opt;
         self.memory = memory;
         self.state = p.state;
@@ -468,7 +512,7 @@ impl Trainer {
                 let loss = self.optimize(e)?;
                 let t2 = Instant::now();
                 if (e + 1).is_multiple_of(self.cfg.train.target_update_every) {
-                    self.target.copy_from(&self.policy.model);
+                    self.sync_target();
                 }
                 let outcome = trace.outcome().unwrap_or(Outcome::Timeout);
                 writeln!(
@@ -567,7 +611,7 @@ impl Trainer {
         let t = self.cfg.train.clone();
         let humans = env.config().humans;
         self.memory = ReplayMemory::new(t.memory_capacity, humans.max(1));
-        self.target.copy_from(&self.policy.model);
+        self.sync_target();
         let mut demo = OrcaPolicy::new(t.demo_safety_space);
         let mut random = RandomPolicy::new(
             self.cfg.policy.action_space,
@@ -601,7 +645,7 @@ impl Trainer {
                     .map_err(|e| LearnError::io(&self.dir, e))?;
                 report(Progress::Imitation { stage, epoch, loss });
             }
-            self.target.copy_from(&self.policy.model);
+            self.sync_target();
         }
         // RL starts with a fresh optimiser, as CrowdNav's `set_learning_rate` does.
         self.opt = Sgd::new(t.rl_learning_rate as f32, t.momentum as f32);
@@ -726,6 +770,7 @@ impl Trainer {
             trace.mc_returns(gamma_bar)
         };
         for t in 0..steps {
+            self.cache.forget(self.memory.next_slot());
             self.memory.push(
                 &rows[t * row_len..(t + 1) * row_len],
                 &rows[(t + 1) * row_len..(t + 2) * row_len],
@@ -735,6 +780,12 @@ impl Trainer {
             );
         }
         Ok(())
+    }
+
+    /// Copies the online network into the target network; every cached `V̂(J')` goes stale.
+    fn sync_target(&mut self) {
+        self.target.copy_from(&self.policy.model);
+        self.cache.forget_all();
     }
 
     /// `batches_per_episode` SGD steps; returns the mean loss (None with an empty memory).
@@ -753,26 +804,41 @@ impl Trainer {
         let mut x = Vec::with_capacity(b * n * 13);
         let mut next = Vec::with_capacity(b * n * 13);
         let mut y = vec![0.0f32; b];
-        let mut v = vec![0.0f32; b];
+        let mut v = Vec::with_capacity(b);
         let mut idx = vec![0usize; b];
+        let mut stale = Vec::with_capacity(b);
         let mut total = 0.0;
         for _ in 0..batches {
             x.clear();
-            next.clear();
             for i in idx.iter_mut() {
                 *i = rng.random_range(0..len);
                 x.extend_from_slice(self.memory.state(*i));
-                if sampled {
-                    next.extend_from_slice(self.memory.next_state(*i));
-                }
+            }
+            if !self.reuse_targets {
+                self.cache.forget_all();
             }
             if sampled {
-                self.target.forward(&next, b, n, &mut self.ws, &mut v);
+                // V̂(J') only for the slots not evaluated since the last target copy.
+                next.clear();
+                stale.clear();
+                for &i in &idx {
+                    if !self.memory.done(i) && self.cache.get(i).is_none() && !stale.contains(&i) {
+                        stale.push(i);
+                        next.extend_from_slice(self.memory.next_state(i));
+                    }
+                }
+                if !stale.is_empty() {
+                    v.resize(stale.len(), 0.0);
+                    self.target
+                        .forward(&next, stale.len(), n, &mut self.ws, &mut v);
+                    for (&i, &value) in stale.iter().zip(&v) {
+                        self.cache.set(i, value);
+                    }
+                }
                 for (k, &i) in idx.iter().enumerate() {
-                    y[k] = if self.memory.done(i) {
-                        self.memory.reward(i)
-                    } else {
-                        self.memory.reward(i) + gamma_bar * v[k]
+                    y[k] = match self.cache.get(i) {
+                        Some(value) => self.memory.reward(i) + gamma_bar * value,
+                        None => self.memory.reward(i),
                     };
                 }
             } else {
@@ -894,4 +960,49 @@ pub fn load_run(dir: &Path) -> Result<(RunConfig, Sarl), LearnError> {
         ));
     }
     Ok((cfg, model))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small run whose memory wraps (capacity 300 < the 10 demonstrations' transitions, and
+    /// HER keeps every RL episode) and whose target network is copied every 5 episodes, so
+    /// that a cached target that outlived its slot or its target network changes the model.
+    fn tiny() -> RunConfig {
+        let sets: Vec<String> = [
+            "train.episodes=10",
+            "train.init_episodes=10",
+            "train.batches_per_episode=8",
+            "train.val_every=5",
+            "train.val_episodes=3",
+            "train.test_episodes=3",
+            "train.checkpoint_every=5",
+            "train.target_update_every=5",
+            "train.memory_capacity=300",
+            "train.memory_init=\"demo\"",
+            "train.her=true",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        RunConfig::from_toml("", "tiny", &sets).unwrap()
+    }
+
+    fn model_after(reuse_targets: bool, tag: &str) -> Vec<u8> {
+        let dir = std::env::temp_dir().join(format!("herd-cache-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut t = Trainer::open(&tiny(), &dir, false).unwrap();
+        t.reuse_targets = reuse_targets;
+        t.run(None, None).unwrap();
+        let bytes = std::fs::read(dir.join("model.safetensors")).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        bytes
+    }
+
+    #[test]
+    fn cached_td_targets_train_the_same_model_as_targets_evaluated_per_batch() {
+        assert_eq!(tiny().train.td_target, TdTarget::Sampled);
+        assert!(model_after(true, "reuse") == model_after(false, "fresh"));
+    }
 }

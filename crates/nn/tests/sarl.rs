@@ -586,3 +586,40 @@ fn all_kernel_paths_bit_identical_end_to_end() {
         }
     }
 }
+
+/// A sample's value is the same bits whatever else is in its batch and however large the
+/// batch is: the trainer relies on it to evaluate each replay slot's target once and reuse it.
+#[test]
+fn forward_of_a_sample_does_not_depend_on_its_batch() {
+    use herd_nn::kernel::{KernelPath, force_path, supported};
+    let m = Sarl::new(&SarlConfig::default(), 81);
+    let (b, n) = (100, 5);
+    let x = batch(b, n, 82);
+    let row = n * 13;
+    let mut ws = Workspace::new();
+    for path in [KernelPath::Scalar, KernelPath::Avx2Fma, KernelPath::Avx512] {
+        if !supported(path) {
+            continue;
+        }
+        force_path(Some(path));
+        let mut full = vec![0.0; b];
+        m.forward(&x, b, n, &mut ws, &mut full);
+        for (size, stride) in [(1, 1), (2, 37), (3, 11), (7, 13), (16, 3), (33, 3), (99, 1)] {
+            let picks: Vec<usize> = (0..size).map(|k| (5 + k * stride) % b).collect();
+            let sub: Vec<f32> = picks
+                .iter()
+                .flat_map(|&i| x[i * row..(i + 1) * row].iter().copied())
+                .collect();
+            let mut out = vec![0.0; size];
+            m.forward(&sub, size, n, &mut ws, &mut out);
+            for (k, &i) in picks.iter().enumerate() {
+                assert_eq!(
+                    out[k].to_bits(),
+                    full[i].to_bits(),
+                    "{path:?}: sample {i} in a batch of {size}"
+                );
+            }
+        }
+    }
+    force_path(None);
+}
