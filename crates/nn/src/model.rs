@@ -936,9 +936,21 @@ impl Sgd {
             "grads made for another configuration"
         );
         let (lr, mom) = (self.lr, self.momentum);
+        // A momentum value below `tiny` moves no parameter (lr·b is subnormal, far below any
+        // weight's ulp) but costs a microcode assist on every multiply: with dead ReLUs, about
+        // a tenth of the buffers decay through the subnormals, which made this update a fifth
+        // of a train step. Such values are set to zero; the parameters get the same bits.
+        let tiny = f32::MIN_POSITIVE / lr.abs().min(1.0);
+        let flush = |b: f32| if b.abs() < tiny { 0.0 } else { b };
         match &mut self.state {
             None => {
-                self.state = Some(grads.layers.clone());
+                let mut state = grads.layers.clone();
+                for (bw, bb) in state.iter_mut() {
+                    for b in bw.iter_mut().chain(bb.iter_mut()) {
+                        *b = flush(*b);
+                    }
+                }
+                self.state = Some(state);
             }
             Some(state) => {
                 assert_eq!(state.len(), grads.layers.len());
@@ -949,10 +961,10 @@ impl Sgd {
                         "momentum state of another configuration"
                     );
                     for (b, &g) in bw.iter_mut().zip(gw) {
-                        *b = mom * *b + g;
+                        *b = flush(mom * *b + g);
                     }
                     for (b, &g) in bb.iter_mut().zip(gb) {
-                        *b = mom * *b + g;
+                        *b = flush(mom * *b + g);
                     }
                 }
             }
@@ -998,6 +1010,41 @@ mod tests {
         // Untouched parameters stay zero, padding stays zero.
         assert!(m.layers[0].b[1..].iter().all(|&x| x == 0.0));
         assert_eq!(opt.steps(), 2);
+    }
+
+    /// Regression: momentum buffers of units whose gradient had become zero decayed through
+    /// the subnormal floats, and the assists made `Sgd::step` a fifth of a train step. They
+    /// are now flushed to zero; the parameters keep the bits of the plain update.
+    #[test]
+    fn momentum_decaying_to_subnormal_is_flushed_and_parameters_are_unchanged() {
+        let cfg = SarlConfig::default();
+        let mut m = Sarl::new(&cfg, 3);
+        let (lr, mom) = (0.001f32, 0.9f32);
+        let mut opt = Sgd::new(lr, mom);
+        let mut g = Grads::zeros(&m);
+        // Entry 0 gets a gradient once, then none (a unit that died); entry 1 always one.
+        let mut p = [m.layers[0].b[0], m.layers[0].b[1]];
+        let mut buf = [0.0f32; 2];
+        for step in 0..2000 {
+            let g0 = if step == 0 { 0.25 } else { 0.0 };
+            let g1 = 1e-3 * ((step % 7) as f32 - 3.0);
+            g.layers[0].1[0] = g0;
+            g.layers[0].1[1] = g1;
+            opt.step(&mut m, &g);
+            for (k, gk) in [g0, g1].into_iter().enumerate() {
+                buf[k] = if step == 0 { gk } else { mom * buf[k] + gk };
+                p[k] -= lr * buf[k];
+            }
+        }
+        assert!(
+            buf[0] != 0.0 && buf[0].abs() < f32::MIN_POSITIVE,
+            "plain update went subnormal"
+        );
+        let state = &opt.state.as_ref().unwrap()[0].1;
+        assert_eq!(state[0], 0.0);
+        assert_eq!(state[1].to_bits(), buf[1].to_bits());
+        assert_eq!(m.layers[0].b[0].to_bits(), p[0].to_bits());
+        assert_eq!(m.layers[0].b[1].to_bits(), p[1].to_bits());
     }
 
     #[test]
