@@ -47,7 +47,9 @@ impl Default for TrajectoryOptions {
 }
 
 const PANEL_TITLE_H: u32 = 46;
+/// Legend height for one row of entries; each further row adds `LEGEND_ROW_H`.
 const LEGEND_H: u32 = 60;
+const LEGEND_ROW_H: u32 = 26;
 const FIG_TITLE_H: u32 = 44;
 const MARGIN: u32 = 14;
 const X_LABEL_H: u32 = 52;
@@ -157,9 +159,17 @@ pub fn plot_trajectories(
     let view = view.fit_aspect(plot_w as f64, plot_h as f64);
 
     let fig_title_h = if opts.title.is_some() { FIG_TITLE_H } else { 0 };
+    let width = p * panels.len() as u32;
+    ensure_fonts();
+    let rows = legend_rows(max_humans(panels), width)
+        .map_err(|message| VizError::Draw {
+            path: png.clone(),
+            message,
+        })?
+        .len() as u32;
     let size = (
-        p * panels.len() as u32,
-        fig_title_h + PANEL_TITLE_H + p + LEGEND_H,
+        width,
+        fig_title_h + PANEL_TITLE_H + p + LEGEND_H + LEGEND_ROW_H * (rows - 1),
     );
     ensure_fonts();
     ensure_parent(&png)?;
@@ -205,17 +215,50 @@ fn draw_figure<DB: DrawingBackend>(
         area = rest;
     }
     let area_h = area.dim_in_pixel().1;
-    let (body, legend) = area.split_vertically(area_h.saturating_sub(LEGEND_H));
+    let humans = max_humans(panels);
+    let rows = legend_rows(humans, w)?;
+    let legend_h = LEGEND_H + LEGEND_ROW_H * (rows.len() as u32 - 1);
+    let (body, legend) = area.split_vertically(area_h.saturating_sub(legend_h));
     let columns = body.split_evenly((1, panels.len()));
     for (col, (title, rec)) in columns.iter().zip(panels) {
         draw_panel(col, title, rec, view, opts)?;
     }
-    let max_humans = panels
+    draw_legend(&legend, humans, &rows, opts)
+}
+
+fn max_humans(panels: &[(String, EpisodeRecord)]) -> usize {
+    panels
         .iter()
         .map(|(_, r)| r.frames.iter().map(|f| f.humans.len()).max().unwrap_or(0))
         .max()
-        .unwrap_or(0);
-    draw_legend(&legend, max_humans, opts)
+        .unwrap_or(0)
+}
+
+/// The legend's entries: (sample kind, index, text); kind 0 robot, 1 human, 2 goal.
+fn legend_entries(humans: usize) -> Vec<(u8, usize, String)> {
+    let mut entries = vec![(0, 0, "Robot (gold, path in black)".to_string())];
+    for i in 0..humans.min(10) {
+        entries.push((1, i, format!("Human {}", i + 1)));
+    }
+    entries.push((2, 0, "Robot goal".into()));
+    entries
+}
+
+/// The legend's entries split into rows that fit `width` pixels: (entry range, widths).
+fn legend_rows(humans: usize, width: u32) -> Result<Vec<(std::ops::Range<usize>, i32)>, String> {
+    let font = tstyle(17);
+    let mut rows = Vec::new();
+    let (mut start, mut used) = (0, 0);
+    for (k, (_, _, text)) in legend_entries(humans).iter().enumerate() {
+        let ew = font.font.box_size(text).msg()?.0 as i32 + 24 + 26;
+        if k > start && used + ew > width as i32 - 16 {
+            rows.push((start..k, used));
+            (start, used) = (k, 0);
+        }
+        used += ew;
+    }
+    rows.push((start..legend_entries(humans).len(), used));
+    Ok(rows)
 }
 
 fn draw_panel<DB: DrawingBackend>(
@@ -364,50 +407,44 @@ fn draw_panel<DB: DrawingBackend>(
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     humans: usize,
+    rows: &[(std::ops::Range<usize>, i32)],
     opts: &TrajectoryOptions,
 ) -> Result<(), String> {
     let (w, h) = area.dim_in_pixel();
     let font = tstyle(17);
     let left = Pos::new(HPos::Left, VPos::Center);
-    // (sample kind, text): 0 robot, 1 human i, 2 goal.
-    let mut entries: Vec<(u8, usize, String)> = vec![(0, 0, "Robot (gold, path in black)".into())];
-    for i in 0..humans.min(10) {
-        entries.push((1, i, format!("Human {}", i + 1)));
-    }
-    entries.push((2, 0, "Robot goal".into()));
-    let widths: Vec<i32> = entries
-        .iter()
-        .map(|(_, _, t)| Ok(area.estimate_text_size(t, &font).msg()?.0 as i32 + 24 + 26))
-        .collect::<Result<_, String>>()?;
-    let total: i32 = widths.iter().sum();
-    let y = 18;
-    let mut x = ((w as i32 - total) / 2).max(8);
-    for ((kind, i, text), ew) in entries.iter().zip(&widths) {
-        let c = (x + 9, y);
-        match kind {
-            0 => {
-                area.draw(&Circle::new(c, 9, ROBOT_FILL.mix(0.55).filled()))
-                    .msg()?;
-                area.draw(&Circle::new(c, 9, ROBOT_EDGE.stroke_width(2)))
-                    .msg()?;
+    let entries = legend_entries(humans);
+    let mut y = 18 - LEGEND_ROW_H as i32;
+    for (range, total) in rows {
+        y += LEGEND_ROW_H as i32;
+        let mut x = ((w as i32 - total) / 2).max(8);
+        for (kind, i, text) in &entries[range.clone()] {
+            let c = (x + 9, y);
+            match kind {
+                0 => {
+                    area.draw(&Circle::new(c, 9, ROBOT_FILL.mix(0.55).filled()))
+                        .msg()?;
+                    area.draw(&Circle::new(c, 9, ROBOT_EDGE.stroke_width(2)))
+                        .msg()?;
+                }
+                1 => {
+                    let col = human_colour(*i);
+                    area.draw(&Circle::new(c, 9, col.mix(0.12).filled()))
+                        .msg()?;
+                    area.draw(&Circle::new(c, 9, col.stroke_width(2))).msg()?;
+                }
+                _ => {
+                    let s: Vec<(i32, i32)> = star((c.0 as f64, c.1 as f64), 10.0)
+                        .into_iter()
+                        .map(|(px, py)| (px.round() as i32, (2.0 * c.1 as f64 - py).round() as i32))
+                        .collect();
+                    area.draw(&Polygon::new(s, GOAL_COLOUR.filled())).msg()?;
+                }
             }
-            1 => {
-                let col = human_colour(*i);
-                area.draw(&Circle::new(c, 9, col.mix(0.12).filled()))
-                    .msg()?;
-                area.draw(&Circle::new(c, 9, col.stroke_width(2))).msg()?;
-            }
-            _ => {
-                let s: Vec<(i32, i32)> = star((c.0 as f64, c.1 as f64), 10.0)
-                    .into_iter()
-                    .map(|(px, py)| (px.round() as i32, (2.0 * c.1 as f64 - py).round() as i32))
-                    .collect();
-                area.draw(&Polygon::new(s, GOAL_COLOUR.filled())).msg()?;
-            }
+            area.draw(&Text::new(text.clone(), (x + 24, y), font.pos(left)))
+                .msg()?;
+            x += font.font.box_size(text).msg()?.0 as i32 + 24 + 26;
         }
-        area.draw(&Text::new(text.clone(), (x + 24, y), font.pos(left)))
-            .msg()?;
-        x += ew;
     }
     let note = if opts.time_labels {
         format!(
@@ -451,5 +488,23 @@ impl TimeLabels {
         }
         self.last.insert(agent, self.labels.len());
         self.labels.push((text, p, r));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: with 5 humans an 800-pixel figure cut "Human 5" and dropped "Robot goal"
+    /// off its right edge; the legend now wraps onto rows that fit.
+    #[test]
+    fn legend_wraps_instead_of_running_off_the_figure() {
+        ensure_fonts();
+        let one_panel = legend_rows(5, 800).unwrap();
+        assert_eq!(one_panel.len(), 2);
+        assert!(one_panel.iter().all(|(_, w)| *w <= 800 - 16));
+        assert_eq!(one_panel.last().unwrap().0.end, legend_entries(5).len());
+        assert_eq!(legend_rows(5, 1600).unwrap().len(), 1);
+        assert_eq!(legend_rows(1, 800).unwrap().len(), 1);
     }
 }
