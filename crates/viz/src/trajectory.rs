@@ -161,21 +161,15 @@ pub fn plot_trajectories(
     let fig_title_h = if opts.title.is_some() { FIG_TITLE_H } else { 0 };
     let width = p * panels.len() as u32;
     ensure_fonts();
-    let rows = legend_rows(max_humans(panels), width)
-        .map_err(|message| VizError::Draw {
-            path: png.clone(),
-            message,
-        })?
-        .len() as u32;
-    let size = (
-        width,
-        fig_title_h + PANEL_TITLE_H + p + LEGEND_H + LEGEND_ROW_H * (rows - 1),
-    );
-    ensure_fonts();
+    let legend = Legend::layout(max_humans(panels), width).map_err(|message| VizError::Draw {
+        path: png.clone(),
+        message,
+    })?;
+    let size = (width, fig_title_h + PANEL_TITLE_H + p + legend.height());
     ensure_parent(&png)?;
     {
         let root = BitMapBackend::new(&png, size).into_drawing_area();
-        draw_figure(&root, panels, view, opts)
+        draw_figure(&root, panels, view, &legend, opts)
             .and_then(|_| root.present().msg())
             .map_err(|message| VizError::Draw {
                 path: png.clone(),
@@ -184,7 +178,7 @@ pub fn plot_trajectories(
     }
     {
         let root = SVGBackend::new(&svg, size).into_drawing_area();
-        draw_figure(&root, panels, view, opts)
+        draw_figure(&root, panels, view, &legend, opts)
             .and_then(|_| root.present().msg())
             .map_err(|message| VizError::Draw {
                 path: svg.clone(),
@@ -198,6 +192,7 @@ fn draw_figure<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     panels: &[(String, EpisodeRecord)],
     view: View,
+    legend: &Legend,
     opts: &TrajectoryOptions,
 ) -> Result<(), String> {
     root.fill(&WHITE).msg()?;
@@ -215,15 +210,12 @@ fn draw_figure<DB: DrawingBackend>(
         area = rest;
     }
     let area_h = area.dim_in_pixel().1;
-    let humans = max_humans(panels);
-    let rows = legend_rows(humans, w)?;
-    let legend_h = LEGEND_H + LEGEND_ROW_H * (rows.len() as u32 - 1);
-    let (body, legend) = area.split_vertically(area_h.saturating_sub(legend_h));
+    let (body, legend_area) = area.split_vertically(area_h.saturating_sub(legend.height()));
     let columns = body.split_evenly((1, panels.len()));
     for (col, (title, rec)) in columns.iter().zip(panels) {
         draw_panel(col, title, rec, view, opts)?;
     }
-    draw_legend(&legend, humans, &rows, opts)
+    draw_legend(&legend_area, legend, opts)
 }
 
 fn max_humans(panels: &[(String, EpisodeRecord)]) -> usize {
@@ -234,31 +226,51 @@ fn max_humans(panels: &[(String, EpisodeRecord)]) -> usize {
         .unwrap_or(0)
 }
 
-/// The legend's entries: (sample kind, index, text); kind 0 robot, 1 human, 2 goal.
-fn legend_entries(humans: usize) -> Vec<(u8, usize, String)> {
-    let mut entries = vec![(0, 0, "Robot (gold, path in black)".to_string())];
-    for i in 0..humans.min(10) {
-        entries.push((1, i, format!("Human {}", i + 1)));
-    }
-    entries.push((2, 0, "Robot goal".into()));
-    entries
+/// The legend's entries and their layout in rows that fit the figure's width.
+struct Legend {
+    /// (sample kind, index, text): kind 0 robot, 1 human `index`, 2 goal.
+    entries: Vec<(u8, usize, String)>,
+    /// Pixels each entry takes: sample, gap, text, spacing.
+    widths: Vec<i32>,
+    rows: Vec<std::ops::Range<usize>>,
 }
 
-/// The legend's entries split into rows that fit `width` pixels: (entry range, widths).
-fn legend_rows(humans: usize, width: u32) -> Result<Vec<(std::ops::Range<usize>, i32)>, String> {
-    let font = tstyle(17);
-    let mut rows = Vec::new();
-    let (mut start, mut used) = (0, 0);
-    for (k, (_, _, text)) in legend_entries(humans).iter().enumerate() {
-        let ew = font.font.box_size(text).msg()?.0 as i32 + 24 + 26;
-        if k > start && used + ew > width as i32 - 16 {
-            rows.push((start..k, used));
-            (start, used) = (k, 0);
+impl Legend {
+    fn layout(humans: usize, width: u32) -> Result<Legend, String> {
+        let mut entries = vec![(0, 0, "Robot (gold, path in black)".to_string())];
+        for i in 0..humans.min(10) {
+            entries.push((1, i, format!("Human {}", i + 1)));
         }
-        used += ew;
+        entries.push((2, 0, "Robot goal".into()));
+        let font = tstyle(17);
+        let widths = entries
+            .iter()
+            .map(|(_, _, text)| Ok(font.font.box_size(text).msg()?.0 as i32 + 24 + 26))
+            .collect::<Result<Vec<i32>, String>>()?;
+        let mut rows = Vec::new();
+        let (mut start, mut used) = (0, 0);
+        for (k, ew) in widths.iter().enumerate() {
+            if k > start && used + ew > width as i32 - 16 {
+                rows.push(start..k);
+                (start, used) = (k, 0);
+            }
+            used += ew;
+        }
+        rows.push(start..entries.len());
+        Ok(Legend {
+            entries,
+            widths,
+            rows,
+        })
     }
-    rows.push((start..legend_entries(humans).len(), used));
-    Ok(rows)
+
+    fn row_width(&self, row: &std::ops::Range<usize>) -> i32 {
+        self.widths[row.clone()].iter().sum()
+    }
+
+    fn height(&self) -> u32 {
+        LEGEND_H + LEGEND_ROW_H * (self.rows.len() as u32 - 1)
+    }
 }
 
 fn draw_panel<DB: DrawingBackend>(
@@ -406,19 +418,18 @@ fn draw_panel<DB: DrawingBackend>(
 
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    humans: usize,
-    rows: &[(std::ops::Range<usize>, i32)],
+    legend: &Legend,
     opts: &TrajectoryOptions,
 ) -> Result<(), String> {
     let (w, h) = area.dim_in_pixel();
     let font = tstyle(17);
     let left = Pos::new(HPos::Left, VPos::Center);
-    let entries = legend_entries(humans);
     let mut y = 18 - LEGEND_ROW_H as i32;
-    for (range, total) in rows {
+    for row in &legend.rows {
         y += LEGEND_ROW_H as i32;
-        let mut x = ((w as i32 - total) / 2).max(8);
-        for (kind, i, text) in &entries[range.clone()] {
+        let mut x = ((w as i32 - legend.row_width(row)) / 2).max(8);
+        for k in row.clone() {
+            let (kind, i, text) = &legend.entries[k];
             let c = (x + 9, y);
             match kind {
                 0 => {
@@ -443,7 +454,7 @@ fn draw_legend<DB: DrawingBackend>(
             }
             area.draw(&Text::new(text.clone(), (x + 24, y), font.pos(left)))
                 .msg()?;
-            x += font.font.box_size(text).msg()?.0 as i32 + 24 + 26;
+            x += legend.widths[k];
         }
     }
     let note = if opts.time_labels {
@@ -500,11 +511,16 @@ mod tests {
     #[test]
     fn legend_wraps_instead_of_running_off_the_figure() {
         ensure_fonts();
-        let one_panel = legend_rows(5, 800).unwrap();
-        assert_eq!(one_panel.len(), 2);
-        assert!(one_panel.iter().all(|(_, w)| *w <= 800 - 16));
-        assert_eq!(one_panel.last().unwrap().0.end, legend_entries(5).len());
-        assert_eq!(legend_rows(5, 1600).unwrap().len(), 1);
-        assert_eq!(legend_rows(1, 800).unwrap().len(), 1);
+        let one_panel = Legend::layout(5, 800).unwrap();
+        assert_eq!(one_panel.rows.len(), 2);
+        assert!(
+            one_panel
+                .rows
+                .iter()
+                .all(|r| one_panel.row_width(r) <= 800 - 16)
+        );
+        assert_eq!(one_panel.rows.last().unwrap().end, one_panel.entries.len());
+        assert_eq!(Legend::layout(5, 1600).unwrap().rows.len(), 1);
+        assert_eq!(Legend::layout(1, 800).unwrap().rows.len(), 1);
     }
 }
