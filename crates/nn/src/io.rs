@@ -92,7 +92,7 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), NnError> {
     result.map_err(io)
 }
 
-fn read_file(path: &Path) -> Result<Vec<u8>, NnError> {
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, NnError> {
     std::fs::read(path).map_err(|source| NnError::Io {
         path: path.to_path_buf(),
         source,
@@ -329,18 +329,18 @@ impl Sgd {
         let mut opt = Sgd::new(m.lr, m.momentum);
         opt.steps = m.steps;
         if !st.is_empty() {
-            let mut state: Vec<(Vec<f32>, Vec<f32>)> = model
+            let mut state: Vec<Vec<f32>> = model
                 .layers
                 .iter()
-                .map(|l| (vec![0.0; l.wt.len()], vec![0.0; l.b.len()]))
+                .flat_map(|l| [vec![0.0; l.wt.len()], vec![0.0; l.b.len()]])
                 .collect();
             for n in Sarl::tensor_names() {
                 let shape = model.tensor_shape(&n).expect("known name");
                 let tname = format!("momentum.{n}");
                 let data = get(&st, &tname, &shape, source_name)?;
                 let (l, is_w) = Sarl::locate(&n).expect("known name");
-                let (bw, bb) = &mut state[l];
-                import(&model.layers[l], bw, bb, is_w, &data);
+                let (bw, bb) = state[2 * l..2 * l + 2].split_at_mut(1);
+                import(&model.layers[l], &mut bw[0], &mut bb[0], is_w, &data);
             }
             opt.state = Some(state);
         }

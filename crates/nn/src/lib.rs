@@ -47,7 +47,9 @@ mod error;
 mod io;
 pub mod kernel;
 mod model;
+mod net;
 
 pub use config::SarlConfig;
 pub use error::NnError;
-pub use model::{Grads, LAYER_NAMES, Sarl, Sgd, Workspace};
+pub use model::{Grads, LAYER_NAMES, Sarl, Sgd};
+pub use net::{ValueNet, Workspace, same_kind};

@@ -27,6 +27,7 @@
 
 use crate::config::SarlConfig;
 use crate::kernel::Gemm;
+use crate::net::Workspace;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -329,10 +330,10 @@ impl Grads {
     }
 }
 
-/// Reusable scratch buffers for [`Sarl::forward`] and training. Grows to the largest
-/// `(batch, humans)` seen; no allocation afterwards.
+/// SARL's scratch buffers inside a [`Workspace`]. Grows to the largest `(batch, humans)`
+/// seen; no allocation afterwards.
 #[derive(Debug, Default)]
-pub struct Workspace {
+pub(crate) struct SarlScratch {
     // forward activations
     x1: Vec<f32>,
     e: Vec<f32>,
@@ -375,12 +376,7 @@ fn fit(v: &mut Vec<f32>, len: usize) {
     }
 }
 
-impl Workspace {
-    /// An empty workspace; buffers are allocated on first use.
-    pub fn new() -> Workspace {
-        Workspace::default()
-    }
-
+impl SarlScratch {
     fn ensure_forward(&mut self, m: &Sarl, r: usize, b: usize) {
         let l = &m.layers;
         fit(&mut self.x1, r * l[0].fpad);
@@ -497,6 +493,7 @@ impl Sarl {
     ) {
         self.check_input(input, batch, humans);
         assert_eq!(out.len(), batch, "out must have one value per sample");
+        let ws = ws.scratch::<SarlScratch>();
         self.forward_ws(input, batch, humans, ws);
         let fp = self.layers[10].fpad;
         for (b, o) in out.iter_mut().enumerate() {
@@ -521,11 +518,11 @@ impl Sarl {
             "attention must be batch × humans"
         );
         self.forward(input, batch, humans, ws, out);
-        attention.copy_from_slice(&ws.att[..batch * humans]);
+        attention.copy_from_slice(&ws.scratch::<SarlScratch>().att[..batch * humans]);
     }
 
     /// Forward pass leaving every activation in `ws`.
-    fn forward_ws(&self, input: &[f32], bsz: usize, n: usize, ws: &mut Workspace) {
+    fn forward_ws(&self, input: &[f32], bsz: usize, n: usize, ws: &mut SarlScratch) {
         let r = bsz * n;
         if r == 0 {
             return;
@@ -684,6 +681,7 @@ impl Sarl {
             grads.shape.cfg, self.cfg,
             "grads made for another configuration"
         );
+        let ws = ws.scratch::<SarlScratch>();
         self.forward_ws(input, batch, humans, ws);
         self.backward_ws(input, batch, humans, targets, ws, grads)
     }
@@ -699,13 +697,13 @@ impl Sarl {
         opt: &mut Sgd,
         ws: &mut Workspace,
     ) -> f32 {
-        let mut g = match ws.grads.take() {
+        let mut g = match ws.scratch::<SarlScratch>().grads.take() {
             Some(g) if g.shape.cfg == self.cfg => g,
             _ => Grads::zeros(self),
         };
         let loss = self.gradients(input, batch, humans, targets, ws, &mut g);
         opt.step(self, &g);
-        ws.grads = Some(g);
+        ws.scratch::<SarlScratch>().grads = Some(g);
         loss
     }
 
@@ -715,7 +713,7 @@ impl Sarl {
         bsz: usize,
         n: usize,
         targets: &[f32],
-        ws: &mut Workspace,
+        ws: &mut SarlScratch,
         g: &mut Grads,
     ) -> f32 {
         let r = bsz * n;
@@ -895,9 +893,9 @@ pub struct Sgd {
     pub lr: f32,
     /// Momentum factor (CrowdNav uses 0.9).
     pub momentum: f32,
-    /// Momentum buffers per layer in the internal (wt, b) layout; `None` before the
-    /// first step.
-    pub(crate) state: Option<Vec<(Vec<f32>, Vec<f32>)>>,
+    /// Momentum buffers per parameter tensor in the network's own layout (SARL: `wt`, `b`
+    /// of each layer in turn); `None` before the first step.
+    pub(crate) state: Option<Vec<Vec<f32>>>,
     /// Number of steps taken.
     pub(crate) steps: u64,
 }
@@ -922,8 +920,8 @@ impl Sgd {
     /// first step or for an unknown name.
     pub fn momentum_buffer(&self, model: &Sarl, name: &str) -> Option<Vec<f32>> {
         let (l, is_w) = Sarl::locate(name)?;
-        let (bw, bb) = &self.state.as_ref()?[l];
-        Some(export(&model.layers[l], bw, bb, is_w))
+        let state = self.state.as_ref()?;
+        Some(export(&model.layers[l], &state[2 * l], &state[2 * l + 1], is_w))
     }
 
     /// Applies one update to `model` using `grads`.
@@ -935,6 +933,29 @@ impl Sgd {
             grads.shape.cfg, model.cfg,
             "grads made for another configuration"
         );
+        let mut params: Vec<&mut [f32]> = Vec::with_capacity(2 * model.layers.len());
+        for layer in model.layers.iter_mut() {
+            params.push(&mut layer.wt);
+            params.push(&mut layer.b);
+        }
+        let g: Vec<&[f32]> = grads
+            .layers
+            .iter()
+            .flat_map(|(gw, gb)| [gw.as_slice(), gb.as_slice()])
+            .collect();
+        self.update(&mut params, &g);
+        for layer in model.layers.iter_mut() {
+            layer.refresh();
+        }
+    }
+
+    /// One update of any network's parameter tensors by their gradients (same shapes, same
+    /// order every call; the layout is the network's own): the formula of [`Sgd`].
+    ///
+    /// # Panics
+    /// If the tensors do not match the momentum state's (another network's optimiser).
+    pub fn update(&mut self, params: &mut [&mut [f32]], grads: &[&[f32]]) {
+        assert_eq!(params.len(), grads.len(), "one gradient per parameter tensor");
         let (lr, mom) = (self.lr, self.momentum);
         // A momentum value below `tiny` moves no parameter (lr·b is subnormal, far below any
         // weight's ulp) but costs a microcode assist on every multiply: with dead ReLUs, about
@@ -944,42 +965,47 @@ impl Sgd {
         let flush = |b: f32| if b.abs() < tiny { 0.0 } else { b };
         match &mut self.state {
             None => {
-                let mut state = grads.layers.clone();
-                for (bw, bb) in state.iter_mut() {
-                    for b in bw.iter_mut().chain(bb.iter_mut()) {
-                        *b = flush(*b);
-                    }
-                }
+                let state = grads
+                    .iter()
+                    .map(|g| g.iter().map(|&b| flush(b)).collect())
+                    .collect();
                 self.state = Some(state);
             }
             Some(state) => {
-                assert_eq!(state.len(), grads.layers.len());
-                for ((bw, bb), (gw, gb)) in state.iter_mut().zip(&grads.layers) {
-                    assert_eq!(
-                        bw.len(),
-                        gw.len(),
-                        "momentum state of another configuration"
-                    );
-                    for (b, &g) in bw.iter_mut().zip(gw) {
-                        *b = flush(mom * *b + g);
-                    }
-                    for (b, &g) in bb.iter_mut().zip(gb) {
+                assert_eq!(state.len(), grads.len(), "momentum state of another network");
+                for (buf, g) in state.iter_mut().zip(grads) {
+                    assert_eq!(buf.len(), g.len(), "momentum state of another configuration");
+                    for (b, &g) in buf.iter_mut().zip(g.iter()) {
                         *b = flush(mom * *b + g);
                     }
                 }
             }
         }
         let state = self.state.as_ref().expect("state set above");
-        for (layer, (bw, bb)) in model.layers.iter_mut().zip(state) {
-            for (p, &b) in layer.wt.iter_mut().zip(bw) {
+        for (p, buf) in params.iter_mut().zip(state) {
+            assert_eq!(p.len(), buf.len(), "parameter tensor of another configuration");
+            for (p, &b) in p.iter_mut().zip(buf) {
                 *p -= lr * b;
             }
-            for (p, &b) in layer.b.iter_mut().zip(bb) {
-                *p -= lr * b;
-            }
-            layer.refresh();
         }
         self.steps += 1;
+    }
+
+    /// The momentum buffer of parameter tensor `index` (in the order given to
+    /// [`Sgd::update`], the network's own layout); `None` before the first step.
+    pub fn buffer(&self, index: usize) -> Option<&[f32]> {
+        self.state.as_ref()?.get(index).map(|b| b.as_slice())
+    }
+
+    /// Restores the momentum buffers (the order and layout of [`Sgd::update`]'s tensors):
+    /// for loaders of checkpoints.
+    pub fn set_buffers(&mut self, buffers: Option<Vec<Vec<f32>>>) {
+        self.state = buffers;
+    }
+
+    /// Sets the number of steps taken (for loaders of checkpoints).
+    pub fn set_steps(&mut self, steps: u64) {
+        self.steps = steps;
     }
 }
 
@@ -1040,7 +1066,7 @@ mod tests {
             buf[0] != 0.0 && buf[0].abs() < f32::MIN_POSITIVE,
             "plain update went subnormal"
         );
-        let state = &opt.state.as_ref().unwrap()[0].1;
+        let state = &opt.state.as_ref().unwrap()[1];
         assert_eq!(state[0], 0.0);
         assert_eq!(state[1].to_bits(), buf[1].to_bits());
         assert_eq!(m.layers[0].b[0].to_bits(), p[0].to_bits());
