@@ -1,8 +1,7 @@
-//! `herd plot` and `herd render`, and the figures `test`/`simulate` write on request.
+//! `herd plot` and `herd render`.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use clap::Args;
 use herd_sim::{CrowdEnv, EpisodeRecord, Phase, run_episode};
 use herd_viz::{
@@ -54,8 +53,8 @@ pub fn trajectories_of_runs(
 ) -> anyhow::Result<Vec<PathBuf>> {
     let mut panels = Vec::new();
     for (label, dir) in runs {
-        let (env_cfg, mut policy) = crate::train::load_policy(dir)?;
-        let mut env = CrowdEnv::new(env_cfg);
+        let (run, mut policy) = herd_learn::load_policy(dir)?;
+        let mut env = CrowdEnv::new(run.env);
         let (_, rec) = run_episode(&mut env, &mut policy, Phase::Test, case, true)?;
         panels.push((format!("{label}, test case {case}"), rec.expect("recorded")));
     }
@@ -93,29 +92,4 @@ pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
         s.height
     );
     Ok(())
-}
-
-/// Writes an episode's GIF.
-pub fn gif(rec: &EpisodeRecord, path: &Path) -> anyhow::Result<()> {
-    render_gif(rec, path, &RenderOptions::default())
-        .with_context(|| format!("cannot render {}", path.display()))?;
-    Ok(())
-}
-
-/// A failed episode into the gallery: its record, trajectory figure and animation.
-pub fn gallery_entry(rec: &EpisodeRecord, dir: &Path) -> anyhow::Result<()> {
-    let stem = dir.join(format!(
-        "{}_{:04}_{}",
-        rec.phase,
-        rec.case,
-        rec.outcome.as_str().to_lowercase()
-    ));
-    rec.save(&stem.with_extension("json"))?;
-    let title = format!("{} on {} case {}", rec.policy, rec.phase, rec.case);
-    plot_trajectories(
-        &[(title, rec.clone())],
-        &stem,
-        &TrajectoryOptions::default(),
-    )?;
-    gif(rec, &stem.with_extension("gif"))
 }

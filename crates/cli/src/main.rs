@@ -6,6 +6,7 @@ mod progress;
 mod reproduce;
 mod simulate;
 mod train;
+mod world;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,7 +34,7 @@ enum Command {
     },
     /// Run a non-learned (or trained) robot policy over evaluation cases and report metrics.
     Simulate(simulate::SimulateArgs),
-    /// Train a SARL robot with one of the paper's recipes (configs/*.toml).
+    /// Train a robot (SARL, CADRL, LSTM-RL or OM-SARL) with a recipe (configs/*.toml).
     Train(train::TrainArgs),
     /// Evaluate a trained run on the test cases (SPEC §8 metrics).
     Test(train::TestArgs),

@@ -4,10 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use herd_learn::{Progress, RunConfig, SarlPolicy, TrainEnd, TrainOptions, load_run, train};
+use herd_learn::{Progress, RunConfig, TrainEnd, TrainOptions, load_policy, train};
 
 use crate::progress;
-use crate::simulate::{OutputArgs, WorldArgs, evaluate};
+use crate::world::{OutputArgs, WorldArgs, run_cases};
 
 #[derive(Args, Debug)]
 pub struct TrainArgs {
@@ -126,17 +126,10 @@ pub struct TestArgs {
     pub output: OutputArgs,
 }
 
-/// A SARL policy from a run folder, with the run's world configuration.
-pub fn load_policy(dir: &std::path::Path) -> anyhow::Result<(herd_sim::EnvConfig, SarlPolicy)> {
-    let (cfg, model) = load_run(dir)?;
-    let policy = SarlPolicy::new(model, cfg.policy.clone(), cfg.seed);
-    Ok((cfg.env, policy))
-}
-
 pub fn run_test(args: TestArgs) -> anyhow::Result<()> {
-    let (env, mut policy) = load_policy(&args.model)?;
+    let (run, mut policy) = load_policy(&args.model)?;
     policy.annotate = args.output.records_anything();
-    let env = args.world.apply(env);
+    let env = args.world.apply(run.env);
     env.validate()?;
-    evaluate(env, &mut policy, &args.world, &args.output)
+    run_cases(env, &mut policy, &args.world, &args.output)
 }

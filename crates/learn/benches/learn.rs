@@ -3,22 +3,25 @@
 //! (9 actions × 5 humans), 1.03–1.07 s per RL training episode (0.33 s acting, 0.7 s
 //! training), and ~150 s for 500 SARL test episodes.
 
-use herd_learn::policy::joint_rows;
 use herd_learn::trainer::rollout;
-use herd_learn::{PolicyConfig, ReplayMemory, SarlPolicy};
+use herd_learn::{Encoder, EpsilonGreedy, LookaheadPolicy, PolicyConfig, ReplayMemory, Rotate};
 use herd_nn::{Sarl, SarlConfig, Sgd, Workspace};
-use herd_sim::{CrowdEnv, EnvConfig, Phase, RobotPolicy, run_episode};
+use herd_sim::{CrowdEnv, EnvConfig, Kinematics, Phase, RobotPolicy, run_episode};
 use rand::{RngExt, SeedableRng};
 
 fn main() {
     divan::main();
 }
 
-fn policy() -> SarlPolicy {
-    SarlPolicy::new(
-        Sarl::new(&SarlConfig::default(), 3),
+const ROTATE: Rotate = Rotate {
+    kinematics: Kinematics::Holonomic,
+};
+
+fn policy() -> LookaheadPolicy {
+    LookaheadPolicy::new(
+        Box::new(Sarl::new(&SarlConfig::default(), 3)),
+        Box::new(ROTATE),
         PolicyConfig::default(),
-        0,
     )
 }
 
@@ -36,11 +39,11 @@ fn decision_9_actions_5_humans(bencher: divan::Bencher) {
 fn training_episode_acting(bencher: divan::Bencher) {
     let mut env = CrowdEnv::new(EnvConfig::default());
     let mut p = policy();
-    p.epsilon = 0.3;
+    let mut explorer = EpsilonGreedy::new(&mut p, 0.3, 0);
     let mut case = 0;
     bencher.bench_local(|| {
         case += 1;
-        divan::black_box(rollout(&mut env, &mut p, case).unwrap().steps())
+        divan::black_box(rollout(&mut env, &mut explorer, case).unwrap().0.steps())
     });
 }
 
@@ -52,12 +55,12 @@ fn training_episode_acting(bencher: divan::Bencher) {
 fn training_episode_100_batches(bencher: divan::Bencher) {
     let mut env = CrowdEnv::new(EnvConfig::default());
     let mut orca = herd_sim::OrcaPolicy::new(0.15);
-    let mut memory = ReplayMemory::new(100_000, 5);
+    let mut memory = ReplayMemory::new(100_000, 5, 13);
     for case in 0..100 {
-        let tr = rollout(&mut env, &mut orca, case).unwrap();
+        let (tr, _) = rollout(&mut env, &mut orca, case).unwrap();
         let mut rows = Vec::new();
         for t in 0..=tr.steps() {
-            joint_rows(&tr.robots[t], tr.goal, tr.humans_at(t), false, &mut rows);
+            ROTATE.encode(&tr.robots[t], tr.goal, tr.humans_at(t), &mut rows);
         }
         let n = 5 * 13;
         for t in 0..tr.steps() {

@@ -4,7 +4,7 @@
 //! seed = 0
 //! [env]      # herd_sim::EnvConfig: humans, scenario, rewards, …
 //! [policy]   # action set, lookahead model, γ
-//! [model]    # herd_nn::SarlConfig: layer widths
+//! [model]    # kind = "sarl" (default) and the kind's layer widths (crate::model)
 //! [train]    # episodes, memory, ε schedule, IL, HER, curriculum, …
 //! ```
 //! Unknown fields are errors (a typo must not silently fall back to a default), and
@@ -12,10 +12,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use herd_nn::SarlConfig;
 use herd_sim::{ActionSpace, EnvConfig};
 
 use crate::error::LearnError;
+use crate::model::ModelConfig;
 
 /// How the lookahead predicts the humans' next states (SPEC §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -45,7 +45,7 @@ impl Default for PolicyConfig {
         PolicyConfig {
             action_space: ActionSpace::Paper,
             lookahead: Lookahead::Cvm,
-            gamma: 0.9,
+            gamma: herd_sim::GAMMA,
             mask_terminal: false,
         }
     }
@@ -157,7 +157,7 @@ pub struct RunConfig {
     pub seed: u64,
     pub env: EnvConfig,
     pub policy: PolicyConfig,
-    pub model: SarlConfig,
+    pub model: ModelConfig,
     pub train: TrainConfig,
 }
 
@@ -181,6 +181,12 @@ impl RunConfig {
                 source_name: format!("--set {s}"),
                 message: m,
             })?;
+        }
+        // Runs from before the network family have a [model] table without a kind: SARL's.
+        if let Some(toml::Value::Table(model)) = value.get_mut("model") {
+            model
+                .entry("kind")
+                .or_insert_with(|| toml::Value::String("sarl".into()));
         }
         let cfg: RunConfig =
             serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| {
@@ -218,18 +224,13 @@ impl RunConfig {
     /// Range checks; the message names the field and what is allowed.
     pub fn validate(&self) -> Result<(), String> {
         self.env.validate().map_err(|e| e.to_string())?;
-        self.model.validate().map_err(|e| format!("model: {e}"))?;
+        self.model.validate()?;
         let p = &self.policy;
         if !(p.gamma > 0.0 && p.gamma <= 1.0) {
             return Err(format!("policy.gamma = {}: must be in (0, 1]", p.gamma));
         }
-        if self.model.input_dim != herd_sim::observe::ROW || self.model.self_state_dim != 6 {
-            return Err(format!(
-                "model.input_dim = {}, model.self_state_dim = {}: the observation has 13 values \
-                 per row of which 6 are the robot's; leave these at 13 and 6",
-                self.model.input_dim, self.model.self_state_dim
-            ));
-        }
+        p.action_space
+            .check(self.env.kinematics, "policy.action_space")?;
         let t = &self.train;
         let pos = [
             ("train.batch_size", t.batch_size as f64),
@@ -290,11 +291,21 @@ impl RunConfig {
         Ok(())
     }
 
-    /// Human counts of every stage, in order (the last is `env.humans`).
+    /// Human counts of every stage's training and validation world, in order (the last is
+    /// `env.humans`, unless the network kind trains in a world of its own, as CADRL's 1
+    /// human). The test world always has `env.humans`.
     pub fn stages(&self) -> Vec<usize> {
         let mut s = self.train.curriculum.clone();
         s.push(self.env.humans);
-        s
+        s.into_iter().map(|h| self.model.stage_humans(h)).collect()
+    }
+
+    /// The lookahead policy's configuration as the network kind uses it.
+    pub fn effective_policy(&self) -> PolicyConfig {
+        PolicyConfig {
+            lookahead: self.model.lookahead(self.policy.lookahead),
+            ..self.policy.clone()
+        }
     }
 }
 

@@ -19,7 +19,7 @@
 
 use herd_sim::reward::{Event, Outcome};
 use herd_sim::state::norm;
-use herd_sim::{CrowdEnv, FullState, ObservableState};
+use herd_sim::{CrowdEnv, EpisodeObserver, FullState, ObservableState, RobotPolicy, StepInfo};
 
 /// The world-frame history of one episode.
 #[derive(Clone, Debug, Default)]
@@ -129,5 +129,19 @@ impl Trace {
         out.sparse_rewards[k] = success_reward;
         out.events[k] = Event::ReachGoal;
         Some(out)
+    }
+}
+
+/// A trace watches the episode loop: it starts at the reset and records every step.
+impl EpisodeObserver for Trace {
+    fn start(&mut self, env: &CrowdEnv, _policy: &dyn RobotPolicy) {
+        *self = Trace::start(env);
+    }
+
+    fn step(&mut self, env: &CrowdEnv, step: &StepInfo) {
+        self.rewards.push(step.result.train_reward);
+        self.sparse_rewards.push(step.result.reward);
+        self.events.push(step.result.event);
+        self.record_state(env);
     }
 }

@@ -15,16 +15,24 @@
 //! Sarl::train_step) → model.safetensors + test.json`.
 
 pub mod config;
+pub mod encoder;
 pub mod error;
 pub mod experience;
 pub mod memory;
+pub mod model;
 pub mod policy;
 pub mod reproduce;
+pub mod run;
 pub mod trainer;
 
 pub use config::{Lookahead, MemoryInit, PolicyConfig, RunConfig, TdTarget, TrainConfig};
+pub use encoder::{Encoder, Rotate};
 pub use error::LearnError;
 pub use experience::Trace;
 pub use memory::ReplayMemory;
-pub use policy::SarlPolicy;
-pub use trainer::{Progress, TestReport, TrainEnd, TrainOptions, evaluate, load_run, train};
+pub use model::ModelConfig;
+pub use policy::{
+    ConstantVelocity, EpsilonGreedy, LookaheadPolicy, Prediction, TrueStep, WorldModel,
+};
+pub use run::{load_policy, load_run};
+pub use trainer::{Progress, TestReport, TrainEnd, TrainOptions, evaluate, train};

@@ -1,6 +1,6 @@
 //! `ReplayMemory`: a ring buffer of transitions (SPEC §7), with a fixed number of humans.
 //!
-//! Each transition holds the robot-centric state rows `J_t` (N × 13 f32), the next state
+//! Each transition holds the encoded state rows `J_t` (N × row_dim f32), the next state
 //! `J_{t+1}`, the training reward, whether it ended the episode, and a stored target (the
 //! Monte-Carlo return for imitation learning, or the TD target computed at push time in
 //! CrowdNav's mode). When full, the oldest transition is overwritten.
@@ -17,6 +17,7 @@ use crate::error::{LearnError, write_atomic};
 pub struct ReplayMemory {
     capacity: usize,
     humans: usize,
+    row_dim: usize,
     row_len: usize,
     states: Vec<f32>,
     next_states: Vec<f32>,
@@ -28,12 +29,14 @@ pub struct ReplayMemory {
 }
 
 impl ReplayMemory {
-    /// An empty memory of `capacity` transitions with `humans` rows per state.
-    pub fn new(capacity: usize, humans: usize) -> Self {
+    /// An empty memory of `capacity` transitions with `humans` rows of `row_dim` values per
+    /// state.
+    pub fn new(capacity: usize, humans: usize, row_dim: usize) -> Self {
         ReplayMemory {
             capacity,
             humans,
-            row_len: humans * herd_sim::observe::ROW,
+            row_dim,
+            row_len: humans * row_dim,
             states: Vec::new(),
             next_states: Vec::new(),
             rewards: Vec::new(),
@@ -56,6 +59,10 @@ impl ReplayMemory {
     /// Rows per state.
     pub fn humans(&self) -> usize {
         self.humans
+    }
+    /// Values per row.
+    pub fn row_dim(&self) -> usize {
+        self.row_dim
     }
     /// The slot the next `push` writes (what it overwrites once the memory is full).
     pub fn next_slot(&self) -> usize {
@@ -129,6 +136,7 @@ impl ReplayMemory {
         let meta: HashMap<String, String> = [
             ("capacity", self.capacity),
             ("humans", self.humans),
+            ("row_dim", self.row_dim),
             ("head", self.head),
         ]
         .into_iter()
@@ -152,6 +160,11 @@ impl ReplayMemory {
                 .ok_or_else(|| bad(format!("metadata `{k}` missing")))
         };
         let (capacity, humans, head) = (get("capacity")?, get("humans")?, get("head")?);
+        // Memories from before the network family have 13-value rows and no `row_dim`.
+        let row_dim = match meta.get("row_dim") {
+            None => herd_sim::observe::ROW,
+            Some(_) => get("row_dim")?,
+        };
         let st = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
         let tensor = |name: &str| -> Result<Vec<f32>, LearnError> {
             let t = st
@@ -165,7 +178,7 @@ impl ReplayMemory {
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect())
         };
-        let mut m = ReplayMemory::new(capacity, humans);
+        let mut m = ReplayMemory::new(capacity, humans, row_dim);
         m.states = tensor("states")?;
         m.next_states = tensor("next_states")?;
         m.rewards = tensor("rewards")?;

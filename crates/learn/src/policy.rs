@@ -1,262 +1,96 @@
-//! `SarlPolicy`: the value-based robot policy with one-step lookahead (paper eq. 5).
+//! `LookaheadPolicy`: the value-based robot policy with one-step lookahead (paper eq. 5), for
+//! any value network and encoder, acting on an [`Observation`].
 //!
-//! For each candidate action a: the robot's next state by its kinematics; each human's next
-//! state by the constant-velocity model (`p + v·dt`, same v) or, with `query_env`, by the
-//! true simulator step; the reward R(J_t, a) on those predicted states (end-point distances,
-//! SPEC §3 constants, no timeout); then `value(a) = R + γ^{dt·v_pref}·V(J_{t+dt})`. All
-//! candidates go through the network in one batched forward pass; the first maximum wins.
-//! At the goal the robot stops. In training, with probability ε the action is uniform over
-//! the action set (stop included).
+//! For each candidate action a: the [`WorldModel`] predicts the robot's next state (by its
+//! kinematics, [`herd_sim::Kinematics::propagate`]), the humans' next states and the reward
+//! R(J_t, a) — [`ConstantVelocity`] (`p + v·dt`, same v; the reward on those predicted
+//! states from end-point distances, SPEC §3 constants, no timeout) or [`TrueStep`] (the true
+//! simulator's step, CrowdNav's `query_env`); then `value(a) = R + γ^{dt·v_pref}·V(J_{t+dt})`.
+//! All candidates go through the network in one batched forward pass; the first maximum
+//! wins. At the goal the robot stops.
 //!
-//! A world with no humans is scored with one placeholder human at rest 10 m behind the robot
-//! (away from the goal, radius 0.3): SARL needs at least one row per sample, and a distant
-//! human is the in-distribution way of saying "nobody near".
+//! Exploration is not the policy's: [`EpsilonGreedy`] wraps it for one training episode with
+//! the ε it is given.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use herd_nn::{Sarl, Workspace};
-use herd_sim::observe::rotate_into;
+use herd_nn::{ValueNet, Workspace};
 use herd_sim::policy::mix;
 use herd_sim::reward::Event;
 use herd_sim::state::norm;
-use herd_sim::{Action, CrowdEnv, FullState, ObservableState, RobotPolicy, StepAnnotation};
+use herd_sim::{
+    Action, ActionSpace, CrowdEnv, FullState, ObservableState, Observation, RewardConfig,
+    RobotPolicy, StepAnnotation,
+};
 
 use crate::config::{Lookahead, PolicyConfig};
+use crate::encoder::Encoder;
 
-/// Distance (m) of the placeholder human used when the world has no humans.
-pub const PLACEHOLDER_DISTANCE: f64 = 10.0;
+/// What a world model says one action leads to.
+#[derive(Clone, Debug, Default)]
+pub struct Prediction {
+    /// The robot after the action.
+    pub robot: Option<FullState>,
+    /// The humans after the action.
+    pub humans: Vec<ObservableState>,
+    /// The (training) reward of the step.
+    pub reward: f64,
+    /// Whether the step ends the episode.
+    pub terminal: bool,
+}
 
-/// The robot-centric rows of a joint state for `goal`, appended to `out`; returns the number
-/// of rows (at least 1: see the module doc for the no-human placeholder).
-pub fn joint_rows(
-    robot: &FullState,
-    goal: (f64, f64),
-    humans: &[ObservableState],
-    unicycle: bool,
-    out: &mut Vec<f32>,
-) -> usize {
-    if humans.is_empty() {
-        let gx = goal.0 - robot.px;
-        let gy = goal.1 - robot.py;
-        let d = norm(gx, gy);
-        let (ux, uy) = if d > 0.0 {
-            (gx / d, gy / d)
-        } else {
-            (0.0, 1.0)
-        };
-        let placeholder = [ObservableState {
-            px: robot.px - PLACEHOLDER_DISTANCE * ux,
-            py: robot.py - PLACEHOLDER_DISTANCE * uy,
-            vx: 0.0,
-            vy: 0.0,
-            radius: 0.3,
-        }];
-        rotate_into(robot, goal, &placeholder, unicycle, out);
-        1
-    } else {
-        rotate_into(robot, goal, humans, unicycle, out);
-        humans.len()
+/// Predicts the next joint state and reward of an action, for the lookahead.
+pub trait WorldModel {
+    /// What `action` leads to from `obs`, into `out`.
+    fn predict(&mut self, obs: &Observation, action: &Action, out: &mut Prediction);
+}
+
+/// The constant-velocity model: every human keeps its velocity; the reward comes from the
+/// end-point distances (CrowdNav's `compute_reward` in its value-based policies).
+#[derive(Clone, Debug)]
+pub struct ConstantVelocity {
+    pub reward: RewardConfig,
+}
+
+impl WorldModel for ConstantVelocity {
+    fn predict(&mut self, obs: &Observation, action: &Action, out: &mut Prediction) {
+        let dt = obs.time_step;
+        let next = obs.kinematics.propagate(&obs.robot, action, dt);
+        out.humans.clear();
+        out.humans
+            .extend(obs.humans.iter().map(|h| ObservableState {
+                px: h.px + h.vx * dt,
+                py: h.py + h.vy * dt,
+                ..*h
+            }));
+        let event = predicted_event(&next, &out.humans, &self.reward);
+        let goal_distance = norm(next.px - next.gx, next.py - next.gy);
+        out.reward = self.reward.training(&event, dt, goal_distance);
+        out.terminal = event.is_terminal();
+        out.robot = Some(next);
     }
 }
 
-/// The robot's state after `action` for one step of `dt` (holonomic: `p + a·dt`, `v = a`;
-/// unicycle: turn, then move).
-pub fn propagate_robot(robot: &FullState, action: &Action, dt: f64) -> FullState {
-    let mut next = *robot;
-    match *action {
-        Action::XY { vx, vy } => {
-            next.px = robot.px + vx * dt;
-            next.py = robot.py + vy * dt;
-            next.vx = vx;
-            next.vy = vy;
-        }
-        Action::Rot { v, r } => {
-            let theta = robot.theta + r;
-            next.px = robot.px + theta.cos() * v * dt;
-            next.py = robot.py + theta.sin() * v * dt;
-            next.theta = theta.rem_euclid(std::f64::consts::TAU);
-            next.vx = v * next.theta.cos();
-            next.vy = v * next.theta.sin();
-        }
-    }
-    next
+/// The true simulator's next step, without advancing it (CrowdNav's `query_env`). `obs`
+/// must be `env`'s own observation.
+pub struct TrueStep<'a> {
+    pub env: &'a mut CrowdEnv,
 }
 
-/// The SARL robot.
-pub struct SarlPolicy {
-    /// The value network.
-    pub model: Sarl,
-    cfg: PolicyConfig,
-    seed: u64,
-    /// Probability of a random action (0 in evaluation).
-    pub epsilon: f64,
-    /// Whether to keep the attention weights and action values of each decision.
-    pub annotate: bool,
-    rng: ChaCha8Rng,
-    ws: Workspace,
-    actions: Vec<Action>,
-    actions_v_pref: f64,
-    input: Vec<f32>,
-    values: Vec<f32>,
-    attention: Vec<f32>,
-    rewards: Vec<f64>,
-    terminal: Vec<bool>,
-    predicted: Vec<ObservableState>,
-    last: Option<StepAnnotation>,
-    /// Whether the last action was a random (exploration) one.
-    pub last_was_random: bool,
-}
-
-impl SarlPolicy {
-    /// A policy around `model`; `seed` seeds the exploration draws (mixed with each episode's
-    /// seed, so an episode's draws do not depend on what ran before it).
-    pub fn new(model: Sarl, cfg: PolicyConfig, seed: u64) -> Self {
-        SarlPolicy {
-            model,
-            cfg,
-            seed,
-            epsilon: 0.0,
-            annotate: false,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            ws: Workspace::new(),
-            actions: Vec::new(),
-            actions_v_pref: f64::NAN,
-            input: Vec::new(),
-            values: Vec::new(),
-            attention: Vec::new(),
-            rewards: Vec::new(),
-            terminal: Vec::new(),
-            predicted: Vec::new(),
-            last: None,
-            last_was_random: false,
-        }
-    }
-
-    pub fn config(&self) -> &PolicyConfig {
-        &self.cfg
-    }
-
-    /// Reseeds the exploration stream directly (the trainer's per-episode streams).
-    pub fn reseed(&mut self, seed: u64) {
-        self.rng = ChaCha8Rng::seed_from_u64(seed);
-    }
-
-    /// `γ^{dt·v_pref}`: the discount of one step.
-    pub fn gamma_bar(&self, dt: f64, v_pref: f64) -> f64 {
-        self.cfg.gamma.powf(dt * v_pref)
-    }
-
-    /// The action set for this robot (rebuilt only when v_pref changes).
-    pub fn actions(&mut self, v_pref: f64) -> &[Action] {
-        if self.actions_v_pref != v_pref {
-            self.actions = self.cfg.action_space.build(v_pref);
-            self.actions_v_pref = v_pref;
-        }
-        &self.actions
-    }
-
-    /// Values of every candidate action in the current state of `env` (reward + discounted
-    /// value), into `self.values`; returns the index of the first maximum.
-    pub fn score(&mut self, env: &mut CrowdEnv) -> usize {
-        let robot = *env.robot();
-        let dt = env.config().time_step;
-        let unicycle = env.config().kinematics == herd_sim::Kinematics::Unicycle;
-        let reward_cfg = env.config().reward.clone();
-        let gamma_bar = self.gamma_bar(dt, robot.v_pref);
-        self.actions(robot.v_pref);
-        let n_actions = self.actions.len();
-        self.input.clear();
-        self.rewards.clear();
-        self.terminal.clear();
-        let mut rows = 0;
-        for k in 0..n_actions {
-            let a = self.actions[k];
-            let next = propagate_robot(&robot, &a, dt);
-            let (reward, terminal) = match self.cfg.lookahead {
-                Lookahead::Cvm => {
-                    // The humans' prediction does not depend on the action: made once.
-                    if k == 0 {
-                        self.predicted.clear();
-                        self.predicted
-                            .extend(env.human_observables().iter().map(|h| ObservableState {
-                                px: h.px + h.vx * dt,
-                                py: h.py + h.vy * dt,
-                                ..*h
-                            }));
-                    }
-                    let event = predicted_event(&next, &self.predicted, &reward_cfg);
-                    let goal_distance = norm(next.px - next.gx, next.py - next.gy);
-                    (
-                        reward_cfg.training(&event, dt, goal_distance),
-                        event.is_terminal(),
-                    )
-                }
-                Lookahead::QueryEnv => {
-                    let peek = env.peek(&a);
-                    self.predicted.clear();
-                    self.predicted.extend_from_slice(&peek.humans);
-                    (peek.result.train_reward, peek.result.done)
-                }
-            };
-            rows = joint_rows(
-                &next,
-                (next.gx, next.gy),
-                &self.predicted,
-                unicycle,
-                &mut self.input,
-            );
-            self.rewards.push(reward);
-            self.terminal.push(terminal);
-        }
-        self.values.resize(n_actions, 0.0);
-        if self.annotate {
-            self.attention.resize(n_actions * rows, 0.0);
-            self.model.forward_with_attention(
-                &self.input,
-                n_actions,
-                rows,
-                &mut self.ws,
-                &mut self.values,
-                &mut self.attention,
-            );
-        } else {
-            self.model
-                .forward(&self.input, n_actions, rows, &mut self.ws, &mut self.values);
-        }
-        let mut best = 0;
-        let mut best_value = f64::NEG_INFINITY;
-        for k in 0..n_actions {
-            let v = if self.cfg.mask_terminal && self.terminal[k] {
-                0.0
-            } else {
-                self.values[k] as f64
-            };
-            let value = self.rewards[k] + gamma_bar * v;
-            self.values[k] = value as f32;
-            if value > best_value {
-                best_value = value;
-                best = k;
-            }
-        }
-        if self.annotate {
-            let n_humans = env.human_observables().len();
-            self.last = Some(StepAnnotation {
-                attention: self.attention[best * rows..best * rows + n_humans.min(rows)].to_vec(),
-                action_values: self.values.clone(),
-            });
-        }
-        best
+impl WorldModel for TrueStep<'_> {
+    fn predict(&mut self, obs: &Observation, action: &Action, out: &mut Prediction) {
+        let peek = self.env.peek(action);
+        out.robot = Some(obs.kinematics.propagate(&obs.robot, action, obs.time_step));
+        out.humans.clear();
+        out.humans.extend_from_slice(&peek.humans);
+        out.reward = peek.result.train_reward;
+        out.terminal = peek.result.done;
     }
 }
 
-/// The event of a predicted step: collision, goal or danger from end-point distances
-/// (CrowdNav's `compute_reward` in its value-based policies).
-fn predicted_event(
-    next: &FullState,
-    humans: &[ObservableState],
-    reward: &herd_sim::RewardConfig,
-) -> Event {
+/// The event of a predicted step: collision, goal or danger from end-point distances.
+fn predicted_event(next: &FullState, humans: &[ObservableState], reward: &RewardConfig) -> Event {
     let mut dmin = f64::INFINITY;
     for h in humans {
         let d = norm(next.px - h.px, next.py - h.py) - next.radius - h.radius;
@@ -276,33 +110,272 @@ fn predicted_event(
     }
 }
 
-impl RobotPolicy for SarlPolicy {
-    fn name(&self) -> &str {
-        "sarl"
+/// The learned robot: a value network, its encoder, the action set and the lookahead.
+pub struct LookaheadPolicy {
+    name: String,
+    net: Box<dyn ValueNet>,
+    encoder: Box<dyn Encoder>,
+    cfg: PolicyConfig,
+    /// Whether to keep the attention weights and action values of each decision.
+    pub annotate: bool,
+    ws: Workspace,
+    actions: Vec<Action>,
+    actions_v_pref: f64,
+    obs: Option<Observation>,
+    prediction: Prediction,
+    robots: Vec<FullState>,
+    humans: Vec<ObservableState>,
+    input: Vec<f32>,
+    values: Vec<f32>,
+    attention: Vec<f32>,
+    rewards: Vec<f64>,
+    terminal: Vec<bool>,
+    last: Option<StepAnnotation>,
+}
+
+impl LookaheadPolicy {
+    /// A policy around `net`, whose rows `encoder` writes.
+    pub fn new(net: Box<dyn ValueNet>, encoder: Box<dyn Encoder>, cfg: PolicyConfig) -> Self {
+        LookaheadPolicy {
+            name: net.kind().to_string(),
+            net,
+            encoder,
+            cfg,
+            annotate: false,
+            ws: Workspace::new(),
+            actions: Vec::new(),
+            actions_v_pref: f64::NAN,
+            obs: None,
+            prediction: Prediction::default(),
+            robots: Vec::new(),
+            humans: Vec::new(),
+            input: Vec::new(),
+            values: Vec::new(),
+            attention: Vec::new(),
+            rewards: Vec::new(),
+            terminal: Vec::new(),
+            last: None,
+        }
     }
 
-    fn begin_episode(&mut self, seed: u64) {
-        self.rng = ChaCha8Rng::seed_from_u64(mix(self.seed, seed));
+    /// The same policy under another name (for tables and records; the default is the
+    /// network's kind).
+    pub fn named(mut self, name: &str) -> Self {
+        self.name = name.to_string();
+        self
+    }
+
+    pub fn config(&self) -> &PolicyConfig {
+        &self.cfg
+    }
+    /// The value network.
+    pub fn net(&self) -> &dyn ValueNet {
+        self.net.as_ref()
+    }
+    pub fn net_mut(&mut self) -> &mut dyn ValueNet {
+        self.net.as_mut()
+    }
+    /// Replaces the value network (e.g. by a checkpoint's).
+    pub fn set_net(&mut self, net: Box<dyn ValueNet>) {
+        self.net = net;
+    }
+    /// The joint-state encoder.
+    pub fn encoder(&self) -> &dyn Encoder {
+        self.encoder.as_ref()
+    }
+
+    /// `γ^{dt·v_pref}`: the discount of one step.
+    pub fn gamma_bar(&self, dt: f64, v_pref: f64) -> f64 {
+        self.cfg.gamma.powf(dt * v_pref)
+    }
+
+    /// The action set for this robot (rebuilt only when v_pref changes).
+    pub fn actions(&mut self, v_pref: f64) -> &[Action] {
+        if self.actions_v_pref != v_pref {
+            self.actions = self.cfg.action_space.build(v_pref);
+            self.actions_v_pref = v_pref;
+        }
+        &self.actions
+    }
+
+    /// Values (reward + discounted value) of every candidate action from `obs`, into
+    /// [`LookaheadPolicy::action_values`]; returns the index of the first maximum.
+    pub fn score(&mut self, obs: &Observation, world: &mut dyn WorldModel) -> usize {
+        let gamma_bar = self.gamma_bar(obs.time_step, obs.robot.v_pref);
+        self.actions(obs.robot.v_pref);
+        let n_actions = self.actions.len();
+        self.robots.clear();
+        self.humans.clear();
+        self.rewards.clear();
+        self.terminal.clear();
+        for a in &self.actions {
+            world.predict(obs, a, &mut self.prediction);
+            let p = &self.prediction;
+            self.robots
+                .push(p.robot.expect("a world model predicts the robot"));
+            self.humans.extend_from_slice(&p.humans);
+            self.rewards.push(p.reward);
+            self.terminal.push(p.terminal);
+        }
+        self.input.clear();
+        let rows = self
+            .encoder
+            .encode_candidates(obs, &self.robots, &self.humans, &mut self.input);
+        self.values.resize(n_actions, 0.0);
+        let attended = self.annotate && {
+            self.attention.resize(n_actions * rows, 0.0);
+            self.net.forward_with_attention(
+                &self.input,
+                n_actions,
+                rows,
+                &mut self.ws,
+                &mut self.values,
+                &mut self.attention,
+            )
+        };
+        if !self.annotate {
+            self.net
+                .forward(&self.input, n_actions, rows, &mut self.ws, &mut self.values);
+        }
+        let best = self.pick(gamma_bar);
+        if self.annotate {
+            let n = obs.humans.len().min(rows);
+            let attention = if attended {
+                self.attention[best * rows..best * rows + n].to_vec()
+            } else {
+                Vec::new()
+            };
+            self.last = Some(StepAnnotation {
+                attention,
+                action_values: self.values.clone(),
+            });
+        }
+        best
+    }
+
+    /// Turns the network's values into lookahead values in place; the first maximum.
+    fn pick(&mut self, gamma_bar: f64) -> usize {
+        let mut best = 0;
+        let mut best_value = f64::NEG_INFINITY;
+        for k in 0..self.values.len() {
+            let v = if self.cfg.mask_terminal && self.terminal[k] {
+                0.0
+            } else {
+                self.values[k] as f64
+            };
+            let value = self.rewards[k] + gamma_bar * v;
+            self.values[k] = value as f32;
+            if value > best_value {
+                best_value = value;
+                best = k;
+            }
+        }
+        best
+    }
+
+    /// The lookahead values of the last [`LookaheadPolicy::score`], in action-set order.
+    pub fn action_values(&self) -> &[f32] {
+        &self.values
+    }
+
+    /// The greedy action for `obs`, predicting with `world` (stop at the goal).
+    pub fn decide(&mut self, obs: &Observation, world: &mut dyn WorldModel) -> Action {
+        self.last = None;
+        if obs.robot.goal_distance() < obs.robot.radius {
+            return self.cfg.action_space.stop();
+        }
+        let best = self.score(obs, world);
+        self.actions[best]
+    }
+}
+
+impl RobotPolicy for LookaheadPolicy {
+    fn name(&self) -> &str {
+        &self.name
     }
 
     fn act(&mut self, env: &mut CrowdEnv) -> Action {
-        let robot = *env.robot();
-        self.last = None;
-        self.last_was_random = false;
-        if robot.goal_distance() < robot.radius {
-            return Action::STOP;
-        }
-        if self.epsilon > 0.0 && self.rng.random::<f64>() < self.epsilon {
-            let n = self.actions(robot.v_pref).len();
-            let k = self.rng.random_range(0..n);
-            self.last_was_random = true;
-            return self.actions[k];
-        }
-        let best = self.score(env);
-        self.actions[best]
+        let mut obs = self.obs.take().unwrap_or_else(|| env.observation());
+        env.observe_into(&mut obs);
+        let action = match self.cfg.lookahead {
+            Lookahead::Cvm => {
+                let mut world = ConstantVelocity {
+                    reward: env.config().reward.clone(),
+                };
+                self.decide(&obs, &mut world)
+            }
+            Lookahead::QueryEnv => self.decide(&obs, &mut TrueStep { env }),
+        };
+        self.obs = Some(obs);
+        action
     }
 
     fn annotation(&self) -> Option<StepAnnotation> {
         self.last.clone()
+    }
+
+    fn action_space(&self) -> Option<ActionSpace> {
+        Some(self.cfg.action_space)
+    }
+}
+
+/// A lookahead policy exploring with probability ε: a uniformly random action from the
+/// action set (stop included), else the greedy one. Each episode's draws come from
+/// `ChaCha8(mix(seed, episode seed))`, so they do not depend on what ran before.
+pub struct EpsilonGreedy<'a> {
+    policy: &'a mut LookaheadPolicy,
+    epsilon: f64,
+    seed: u64,
+    rng: ChaCha8Rng,
+    random: bool,
+}
+
+impl<'a> EpsilonGreedy<'a> {
+    pub fn new(policy: &'a mut LookaheadPolicy, epsilon: f64, seed: u64) -> Self {
+        EpsilonGreedy {
+            policy,
+            epsilon,
+            seed,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            random: false,
+        }
+    }
+}
+
+impl RobotPolicy for EpsilonGreedy<'_> {
+    fn name(&self) -> &str {
+        self.policy.name()
+    }
+
+    fn begin_episode(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(mix(self.seed, seed));
+        self.policy.begin_episode(seed);
+    }
+
+    fn act(&mut self, env: &mut CrowdEnv) -> Action {
+        let robot = *env.robot();
+        self.random = false;
+        if robot.goal_distance() < robot.radius {
+            return self.policy.cfg.action_space.stop();
+        }
+        if self.epsilon > 0.0 && self.rng.random::<f64>() < self.epsilon {
+            let n = self.policy.actions(robot.v_pref).len();
+            let k = self.rng.random_range(0..n);
+            self.random = true;
+            return self.policy.actions[k];
+        }
+        self.policy.act(env)
+    }
+
+    fn annotation(&self) -> Option<StepAnnotation> {
+        if self.random {
+            None
+        } else {
+            self.policy.annotation()
+        }
+    }
+
+    fn action_space(&self) -> Option<ActionSpace> {
+        self.policy.action_space()
     }
 }

@@ -24,18 +24,18 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use herd_nn::{Sarl, Sgd, Workspace};
+use herd_nn::{Sgd, ValueNet, Workspace};
 use herd_sim::policy::mix;
 use herd_sim::{
-    CrowdEnv, EnvConfig, Metrics, OrcaPolicy, Outcome, Phase, RandomPolicy, RobotPolicy,
-    run_episode,
+    CrowdEnv, EnvConfig, EpisodeSummary, GAMMA, Metrics, OrcaPolicy, Outcome, Phase, RandomPolicy,
+    RobotPolicy, SummaryObserver, play_episode,
 };
 
 use crate::config::{MemoryInit, RunConfig, TdTarget};
 use crate::error::{LearnError, write_atomic};
 use crate::experience::Trace;
 use crate::memory::ReplayMemory;
-use crate::policy::{SarlPolicy, joint_rows};
+use crate::policy::{EpsilonGreedy, LookaheadPolicy};
 
 /// Headers of the run folder's CSV files.
 pub const TRAIN_HEADER: &str =
@@ -125,8 +125,10 @@ pub fn train(cfg: &RunConfig, dir: &Path, opts: TrainOptions) -> Result<TrainEnd
 struct Trainer {
     cfg: RunConfig,
     dir: PathBuf,
-    policy: SarlPolicy,
-    target: Sarl,
+    policy: LookaheadPolicy,
+    /// Seed of the exploration draws (mixed with each episode's seed).
+    explore_seed: u64,
+    target: Box<dyn ValueNet>,
     opt: Sgd,
     memory: ReplayMemory,
     /// `V̂(J')` per memory slot under the current target network (see [`TargetCache`]).
@@ -283,9 +285,10 @@ impl Trainer {
                     "no run to resume here (config.toml is missing); start it without --resume",
                 ));
             }
-            let old = std::fs::read_to_string(&config_path)
-                .map_err(|e| LearnError::io(&config_path, e))?;
-            if old != resolved {
+            // Compared as configurations, not as text: a folder written before a field was
+            // added (the model's `kind`) still resumes.
+            let old = RunConfig::load(&config_path, &[])?;
+            if &old != cfg {
                 return Err(LearnError::run(
                     &config_path,
                     "this run was made with a different configuration; resume with the same \
@@ -305,14 +308,18 @@ impl Trainer {
             ));
         }
         std::fs::create_dir_all(dir.join("checkpoint")).map_err(|e| LearnError::io(dir, e))?;
-        let model = Sarl::new(&cfg.model, mix(cfg.seed, 0x5eed));
-        let target = model.clone();
+        let model = cfg.model.build(mix(cfg.seed, 0x5eed));
+        let target = model.clone_box();
+        let encoder = cfg.model.encoder(cfg.env.kinematics);
         let humans = cfg.stages()[0].max(1);
+        let row_dim = encoder.row_dim();
         let mut trainer = Trainer {
-            policy: SarlPolicy::new(model, cfg.policy.clone(), mix(cfg.seed, 1)),
+            policy: LookaheadPolicy::new(model, encoder, cfg.effective_policy())
+                .named(cfg.model.kind()),
+            explore_seed: mix(cfg.seed, 1),
             target,
             opt: Sgd::new(cfg.train.rl_learning_rate as f32, cfg.train.momentum as f32),
-            memory: ReplayMemory::new(cfg.train.memory_capacity, humans),
+            memory: ReplayMemory::new(cfg.train.memory_capacity, humans, row_dim),
             cache: TargetCache::default(),
             reuse_targets: true,
             state: CheckpointState {
@@ -389,12 +396,10 @@ impl Trainer {
         );
         let d = ck.join(&name);
         std::fs::create_dir_all(&d).map_err(|e| LearnError::io(&d, e))?;
-        self.policy
-            .model
-            .save_safetensors(d.join("model.safetensors"))?;
-        self.target.save_safetensors(d.join("target.safetensors"))?;
-        self.opt
-            .save_safetensors(&self.policy.model, d.join("optimizer.safetensors"))?;
+        let net = self.policy.net();
+        net.save(&d.join("model.safetensors"))?;
+        self.target.save(&d.join("target.safetensors"))?;
+        net.save_optimizer(&self.opt, &d.join("optimizer.safetensors"))?;
         self.memory.save(&d.join("memory.safetensors"))?;
         let state = serde_json::json!({ "name": name, "state": state });
         write_atomic(&ck.join("latest.json"), state.to_string().as_bytes())?;
@@ -432,17 +437,17 @@ impl Trainer {
                 "checkpoint stage beyond the configuration",
             ));
         }
-        let model = Sarl::load_safetensors(d.join("model.safetensors"))?;
-        let target = Sarl::load_safetensors(d.join("target.safetensors"))?;
-        if model.config() != &self.cfg.model || target.config() != &self.cfg.model {
+        let model = self.cfg.model.load(&d.join("model.safetensors"))?;
+        let target = self.cfg.model.load(&d.join("target.safetensors"))?;
+        let opt = model.load_optimizer(&d.join("optimizer.safetensors"))?;
+        let memory = ReplayMemory::load(&d.join("memory.safetensors"))?;
+        if memory.row_dim() != self.policy.encoder().row_dim() {
             return Err(LearnError::run(
                 &d,
-                "checkpoint network sizes differ from config.toml",
+                "checkpoint memory rows differ from the network's; restart the run",
             ));
         }
-        let opt = Sgd::load_safetensors(d.join("optimizer.safetensors"), &model)?;
-        let memory = ReplayMemory::load(&d.join("memory.safetensors"))?;
-        self.policy.model = model;
+        self.policy.set_net(model);
         self.target = target;
         self.cache.forget_all();
         self.opt = opt;
@@ -507,14 +512,14 @@ impl Trainer {
                 }
                 let epsilon = self.epsilon(e);
                 let t0 = Instant::now();
-                let (trace, summary_reward) = self.train_episode(&mut env, epsilon)?;
+                let (_, summary) = self.train_episode(&mut env, epsilon)?;
                 let t1 = Instant::now();
                 let loss = self.optimize(e)?;
                 let t2 = Instant::now();
                 if (e + 1).is_multiple_of(self.cfg.train.target_update_every) {
                     self.sync_target();
                 }
-                let outcome = trace.outcome().unwrap_or(Outcome::Timeout);
+                let outcome = summary.outcome;
                 writeln!(
                     self.logs.train,
                     "{},{},{},{},{},{},{},{},{},{}",
@@ -524,9 +529,9 @@ impl Trainer {
                     humans,
                     epsilon,
                     outcome.as_str(),
-                    trace.steps(),
-                    trace.steps() as f64 * self.cfg.env.time_step,
-                    summary_reward,
+                    summary.steps,
+                    summary.time,
+                    summary.discounted_reward,
                     loss.map_or(String::new(), |l| l.to_string()),
                 )
                 .map_err(|err| LearnError::io(&self.dir, err))?;
@@ -573,8 +578,8 @@ impl Trainer {
         }
         self.logs.flush(&self.dir)?;
         self.policy
-            .model
-            .save_safetensors(self.dir.join("model.safetensors"))?;
+            .net()
+            .save(&self.dir.join("model.safetensors"))?;
         report(Progress::Testing);
         let t = Instant::now();
         let test = evaluate(
@@ -610,7 +615,8 @@ impl Trainer {
         let stage = self.state.stage;
         let t = self.cfg.train.clone();
         let humans = env.config().humans;
-        self.memory = ReplayMemory::new(t.memory_capacity, humans.max(1));
+        let row_dim = self.policy.encoder().row_dim();
+        self.memory = ReplayMemory::new(t.memory_capacity, humans.max(1), row_dim);
         self.sync_target();
         let mut demo = OrcaPolicy::new(t.demo_safety_space);
         let mut random = RandomPolicy::new(
@@ -625,7 +631,7 @@ impl Trainer {
         if let Some(policy) = init {
             let imitation = t.il_epochs > 0;
             for k in 0..t.init_episodes {
-                let trace = rollout(env, policy, self.state.train_case)?;
+                let (trace, _) = rollout(env, policy, self.state.train_case)?;
                 self.state.train_case += 1;
                 self.store(&trace, imitation)?;
                 if (k + 1) % 100 == 0 || k + 1 == t.init_episodes {
@@ -677,38 +683,27 @@ impl Trainer {
                 x.extend_from_slice(self.memory.state(i));
                 y.push(self.memory.target(i));
             }
-            total += self
-                .policy
-                .model
-                .train_step(&x, chunk.len(), humans, &y, opt, &mut self.ws)
-                as f64;
+            total +=
+                self.policy
+                    .net_mut()
+                    .train_step(&x, chunk.len(), humans, &y, opt, &mut self.ws)
+                    as f64;
             batches += 1;
         }
         Ok(total / batches.max(1) as f64)
     }
 
-    /// One ε-greedy training episode into memory; returns its trace and discounted reward.
+    /// One ε-greedy training episode into memory; returns its trace and summary.
     fn train_episode(
         &mut self,
         env: &mut CrowdEnv,
         epsilon: f64,
-    ) -> Result<(Trace, f64), LearnError> {
-        self.policy.epsilon = epsilon;
-        let trace = rollout(env, &mut self.policy, self.state.train_case);
-        self.policy.epsilon = 0.0;
-        let trace = trace?;
+    ) -> Result<(Trace, EpisodeSummary), LearnError> {
+        let mut explorer = EpsilonGreedy::new(&mut self.policy, epsilon, self.explore_seed);
+        let (trace, summary) = rollout(env, &mut explorer, self.state.train_case)?;
         self.state.train_case += 1;
-        let gamma = self.cfg.policy.gamma;
-        let dt = self.cfg.env.time_step;
-        let v_pref = self.cfg.env.robot_v_pref;
-        let discounted: f64 = trace
-            .sparse_rewards
-            .iter()
-            .enumerate()
-            .map(|(t, r)| gamma.powf(t as f64 * dt * v_pref) * r)
-            .sum();
         self.store(&trace, false)?;
-        Ok((trace, discounted))
+        Ok((trace, summary))
     }
 
     /// Puts an episode into memory by SPEC §7's rules. `imitation`: store MC returns as
@@ -736,20 +731,14 @@ impl Trainer {
     }
 
     fn push(&mut self, trace: &Trace, imitation: bool) -> Result<(), LearnError> {
-        let unicycle = self.cfg.env.kinematics == herd_sim::Kinematics::Unicycle;
         let steps = trace.steps();
         let mut rows = Vec::new();
+        let encoder = self.policy.encoder();
         for t in 0..=steps {
-            joint_rows(
-                &trace.robots[t],
-                trace.goal,
-                trace.humans_at(t),
-                unicycle,
-                &mut rows,
-            );
+            encoder.encode(&trace.robots[t], trace.goal, trace.humans_at(t), &mut rows);
         }
         let n = self.memory.humans();
-        let row_len = n * herd_sim::observe::ROW;
+        let row_len = n * self.memory.row_dim();
         let gamma_bar = self.gamma_bar();
         let targets: Vec<f64> = if imitation {
             trace.mc_returns(gamma_bar)
@@ -784,7 +773,7 @@ impl Trainer {
 
     /// Copies the online network into the target network; every cached `V̂(J')` goes stale.
     fn sync_target(&mut self) {
-        self.target.copy_from(&self.policy.model);
+        self.target.copy_from(self.policy.net());
         self.cache.forget_all();
     }
 
@@ -801,8 +790,9 @@ impl Trainer {
             ChaCha8Rng::seed_from_u64(mix(self.cfg.seed, mix(300 + self.state.stage as u64, e)));
         let n = self.memory.humans();
         let len = self.memory.len();
-        let mut x = Vec::with_capacity(b * n * 13);
-        let mut next = Vec::with_capacity(b * n * 13);
+        let row_len = n * self.memory.row_dim();
+        let mut x = Vec::with_capacity(b * row_len);
+        let mut next = Vec::with_capacity(b * row_len);
         let mut y = vec![0.0f32; b];
         let mut v = Vec::with_capacity(b);
         let mut idx = vec![0usize; b];
@@ -849,7 +839,7 @@ impl Trainer {
             let opt = &mut self.opt;
             total += self
                 .policy
-                .model
+                .net_mut()
                 .train_step(&x, b, n, &y, opt, &mut self.ws) as f64;
         }
         Ok(Some(total / batches.max(1) as f64))
@@ -894,72 +884,32 @@ pub fn epsilon_schedule(t: &crate::config::TrainConfig, e: u64) -> f64 {
     }
 }
 
-/// Plays training case `case` with `policy`, recording the trace.
+/// Plays training case `case` with `policy`: its trace and its summary (SPEC's γ).
 pub fn rollout(
     env: &mut CrowdEnv,
     policy: &mut dyn RobotPolicy,
     case: u64,
-) -> Result<Trace, LearnError> {
-    env.reset(Phase::Train, case)?;
-    policy.begin_episode(env.seed());
-    let mut trace = Trace::start(env);
-    loop {
-        let a = policy.act(env);
-        let r = env.step(&a);
-        trace.rewards.push(r.train_reward);
-        trace.sparse_rewards.push(r.reward);
-        trace.events.push(r.event);
-        trace.record_state(env);
-        if r.done {
-            return Ok(trace);
-        }
-    }
+) -> Result<(Trace, EpisodeSummary), LearnError> {
+    let mut trace = Trace::default();
+    let mut summary = SummaryObserver::new(GAMMA);
+    play_episode(
+        env,
+        policy,
+        Phase::Train,
+        case,
+        &mut [&mut trace, &mut summary],
+    )?;
+    Ok((trace, summary.summary().clone()))
 }
 
 /// The SPEC §8 metrics of a greedy policy on `cases` of `phase`.
 pub fn evaluate(
-    policy: &mut SarlPolicy,
+    policy: &mut LookaheadPolicy,
     env_cfg: &EnvConfig,
     phase: Phase,
     cases: std::ops::Range<u64>,
 ) -> Result<Metrics, LearnError> {
-    let saved = policy.epsilon;
-    policy.epsilon = 0.0;
-    let mut env = CrowdEnv::new(env_cfg.clone());
-    let mut eps = Vec::new();
-    for case in cases {
-        eps.push(run_episode(&mut env, policy, phase, case, false)?.0);
-    }
-    policy.epsilon = saved;
-    Ok(Metrics::from_episodes(&eps))
-}
-
-/// Loads the final model of a finished run folder: its `config.toml` and `model.safetensors`.
-pub fn load_run(dir: &Path) -> Result<(RunConfig, Sarl), LearnError> {
-    let config_path = dir.join("config.toml");
-    if !config_path.exists() {
-        return Err(LearnError::run(
-            dir,
-            "not a herd run folder (no config.toml); pass the --out folder of `herd train`",
-        ));
-    }
-    let cfg = RunConfig::load(&config_path, &[])?;
-    let model_path = dir.join("model.safetensors");
-    if !model_path.exists() {
-        return Err(LearnError::run(
-            dir,
-            "has no final model.safetensors yet: the run is not finished (continue it with \
-             `herd train CONFIG --out DIR --resume`)",
-        ));
-    }
-    let model = Sarl::load_safetensors(&model_path)?;
-    if model.config() != &cfg.model {
-        return Err(LearnError::run(
-            &model_path,
-            "network sizes differ from the run's config.toml",
-        ));
-    }
-    Ok((cfg, model))
+    Ok(herd_sim::evaluate(env_cfg, policy, phase, cases, &mut [])?)
 }
 
 #[cfg(test)]

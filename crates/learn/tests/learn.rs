@@ -4,13 +4,36 @@
 use std::path::{Path, PathBuf};
 
 use herd_learn::config::Lookahead;
-use herd_learn::policy::joint_rows;
 use herd_learn::trainer::{epsilon_schedule, rollout};
-use herd_learn::{PolicyConfig, RunConfig, SarlPolicy, Trace, TrainEnd, TrainOptions, train};
+use herd_learn::{
+    ConstantVelocity, Encoder, LookaheadPolicy, PolicyConfig, Rotate, RunConfig, Trace, TrainEnd,
+    TrainOptions, train,
+};
 use herd_nn::{Sarl, SarlConfig};
 use herd_sim::observe::{ROW, rotate_into};
 use herd_sim::reward::Event;
-use herd_sim::{CrowdEnv, EnvConfig, FullState, ObservableState, Outcome, Phase, RobotPolicy};
+use herd_sim::{
+    CrowdEnv, EnvConfig, FullState, Kinematics, ObservableState, Outcome, Phase, RobotPolicy,
+};
+
+const ROTATE: Rotate = Rotate {
+    kinematics: Kinematics::Holonomic,
+};
+
+/// A SARL lookahead policy around `model`.
+fn sarl_policy(model: Sarl, cfg: PolicyConfig) -> LookaheadPolicy {
+    LookaheadPolicy::new(Box::new(model), Box::new(ROTATE), cfg)
+}
+
+/// SARL's 13-value rows of a joint state.
+fn joint_rows(
+    robot: &FullState,
+    goal: (f64, f64),
+    humans: &[ObservableState],
+    out: &mut Vec<f32>,
+) -> usize {
+    ROTATE.encode(robot, goal, humans, out)
+}
 
 fn tmpdir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("herd-learn-{}-{name}", std::process::id()));
@@ -23,9 +46,12 @@ fn lookahead_picks_the_first_maximum_of_reward_plus_discounted_value() {
     let mut env = CrowdEnv::new(EnvConfig::default());
     env.reset(Phase::Test, 3).unwrap();
     let model = Sarl::new(&SarlConfig::default(), 11);
-    let mut policy = SarlPolicy::new(model.clone(), PolicyConfig::default(), 0);
+    let mut policy = sarl_policy(model.clone(), PolicyConfig::default());
     policy.annotate = true;
-    let best = policy.score(&mut env);
+    let mut world = ConstantVelocity {
+        reward: env.config().reward.clone(),
+    };
+    let best = policy.score(&env.observation(), &mut world);
     let ann = {
         let a = policy.act(&mut env);
         assert_eq!(a, policy.actions(1.0)[best]);
@@ -40,7 +66,7 @@ fn lookahead_picks_the_first_maximum_of_reward_plus_discounted_value() {
     // Recompute the best action's value by hand: R + γ^{dt·v_pref}·V(next state).
     let robot = *env.robot();
     let a = policy.actions(1.0)[best];
-    let next = herd_learn::policy::propagate_robot(&robot, &a, 0.25);
+    let next = Kinematics::Holonomic.propagate(&robot, &a, 0.25);
     let humans: Vec<ObservableState> = env
         .human_observables()
         .iter()
@@ -72,11 +98,11 @@ fn lookahead_handles_a_world_without_humans() {
     let mut env = CrowdEnv::new(cfg);
     env.reset(Phase::Test, 0).unwrap();
     let model = Sarl::new(&SarlConfig::default(), 1);
-    let mut policy = SarlPolicy::new(model, PolicyConfig::default(), 0);
+    let mut policy = sarl_policy(model, PolicyConfig::default());
     let (s, _) = herd_sim::run_episode(&mut env, &mut policy, Phase::Test, 0, false).unwrap();
     assert!(s.steps >= 1);
     let mut rows = Vec::new();
-    let n = joint_rows(env.robot(), (0.0, 4.0), &[], false, &mut rows);
+    let n = joint_rows(env.robot(), (0.0, 4.0), &[], &mut rows);
     assert_eq!((n, rows.len()), (1, ROW));
 }
 
@@ -88,7 +114,7 @@ fn query_env_lookahead_uses_the_true_step() {
         lookahead: Lookahead::QueryEnv,
         ..PolicyConfig::default()
     };
-    let mut policy = SarlPolicy::new(Sarl::new(&SarlConfig::default(), 2), cfg, 0);
+    let mut policy = sarl_policy(Sarl::new(&SarlConfig::default(), 2), cfg);
     let before = (*env.robot(), env.humans().to_vec());
     let a = policy.act(&mut env);
     assert!(a.is_finite());
@@ -111,10 +137,9 @@ fn at_the_goal_the_robot_stops() {
         robot,
         humans: vec![],
     });
-    let mut policy = SarlPolicy::new(
+    let mut policy = sarl_policy(
         Sarl::new(&SarlConfig::default(), 2),
         PolicyConfig::default(),
-        0,
     );
     assert_eq!(policy.act(&mut env), herd_sim::Action::STOP);
 }
@@ -183,7 +208,7 @@ fn her_relabels_with_the_final_position_truncates_and_rewards_the_first_arrival(
     // Every state is recomputed for g': the self state's distance to goal is ‖g' − p_t‖.
     for t in 0..=17 {
         let mut rows = Vec::new();
-        joint_rows(&her.robots[t], her.goal, her.humans_at(t), false, &mut rows);
+        joint_rows(&her.robots[t], her.goal, her.humans_at(t), &mut rows);
         let want = (g.1 - her.robots[t].py) as f32;
         assert!(
             (rows[0] - want).abs() < 1e-5,
@@ -462,10 +487,40 @@ fn demonstrations_enter_memory_only_as_successes_and_collisions() {
     let mut orca = herd_sim::OrcaPolicy::new(0.15);
     let mut kinds = std::collections::HashSet::new();
     for case in 0..40 {
-        let tr = rollout(&mut env, &mut orca, case).unwrap();
+        let (tr, summary) = rollout(&mut env, &mut orca, case).unwrap();
+        assert_eq!(summary.steps as usize, tr.steps());
         assert_eq!(tr.robots.len(), tr.steps() + 1);
         kinds.insert(format!("{:?}", tr.outcome().unwrap()));
     }
     assert!(kinds.contains("ReachGoal"));
     let _ = &mut orca as &mut dyn RobotPolicy;
+}
+
+fn config_error(text: &str, name: &str) -> String {
+    RunConfig::from_toml(text, name, &[])
+        .unwrap_err()
+        .to_string()
+}
+
+/// Regression: a unicycle robot given the holonomic action set used to move holonomically,
+/// silently. The pairing is now a config error naming both fields and the fix.
+#[test]
+fn an_action_set_that_does_not_fit_the_kinematics_is_refused() {
+    let e = config_error("[env]\nkinematics = \"unicycle\"\n", "u.toml");
+    assert!(
+        e.contains("u.toml")
+            && e.contains("policy.action_space")
+            && e.contains("env.kinematics")
+            && e.contains("crowdnav_unicycle"),
+        "{e}"
+    );
+    let e = config_error("[policy]\naction_space = \"crowdnav_unicycle\"\n", "h.toml");
+    assert!(e.contains("h.toml") && e.contains("env.kinematics"), "{e}");
+    let ok = RunConfig::from_toml(
+        "[env]\nkinematics = \"unicycle\"\n[policy]\naction_space = \"crowdnav_unicycle\"\n",
+        "ok.toml",
+        &[],
+    )
+    .unwrap();
+    assert_eq!(ok.env.kinematics, Kinematics::Unicycle);
 }

@@ -921,7 +921,12 @@ impl Sgd {
     pub fn momentum_buffer(&self, model: &Sarl, name: &str) -> Option<Vec<f32>> {
         let (l, is_w) = Sarl::locate(name)?;
         let state = self.state.as_ref()?;
-        Some(export(&model.layers[l], &state[2 * l], &state[2 * l + 1], is_w))
+        Some(export(
+            &model.layers[l],
+            &state[2 * l],
+            &state[2 * l + 1],
+            is_w,
+        ))
     }
 
     /// Applies one update to `model` using `grads`.
@@ -955,7 +960,11 @@ impl Sgd {
     /// # Panics
     /// If the tensors do not match the momentum state's (another network's optimiser).
     pub fn update(&mut self, params: &mut [&mut [f32]], grads: &[&[f32]]) {
-        assert_eq!(params.len(), grads.len(), "one gradient per parameter tensor");
+        assert_eq!(
+            params.len(),
+            grads.len(),
+            "one gradient per parameter tensor"
+        );
         let (lr, mom) = (self.lr, self.momentum);
         // A momentum value below `tiny` moves no parameter (lr·b is subnormal, far below any
         // weight's ulp) but costs a microcode assist on every multiply: with dead ReLUs, about
@@ -972,9 +981,17 @@ impl Sgd {
                 self.state = Some(state);
             }
             Some(state) => {
-                assert_eq!(state.len(), grads.len(), "momentum state of another network");
+                assert_eq!(
+                    state.len(),
+                    grads.len(),
+                    "momentum state of another network"
+                );
                 for (buf, g) in state.iter_mut().zip(grads) {
-                    assert_eq!(buf.len(), g.len(), "momentum state of another configuration");
+                    assert_eq!(
+                        buf.len(),
+                        g.len(),
+                        "momentum state of another configuration"
+                    );
                     for (b, &g) in buf.iter_mut().zip(g.iter()) {
                         *b = flush(mom * *b + g);
                     }
@@ -983,7 +1000,11 @@ impl Sgd {
         }
         let state = self.state.as_ref().expect("state set above");
         for (p, buf) in params.iter_mut().zip(state) {
-            assert_eq!(p.len(), buf.len(), "parameter tensor of another configuration");
+            assert_eq!(
+                p.len(),
+                buf.len(),
+                "parameter tensor of another configuration"
+            );
             for (p, &b) in p.iter_mut().zip(buf) {
                 *p -= lr * b;
             }

@@ -28,15 +28,7 @@ impl std::str::FromStr for ScenarioKind {
     }
 }
 
-/// Robot kinematics.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Kinematics {
-    /// `p ← p + a·dt, v ← a` (the paper's robot).
-    Holonomic,
-    /// `θ ← θ + Δθ`, then move at speed v along θ (CrowdNav's `ActionRot`).
-    Unicycle,
-}
+pub use crate::kinematics::Kinematics;
 
 /// How the discomfort penalty scales (SPEC §3 point 4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

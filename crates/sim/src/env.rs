@@ -10,12 +10,12 @@
 //! 4. the event by priority (see [`crate::reward`]);
 //! 5. everyone moves (`p += v·dt`, f64) and `t += dt`.
 
-use crate::config::{EnvConfig, Kinematics};
+use crate::config::EnvConfig;
 use crate::crowd_orca::{OrcaScratch, orca_velocity};
 use crate::error::SimError;
 use crate::reward::Event;
 use crate::scenario::{Phase, Scene, generate};
-use crate::state::{Action, FullState, ObservableState, norm};
+use crate::state::{Action, FullState, ObservableState, Observation, norm};
 
 /// The result of one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -114,6 +114,23 @@ impl CrowdEnv {
     pub fn humans(&self) -> &[FullState] {
         &self.humans
     }
+    /// What the robot sees now: its own full state, the humans' observable states, Δt and
+    /// its kinematics (what a policy decides from).
+    pub fn observation(&self) -> Observation {
+        let mut obs = Observation::empty(self.cfg.time_step, self.cfg.kinematics);
+        self.observe_into(&mut obs);
+        obs
+    }
+
+    /// [`CrowdEnv::observation`] into an existing one, reusing its allocation.
+    pub fn observe_into(&self, obs: &mut Observation) {
+        obs.robot = self.robot;
+        obs.humans.clear();
+        obs.humans.extend_from_slice(&self.observables);
+        obs.time_step = self.cfg.time_step;
+        obs.kinematics = self.cfg.kinematics;
+    }
+
     /// What the robot observes of the humans.
     pub fn human_observables(&self) -> &[ObservableState] {
         &self.observables
@@ -151,33 +168,11 @@ impl CrowdEnv {
         }
     }
 
-    /// The robot's position after taking `action` for one step.
-    fn robot_position_after(&self, action: &Action) -> (f64, f64) {
+    /// Steps 2–4 of the step: the event and rewards of `action` (one the robot can follow,
+    /// see [`crate::Kinematics::fit`]) leading the robot to `next`, from the current state.
+    fn evaluate(&self, action: &Action, next: &FullState) -> StepResult {
         let dt = self.cfg.time_step;
-        match (*action, self.cfg.kinematics) {
-            (Action::Rot { v, r }, Kinematics::Unicycle) => {
-                let theta = self.robot.theta + r;
-                (
-                    self.robot.px + theta.cos() * v * dt,
-                    self.robot.py + theta.sin() * v * dt,
-                )
-            }
-            _ => {
-                let (vx, vy) = self.robot_velocity(action);
-                (self.robot.px + vx * dt, self.robot.py + vy * dt)
-            }
-        }
-    }
-
-    /// The world-frame velocity of the robot under `action`.
-    fn robot_velocity(&self, action: &Action) -> (f64, f64) {
-        action.velocity(self.robot.theta)
-    }
-
-    /// Steps 2–4 of the step: the event and rewards of `action` from the current state.
-    fn evaluate(&self, action: &Action) -> StepResult {
-        let dt = self.cfg.time_step;
-        let (avx, avy) = self.robot_velocity(action);
+        let (avx, avy) = action.velocity(self.robot.theta);
         let mut dmin = f64::INFINITY;
         let mut collision = false;
         for h in &self.humans {
@@ -196,8 +191,7 @@ impl CrowdEnv {
                 dmin = closest;
             }
         }
-        let (ex, ey) = self.robot_position_after(action);
-        let goal_distance = norm(ex - self.robot.gx, ey - self.robot.gy);
+        let goal_distance = norm(next.px - self.robot.gx, next.py - self.robot.gy);
         let reaching_goal = goal_distance < self.robot.radius;
         let reward_cfg = &self.cfg.reward;
         let event = if self.global_time >= self.cfg.time_limit - 1.0 {
@@ -219,25 +213,16 @@ impl CrowdEnv {
         }
     }
 
-    /// One step of the world with the robot taking `action`.
+    /// One step of the world with the robot taking `action` (a command its kinematics
+    /// cannot follow is fitted to them first: [`crate::Kinematics::fit`]).
     pub fn step(&mut self, action: &Action) -> StepResult {
         self.compute_human_actions();
-        let result = self.evaluate(action);
+        let kinematics = self.cfg.kinematics;
+        let action = kinematics.fit(action, self.robot.theta);
         let dt = self.cfg.time_step;
-        // Robot.
-        let (px, py) = self.robot_position_after(action);
-        let (vx, vy) = self.robot_velocity(action);
-        self.robot.px = px;
-        self.robot.py = py;
-        if let (Action::Rot { v, r }, Kinematics::Unicycle) = (*action, self.cfg.kinematics) {
-            let theta = (self.robot.theta + r).rem_euclid(std::f64::consts::TAU);
-            self.robot.theta = theta;
-            self.robot.vx = v * theta.cos();
-            self.robot.vy = v * theta.sin();
-        } else {
-            self.robot.vx = vx;
-            self.robot.vy = vy;
-        }
+        let next = kinematics.propagate(&self.robot, &action, dt);
+        let result = self.evaluate(&action, &next);
+        self.robot = next;
         // Humans.
         for (h, &(hvx, hvy)) in self.humans.iter_mut().zip(&self.human_actions) {
             h.px += hvx * dt;

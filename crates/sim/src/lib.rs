@@ -10,14 +10,24 @@
 //! - A [`RobotPolicy`] picks the robot's action each step ([`OrcaPolicy`], [`LinearPolicy`],
 //!   [`RandomPolicy`] here; SARL in the learning crate); [`observe::rotate`] gives it the
 //!   13-value robot-centric rows.
-//! - [`run_episode`] plays one case and returns an [`EpisodeSummary`] (and optionally an
-//!   [`EpisodeRecord`]); [`Metrics`] aggregates summaries (SPEC §8).
+//! - [`play_episode`] is the one episode loop; [`EpisodeObserver`]s watch it
+//!   ([`SummaryObserver`] → [`EpisodeSummary`], [`Recorder`] → [`EpisodeRecord`]);
+//!   [`run_episode`] plays one case with both; [`evaluate`] plays a range of cases into
+//!   [`EpisodeSink`]s and aggregates the [`Metrics`] (SPEC §8).
+//! - [`Kinematics::propagate`] moves the robot, for the world and every lookahead alike;
+//!   [`ActionSpace`] builds the discrete action sets of each kinematics; [`Observation`] is
+//!   what a policy decides from.
+//!
+//! `Phase + case → scenario::generate → CrowdEnv ⇄ RobotPolicy (play_episode) →
+//! EpisodeObserver → EpisodeSummary / EpisodeRecord → Metrics`.
 
 pub mod actions;
 pub mod config;
 pub mod crowd_orca;
 pub mod env;
 pub mod error;
+pub mod evaluate;
+pub mod kinematics;
 pub mod metrics;
 pub mod observe;
 pub mod policy;
@@ -30,14 +40,18 @@ pub mod scene;
 pub mod state;
 
 pub use actions::ActionSpace;
-pub use config::{DiscomfortScale, EnvConfig, Kinematics, RewardConfig, ScenarioKind};
+pub use config::{DiscomfortScale, EnvConfig, RewardConfig, ScenarioKind};
 pub use env::{CrowdEnv, Peek, StepResult};
 pub use error::SimError;
+pub use evaluate::{EpisodeSink, PerEpisodeLines, RecordDir, evaluate};
+pub use kinematics::{Kinematics, MAX_TURN};
 pub use metrics::{EpisodeSummary, Metrics};
 pub use policy::{LinearPolicy, OrcaPolicy, RandomPolicy, RobotPolicy};
 pub use record::{EpisodeRecord, Frame, StepAnnotation, StepRecord};
 pub use reward::{Event, Outcome};
 pub use rng::Mt19937;
-pub use runner::{GAMMA, run_episode};
+pub use runner::{
+    EpisodeObserver, GAMMA, Recorder, StepInfo, SummaryObserver, play_episode, run_episode,
+};
 pub use scenario::{Phase, Scene};
-pub use state::{Action, FullState, ObservableState};
+pub use state::{Action, FullState, ObservableState, Observation};

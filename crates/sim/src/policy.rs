@@ -29,6 +29,11 @@ pub trait RobotPolicy {
     fn annotation(&self) -> Option<StepAnnotation> {
         None
     }
+    /// The discrete action set the policy picks from, if it has one (for records, so that
+    /// annotations' action values can be drawn against their actions).
+    fn action_space(&self) -> Option<ActionSpace> {
+        None
+    }
 }
 
 /// CrowdNav's ORCA robot.
@@ -63,7 +68,10 @@ impl RobotPolicy for OrcaPolicy {
             dt,
             &mut self.scratch,
         );
-        Action::XY { vx, vy }
+        // A unicycle robot turns toward ORCA's velocity as far as it can (±π/4) and drives.
+        env.config()
+            .kinematics
+            .fit(&Action::XY { vx, vy }, env.robot().theta)
     }
 }
 
@@ -78,10 +86,11 @@ impl RobotPolicy for LinearPolicy {
     fn act(&mut self, env: &mut CrowdEnv) -> Action {
         let r = env.robot();
         let theta = (r.gy - r.py).atan2(r.gx - r.px);
-        Action::XY {
+        let xy = Action::XY {
             vx: theta.cos() * r.v_pref,
             vy: theta.sin() * r.v_pref,
-        }
+        };
+        env.config().kinematics.fit(&xy, r.theta)
     }
 }
 
@@ -123,6 +132,9 @@ impl RobotPolicy for RandomPolicy {
             self.actions_v_pref = v_pref;
         }
         self.actions[self.rng.random_range(0..self.actions.len())]
+    }
+    fn action_space(&self) -> Option<ActionSpace> {
+        Some(self.space)
     }
 }
 

@@ -8,11 +8,14 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::actions::ActionSpace;
 use crate::config::EnvConfig;
+use crate::env::CrowdEnv;
 use crate::error::SimError;
 use crate::reward::{Event, Outcome};
 use crate::scenario::Phase;
 use crate::state::Action;
+use crate::state::FullState;
 
 /// One agent at one time: `[px, py, vx, vy]` (m, m/s).
 pub type Kin = [f64; 4];
@@ -23,7 +26,23 @@ pub struct Frame {
     /// Time (s).
     pub t: f64,
     pub robot: Kin,
+    /// The robot's heading θ (rad); records from before headings were kept read as 0.
+    #[serde(default)]
+    pub robot_theta: f64,
     pub humans: Vec<Kin>,
+}
+
+impl Frame {
+    /// The world of `env` now.
+    pub fn of(env: &CrowdEnv) -> Frame {
+        let kin = |s: &FullState| [s.px, s.py, s.vx, s.vy];
+        Frame {
+            t: env.global_time(),
+            robot: kin(env.robot()),
+            robot_theta: env.robot().theta,
+            humans: env.humans().iter().map(kin).collect(),
+        }
+    }
 }
 
 /// What a learned policy can say about one decision.
@@ -54,6 +73,10 @@ pub struct EpisodeRecord {
     pub case: u64,
     pub seed: u64,
     pub env: EnvConfig,
+    /// The policy's discrete action set (what `action_values` of the annotations index);
+    /// `None` for a policy without one (ORCA, linear).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub action_space: Option<ActionSpace>,
     pub robot_radius: f64,
     pub robot_goal: [f64; 2],
     pub human_radii: Vec<f64>,

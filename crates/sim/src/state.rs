@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::kinematics::Kinematics;
+
 /// Everything about an agent: CrowdNav's `FullState`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FullState {
@@ -45,6 +47,57 @@ pub struct ObservableState {
     pub vx: f64,
     pub vy: f64,
     pub radius: f64,
+}
+
+/// What a robot policy decides from: the robot's own full state (goal, v_pref and heading
+/// included), what it sees of the humans, the time step and its kinematics. Any world can
+/// give one (herd's [`crate::CrowdEnv::observation`], a Python env, another simulator).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    pub robot: FullState,
+    pub humans: Vec<ObservableState>,
+    /// Δt (s).
+    pub time_step: f64,
+    pub kinematics: Kinematics,
+}
+
+impl Observation {
+    /// No robot state yet (all zeros), no humans.
+    pub fn empty(time_step: f64, kinematics: Kinematics) -> Observation {
+        Observation {
+            robot: FullState {
+                px: 0.0,
+                py: 0.0,
+                vx: 0.0,
+                vy: 0.0,
+                radius: 0.0,
+                gx: 0.0,
+                gy: 0.0,
+                v_pref: 0.0,
+                theta: 0.0,
+            },
+            humans: Vec::new(),
+            time_step,
+            kinematics,
+        }
+    }
+
+    /// Whether every number is finite (a NaN in a scene must be refused, not propagated).
+    pub fn is_finite(&self) -> bool {
+        let r = &self.robot;
+        let robot = [
+            r.px, r.py, r.vx, r.vy, r.radius, r.gx, r.gy, r.v_pref, r.theta,
+        ];
+        robot
+            .into_iter()
+            .chain([self.time_step])
+            .chain(
+                self.humans
+                    .iter()
+                    .flat_map(|h| [h.px, h.py, h.vx, h.vy, h.radius]),
+            )
+            .all(f64::is_finite)
+    }
 }
 
 /// A robot action.

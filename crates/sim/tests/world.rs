@@ -213,15 +213,59 @@ fn unicycle_kinematics_turns_then_moves() {
     };
     let mut env = CrowdEnv::new(cfg);
     env.reset(Phase::Test, 0).unwrap();
-    // Heading π/2 (towards the goal); turn by −π/2 and go 1 m/s: moves along +x.
-    env.step(&Action::Rot {
-        v: 1.0,
-        r: -std::f64::consts::FRAC_PI_2,
-    });
+    // Heading π/2 (towards the goal); turn by −π/4 and go 1 m/s: moves along the diagonal.
+    let q = std::f64::consts::FRAC_PI_4;
+    env.step(&Action::Rot { v: 1.0, r: -q });
     let r = env.robot();
+    let d = 0.25 * q.cos();
     assert!(
-        (r.px - 0.25).abs() < 1e-12 && (r.py + 4.0).abs() < 1e-12,
+        (r.px - d).abs() < 1e-12 && (r.py + 4.0 - d).abs() < 1e-12,
         "{r:?}"
     );
-    assert!(r.theta.abs() < 1e-12);
+    assert!((r.theta - q).abs() < 1e-12);
+    assert!((r.vx - q.cos()).abs() < 1e-12 && (r.vy - q.sin()).abs() < 1e-12);
+}
+
+/// A unicycle robot cannot turn faster than π/4 per step, whatever it is told: a random
+/// walk over CrowdNav's unicycle actions, oversized turns and holonomic commands (which it
+/// follows as well as it can) never changes its heading by more than π/4.
+#[test]
+fn a_unicycle_robots_heading_changes_by_at_most_a_quarter_turn_per_step() {
+    use herd_sim::{ActionSpace, Kinematics, MAX_TURN};
+    let cfg = EnvConfig {
+        kinematics: Kinematics::Unicycle,
+        ..EnvConfig::default()
+    };
+    let mut env = CrowdEnv::new(cfg);
+    let actions = ActionSpace::CrowdnavUnicycle.build(1.0);
+    assert_eq!(actions.len(), 81);
+    let extra = [
+        Action::Rot { v: 1.0, r: 3.0 },
+        Action::Rot { v: 0.5, r: -2.0 },
+        Action::XY { vx: -1.0, vy: 0.0 },
+        Action::XY { vx: 0.0, vy: -1.0 },
+    ];
+    let mut steps = 0;
+    for case in 0..20u64 {
+        env.reset(Phase::Test, case).unwrap();
+        for t in 0..60usize {
+            let k = (t * 37 + case as usize * 11) % (actions.len() + extra.len());
+            let a = actions
+                .get(k)
+                .copied()
+                .unwrap_or_else(|| extra[k - actions.len()]);
+            let before = env.robot().theta;
+            let r = env.step(&a);
+            let turn = herd_sim::kinematics::wrap_angle(env.robot().theta - before);
+            assert!(
+                turn.abs() <= MAX_TURN + 1e-12,
+                "case {case} step {t}: {turn}"
+            );
+            steps += 1;
+            if r.done {
+                break;
+            }
+        }
+    }
+    assert!(steps > 200);
 }

@@ -3,7 +3,7 @@
 use std::io::BufWriter;
 use std::path::Path;
 
-use herd_sim::{ActionSpace, EpisodeRecord, Event, StepAnnotation};
+use herd_sim::{Action, ActionSpace, EpisodeRecord, Event, Kinematics, StepAnnotation};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -443,13 +443,45 @@ fn draw_frame<DB: DrawingBackend>(
         ROBOT_EDGE.stroke_width(2),
     )?;
 
-    // Action values: a fan around the robot, and the numbers in the top-right corner.
+    // A unicycle robot's heading: a radius drawn from its centre.
+    if rec.env.kinematics == Kinematics::Unicycle && view.contains(rc) {
+        let th = f.robot_theta;
+        let tip = (
+            rc.0 + rec.robot_radius * th.cos(),
+            rc.1 + rec.robot_radius * th.sin(),
+        );
+        if let Some((p, q)) = view.clip_segment(rc, tip) {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![p, q],
+                    ROBOT_EDGE.stroke_width(3),
+                )))
+                .msg()?;
+        }
+    }
+
+    // Action values: a fan around the robot, and the numbers in the top-right corner. The
+    // candidate actions are the record's action set, built for the robot of this frame.
     if let Some(a) = annotation.filter(|a| !a.action_values.is_empty()) {
-        if view.contains(rc) {
-            draw_fan(&mut chart, rec, rc, a, view)?;
+        let v_pref = if rec.env.robot_v_pref > 0.0 {
+            rec.env.robot_v_pref
+        } else {
+            1.0
+        };
+        let actions = rec
+            .action_space
+            .map(|space| (space, space.build(v_pref)))
+            .filter(|(_, acts)| acts.len() == a.action_values.len());
+        if let Some((space, acts)) = &actions
+            && view.contains(rc)
+        {
+            draw_fan(&mut chart, rec, rc, a, view, (*space, acts, f.robot_theta))?;
         }
         let pa = chart.plotting_area().strip_coord_spec();
-        draw_value_table(&pa, a, (pw, ph))?;
+        let labels = actions
+            .as_ref()
+            .map(|(space, acts)| (*space, acts.as_slice()));
+        draw_value_table(&pa, a, labels, (pw, ph))?;
     }
     Ok(())
 }
@@ -473,6 +505,7 @@ fn draw_fan<DB: DrawingBackend>(
     rc: (f64, f64),
     a: &StepAnnotation,
     view: View,
+    (space, actions, theta): (ActionSpace, &[Action], f64),
 ) -> Result<(), String> {
     let values = &a.action_values;
     let Some((best, vmax)) = best_action(values) else {
@@ -494,23 +527,17 @@ fn draw_fan<DB: DrawingBackend>(
     };
     let r = rec.robot_radius.min(view.x1 - view.x0);
     let fan = 1.1;
-    let space = match values.len() {
-        9 => ActionSpace::Paper,
-        81 => ActionSpace::Crowdnav,
-        _ => return Ok(()),
-    };
     let v_pref = if rec.env.robot_v_pref > 0.0 {
         rec.env.robot_v_pref
     } else {
         1.0
     };
-    let actions = space.build(v_pref);
     let mut order: Vec<usize> = (0..values.len()).collect();
     // The best last, so it is drawn on top.
     order.retain(|&j| j != best);
     order.push(best);
     for j in order {
-        let (vx, vy) = actions[j].velocity(0.0);
+        let (vx, vy) = actions[j].velocity(theta);
         let speed = vx.hypot(vy);
         let is_best = j == best;
         let col = if is_best { BEST } else { ARROW };
@@ -572,15 +599,30 @@ fn draw_fan<DB: DrawingBackend>(
     Ok(())
 }
 
+/// A candidate action in words: `v 0.54 m/s → 45°` (holonomic) or `v 0.54 m/s, turn +12°`.
+fn action_label(a: &Action) -> String {
+    match *a {
+        Action::XY { vx, vy } if vx == 0.0 && vy == 0.0 => "stop".into(),
+        Action::Rot { v, r } if v == 0.0 && r == 0.0 => "stop".into(),
+        Action::XY { vx, vy } => format!(
+            "v {:.2} → {:.0}°",
+            vx.hypot(vy),
+            vy.atan2(vx).to_degrees().rem_euclid(360.0)
+        ),
+        Action::Rot { v, r } => format!("v {v:.2} ⟲ {:+.0}°", r.to_degrees()),
+    }
+}
+
 fn draw_value_table<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     a: &StepAnnotation,
+    actions: Option<(ActionSpace, &[Action])>,
     (pw, _ph): (u32, u32),
 ) -> Result<(), String> {
     let values = &a.action_values;
     let best = best_action(values);
     let mut lines: Vec<(String, RGBColor)> = vec![("action values".into(), BLACK)];
-    if values.len() == 9 {
+    if actions.is_some_and(|(space, _)| space == ActionSpace::Paper) {
         for (j, v) in values.iter().enumerate() {
             let name = if j == 0 {
                 "stop".to_string()
@@ -598,6 +640,9 @@ fn draw_value_table<DB: DrawingBackend>(
         lines.push((format!("{} actions", values.len()), BLACK));
         if let Some((j, v)) = best {
             lines.push((format!("best #{j}: {v:+.3}"), BEST));
+            if let Some(act) = actions.and_then(|(_, acts)| acts.get(j)) {
+                lines.push((action_label(act), BEST));
+            }
         }
         let finite = values.iter().copied().filter(|v| v.is_finite());
         let lo = finite.clone().fold(f32::INFINITY, f32::min);

@@ -15,6 +15,10 @@
 //!   [`herd_sim::StepAnnotation`]s), with [`RenderOptions`], returning a [`RenderSummary`];
 //!   [`render_frame_png`] writes one of its frames as a PNG.
 //!
+//! - **Galleries**: [`FailureGallery`] and [`RenderCase`] are `herd_sim::EpisodeSink`s: the
+//!   record, trajectory figure and GIF of every failed episode, and the GIF of one case, of
+//!   an evaluation.
+//!
 //! The curve and trajectory figures are written twice, as `<stem>.png` and `<stem>.svg`.
 //! Every failure is a [`VizError`] naming the file concerned (and, for CSV files, the line).
 //! Text uses an embedded DejaVu Sans, so figures look the same on every machine.
@@ -23,6 +27,7 @@ mod anim;
 mod curves;
 pub mod data;
 mod error;
+mod gallery;
 mod gifenc;
 mod style;
 mod trajectory;
@@ -34,4 +39,5 @@ pub use data::{
     read_val_csv, write_train_csv, write_val_csv,
 };
 pub use error::VizError;
+pub use gallery::{FailureGallery, RenderCase, gallery_entry};
 pub use trajectory::{TrajectoryOptions, plot_trajectories};

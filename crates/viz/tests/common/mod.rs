@@ -39,6 +39,7 @@ pub fn crossing_record(humans: usize, steps: usize, annotate: bool) -> EpisodeRe
             Frame {
                 t,
                 robot: [0.0, -4.0 + 8.0 * s, 0.0, 1.0],
+                robot_theta: std::f64::consts::FRAC_PI_2,
                 humans: starts
                     .iter()
                     .map(|p| [p[0] * (1.0 - 2.0 * s), p[1] * (1.0 - 2.0 * s), 0.0, 0.0])
@@ -75,6 +76,7 @@ pub fn crossing_record(humans: usize, steps: usize, annotate: bool) -> EpisodeRe
         case: 0,
         seed: 1000,
         env,
+        action_space: annotate.then_some(herd_sim::ActionSpace::Paper),
         robot_radius: 0.3,
         robot_goal: [0.0, 4.0],
         human_radii: vec![0.3; humans],

@@ -1,0 +1,41 @@
+//! Run folders as a library: loading a finished run's network and policy, so that the CLI,
+//! the figures and the Python bindings all load trained robots the same way.
+
+use std::path::Path;
+
+use herd_nn::ValueNet;
+
+use crate::config::RunConfig;
+use crate::error::LearnError;
+use crate::policy::LookaheadPolicy;
+
+/// The final network of a finished run folder: its `config.toml` and `model.safetensors`.
+pub fn load_run(dir: &Path) -> Result<(RunConfig, Box<dyn ValueNet>), LearnError> {
+    let config_path = dir.join("config.toml");
+    if !config_path.exists() {
+        return Err(LearnError::run(
+            dir,
+            "not a herd run folder (no config.toml); pass the --out folder of `herd train`",
+        ));
+    }
+    let cfg = RunConfig::load(&config_path, &[])?;
+    let model_path = dir.join("model.safetensors");
+    if !model_path.exists() {
+        return Err(LearnError::run(
+            dir,
+            "has no final model.safetensors yet: the run is not finished (continue it with \
+             `herd train CONFIG --out DIR --resume`)",
+        ));
+    }
+    let net = cfg.model.load(&model_path)?;
+    Ok((cfg, net))
+}
+
+/// The trained robot of a finished run folder, with the run's configuration (its `[env]`
+/// is the world it was trained for).
+pub fn load_policy(dir: &Path) -> Result<(RunConfig, LookaheadPolicy), LearnError> {
+    let (cfg, net) = load_run(dir)?;
+    let encoder = cfg.model.encoder(cfg.env.kinematics);
+    let policy = LookaheadPolicy::new(net, encoder, cfg.effective_policy()).named(cfg.model.kind());
+    Ok((cfg, policy))
+}
