@@ -42,6 +42,16 @@ pub enum NnError {
         /// What is wrong.
         reason: String,
     },
+    /// The file holds another kind of network (e.g. a CADRL checkpoint given to SARL).
+    #[error("{source_name}: the file holds a `{found}` network, not a `{expected}` network")]
+    WrongKind {
+        /// File path or other description of the byte source.
+        source_name: String,
+        /// The kind asked for ([`crate::ValueNet::kind`]).
+        expected: &'static str,
+        /// The kind the file holds.
+        found: &'static str,
+    },
     /// The configuration is unusable (e.g. a zero layer width).
     #[error("invalid configuration: {0}")]
     Config(String),

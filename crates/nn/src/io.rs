@@ -1,15 +1,23 @@
-//! safetensors checkpoints of the network and of the optimiser state.
+//! safetensors checkpoints of the networks and of the optimiser state.
 //!
-//! Network files hold the 22 tensors named like CrowdNav's `state_dict`
-//! (`mlp1.0.weight`, `mlp1.0.bias`, …, `mlp3.6.bias`), little-endian F32, weights
-//! `[out, in]`, biases `[out]`, plus `__metadata__ = {"herd-sarl-config": <SarlConfig
-//! JSON>}`. Files without the metadata (e.g. written by PyTorch's
+//! Network files hold the tensors named like CrowdNav's `state_dict`, little-endian F32,
+//! weights `[out, in]`, biases `[out]`, plus one metadata entry holding the network's config
+//! JSON under a key naming the kind:
+//!
+//! | kind      | metadata key          | tensors                                               |
+//! |-----------|-----------------------|-------------------------------------------------------|
+//! | `sarl`    | `herd-sarl-config`    | `mlp1.0.weight`, `mlp1.0.bias`, …, `mlp3.6.bias` (22) |
+//! | `cadrl`   | `herd-cadrl-config`   | `value_network.{0,2,4,6}.{weight,bias}` (8)           |
+//! | `lstm_rl` | `herd-lstm-rl-config` | `mlp.{0,2,4,6}.{weight,bias}`, `lstm.{weight,bias}_{ih,hh}_l0` (12) |
+//!
+//! Files without the metadata (e.g. written by PyTorch's
 //! `safetensors.torch.save_file(model.state_dict())`) are accepted: the layer sizes are
-//! inferred from the shapes.
+//! inferred from the shapes. A file of another kind is refused with
+//! [`NnError::WrongKind`], naming the kind it holds.
 //!
-//! Optimiser files hold `momentum.<tensor name>` for all 22 tensors (absent before the
-//! first step) and metadata `{"herd-sgd": {"lr", "momentum", "steps"}}` (f32 written
-//! in shortest round-trip form, so loading restores them bit-exactly). Both formats
+//! Optimiser files hold `momentum.<tensor name>` for all the network's tensors (absent
+//! before the first step) and metadata `{"herd-sgd": {"lr", "momentum", "steps"}}` (f32
+//! written in shortest round-trip form, so loading restores them bit-exactly). Both formats
 //! produce identical bytes for identical state.
 //!
 //! Writes are atomic: temp file in the same directory, `fsync`, rename, `fsync` of the
@@ -18,6 +26,7 @@
 use crate::config::SarlConfig;
 use crate::error::NnError;
 use crate::model::{Sarl, Sgd, import};
+use crate::params::Params;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use std::collections::HashMap;
 use std::io::Write;
@@ -25,6 +34,12 @@ use std::path::Path;
 
 /// Metadata key holding the [`SarlConfig`] JSON.
 const CONFIG_KEY: &str = "herd-sarl-config";
+/// Every network kind: (kind, metadata key of its config, a tensor only it has).
+const KINDS: [(&str, &str, &str); 3] = [
+    ("sarl", CONFIG_KEY, "mlp1.0.weight"),
+    ("cadrl", "herd-cadrl-config", "value_network.0.weight"),
+    ("lstm_rl", "herd-lstm-rl-config", "lstm.weight_ih_l0"),
+];
 /// Metadata key holding the optimiser hyper-parameters JSON.
 const SGD_KEY: &str = "herd-sgd";
 
@@ -187,7 +202,8 @@ fn get(st: &SafeTensors<'_>, name: &str, shape: &[usize], src: &str) -> Result<V
     Ok(values)
 }
 
-fn shape_of(st: &SafeTensors<'_>, name: &str, src: &str) -> Result<Vec<usize>, NnError> {
+/// The shape of a 2-D weight `[out, in]` (for inferring sizes of files without metadata).
+pub(crate) fn shape_of(st: &SafeTensors<'_>, name: &str, src: &str) -> Result<Vec<usize>, NnError> {
     let view = st.tensor(name).map_err(|_| NnError::MissingTensor {
         source_name: src.to_string(),
         tensor: name.to_string(),
@@ -205,76 +221,213 @@ fn shape_of(st: &SafeTensors<'_>, name: &str, src: &str) -> Result<Vec<usize>, N
     Ok(view.shape().to_vec())
 }
 
-/// Layer sizes from the metadata, or inferred from the weight shapes.
-fn config_of(st: &SafeTensors<'_>, meta: &Meta, src: &str) -> Result<SarlConfig, NnError> {
+/// The kind of network a file holds: from its config metadata key, else from its tensor
+/// names (optionally prefixed, e.g. `momentum.`); `None` if neither tells.
+fn kind_of(st: &SafeTensors<'_>, meta: &Meta, prefix: &str) -> Option<&'static str> {
+    KINDS
+        .iter()
+        .find(|(_, key, _)| meta.contains_key(*key))
+        .or_else(|| {
+            KINDS
+                .iter()
+                .find(|(_, _, t)| st.tensor(&format!("{prefix}{t}")).is_ok())
+        })
+        .map(|&(kind, _, _)| kind)
+}
+
+/// A network kind's checkpoint format (see the module docs).
+pub(crate) trait NetFile: Params + Sized {
+    /// The config (layer sizes) stored as JSON in the metadata.
+    type Config: serde::Serialize + serde::de::DeserializeOwned;
+    /// [`crate::ValueNet::kind`].
+    const KIND: &'static str;
+    /// Metadata key of the config JSON.
+    const CONFIG_KEY: &'static str;
+    /// The network's config.
+    fn config(&self) -> &Self::Config;
+    /// Sizes from the tensor shapes of a file without metadata.
+    fn infer_config(st: &SafeTensors<'_>, src: &str) -> Result<Self::Config, NnError>;
+    /// Checks the config ([`NnError::Config`] if unusable).
+    fn validate(cfg: &Self::Config) -> Result<(), NnError>;
+    /// All-zero parameters for a valid `cfg`.
+    fn zeros(cfg: &Self::Config) -> Self;
+}
+
+/// The checkpoint bytes of `net`.
+pub(crate) fn net_to_bytes<N: NetFile>(net: &N) -> Vec<u8> {
+    let tensors = net
+        .names()
+        .into_iter()
+        .map(|n| {
+            let shape = net.param_shape(&n).expect("known name");
+            let data = net.param(&n).expect("known name");
+            (n, shape, data)
+        })
+        .collect();
+    // A single metadata key keeps the file bytes deterministic.
+    let meta = HashMap::from([(
+        N::CONFIG_KEY.to_string(),
+        serde_json::to_string(net.config()).expect("config serialises"),
+    )]);
+    serialize(tensors, meta)
+}
+
+/// Parses checkpoint bytes of kind `N`: validates the kind, names, dtype (F32), shapes and
+/// finiteness.
+pub(crate) fn net_from_bytes<N: NetFile>(bytes: &[u8], src: &str) -> Result<N, NnError> {
+    let (st, meta) = parse(bytes, src)?;
     let format = |reason: String| NnError::Format {
         source_name: src.to_string(),
         reason,
     };
-    if let Some(json) = meta.get(CONFIG_KEY) {
-        return serde_json::from_str(json)
-            .map_err(|e| format(format!("bad `config` metadata: {e}")));
+    let cfg = match meta.get(N::CONFIG_KEY) {
+        Some(json) => {
+            serde_json::from_str(json).map_err(|e| format(format!("bad `config` metadata: {e}")))?
+        }
+        None => match kind_of(&st, &meta, "") {
+            Some(found) if found != N::KIND => {
+                return Err(NnError::WrongKind {
+                    source_name: src.to_string(),
+                    expected: N::KIND,
+                    found,
+                });
+            }
+            _ => N::infer_config(&st, src)?,
+        },
+    };
+    N::validate(&cfg).map_err(|e| format(e.to_string()))?;
+    let mut net = N::zeros(&cfg);
+    for name in net.names() {
+        let shape = net.param_shape(&name).expect("known name");
+        let data = get(&st, &name, &shape, src)?;
+        let ok = net.set_param(&name, &data);
+        debug_assert!(ok);
     }
-    let s = |n: &str| shape_of(st, n, src);
-    let w0 = s("mlp1.0.weight")?;
-    let m30 = s("mlp3.0.weight")?;
-    let mlp2_out = s("mlp2.2.weight")?[0];
-    let self_state_dim = m30[1]
-        .checked_sub(mlp2_out)
-        .ok_or_else(|| NnError::BadTensor {
-            source_name: src.to_string(),
-            tensor: "mlp3.0.weight".into(),
-            reason: format!(
-                "input width {} is smaller than mlp2's output {mlp2_out}",
-                m30[1]
-            ),
-        })?;
-    Ok(SarlConfig {
-        input_dim: w0[1],
-        self_state_dim,
-        mlp1_dims: [w0[0], s("mlp1.2.weight")?[0]],
-        mlp2_dims: [s("mlp2.0.weight")?[0], mlp2_out],
-        attention_dims: [s("attention.0.weight")?[0], s("attention.2.weight")?[0]],
-        mlp3_dims: [m30[0], s("mlp3.2.weight")?[0], s("mlp3.4.weight")?[0]],
-    })
+    Ok(net)
+}
+
+/// Optimiser state of `net`'s optimiser `opt` as safetensors bytes: `momentum.<name>`
+/// tensors in PyTorch layout (omitted before the first step) and `lr`/`momentum`/`steps`
+/// metadata.
+pub(crate) fn sgd_to_bytes(opt: &Sgd, net: &impl Params) -> Vec<u8> {
+    let mut tensors = Vec::new();
+    if opt.state.is_some() {
+        for n in net.names() {
+            let shape = net.param_shape(&n).expect("known name");
+            let data = crate::params::momentum_tensor(net, opt, &n).expect("state present");
+            tensors.push((format!("momentum.{n}"), shape, data));
+        }
+    }
+    let m = SgdMeta {
+        lr: opt.lr,
+        momentum: opt.momentum,
+        steps: opt.steps,
+    };
+    let meta = HashMap::from([(
+        SGD_KEY.to_string(),
+        serde_json::to_string(&m).expect("metadata serialises"),
+    )]);
+    serialize(tensors, meta)
+}
+
+/// Parses optimiser state written by [`sgd_to_bytes`] for `net` (kind `kind`).
+pub(crate) fn sgd_from_bytes(
+    bytes: &[u8],
+    src: &str,
+    net: &impl Params,
+    kind: &'static str,
+) -> Result<Sgd, NnError> {
+    let (st, meta) = parse(bytes, src)?;
+    let format = |reason: String| NnError::Format {
+        source_name: src.to_string(),
+        reason,
+    };
+    let json = meta
+        .get(SGD_KEY)
+        .ok_or_else(|| format(format!("missing `{SGD_KEY}` metadata")))?;
+    let m: SgdMeta =
+        serde_json::from_str(json).map_err(|e| format(format!("bad `{SGD_KEY}` metadata: {e}")))?;
+    let mut opt = Sgd::new(m.lr, m.momentum);
+    opt.steps = m.steps;
+    if !st.is_empty() {
+        let names = net.names();
+        if st.tensor(&format!("momentum.{}", names[0])).is_err()
+            && let Some(found) = kind_of(&st, &HashMap::new(), "momentum.")
+            && found != kind
+        {
+            return Err(NnError::WrongKind {
+                source_name: src.to_string(),
+                expected: kind,
+                found,
+            });
+        }
+        let layers = net.layers();
+        let mut state: Vec<Vec<f32>> = layers
+            .iter()
+            .flat_map(|l| [vec![0.0; l.wt.len()], vec![0.0; l.b.len()]])
+            .collect();
+        for n in names {
+            let shape = net.param_shape(&n).expect("known name");
+            let tname = format!("momentum.{n}");
+            let data = get(&st, &tname, &shape, src)?;
+            let (l, is_w) = net.locate(&n).expect("known name");
+            let (bw, bb) = state[2 * l..2 * l + 2].split_at_mut(1);
+            import(&layers[l], &mut bw[0], &mut bb[0], is_w, &data);
+        }
+        opt.state = Some(state);
+    }
+    Ok(opt)
+}
+
+impl NetFile for Sarl {
+    type Config = SarlConfig;
+    const KIND: &'static str = "sarl";
+    const CONFIG_KEY: &'static str = CONFIG_KEY;
+    fn config(&self) -> &SarlConfig {
+        &self.cfg
+    }
+    fn infer_config(st: &SafeTensors<'_>, src: &str) -> Result<SarlConfig, NnError> {
+        let s = |n: &str| shape_of(st, n, src);
+        let w0 = s("mlp1.0.weight")?;
+        let m30 = s("mlp3.0.weight")?;
+        let mlp2_out = s("mlp2.2.weight")?[0];
+        let self_state_dim = m30[1]
+            .checked_sub(mlp2_out)
+            .ok_or_else(|| NnError::BadTensor {
+                source_name: src.to_string(),
+                tensor: "mlp3.0.weight".into(),
+                reason: format!(
+                    "input width {} is smaller than mlp2's output {mlp2_out}",
+                    m30[1]
+                ),
+            })?;
+        Ok(SarlConfig {
+            input_dim: w0[1],
+            self_state_dim,
+            mlp1_dims: [w0[0], s("mlp1.2.weight")?[0]],
+            mlp2_dims: [s("mlp2.0.weight")?[0], mlp2_out],
+            attention_dims: [s("attention.0.weight")?[0], s("attention.2.weight")?[0]],
+            mlp3_dims: [m30[0], s("mlp3.2.weight")?[0], s("mlp3.4.weight")?[0]],
+        })
+    }
+    fn validate(cfg: &SarlConfig) -> Result<(), NnError> {
+        cfg.validate()
+    }
+    fn zeros(cfg: &SarlConfig) -> Sarl {
+        Sarl::zeros(cfg)
+    }
 }
 
 impl Sarl {
     /// The checkpoint as safetensors bytes (see the module docs of `io`).
     pub fn to_bytes(&self) -> Vec<u8> {
-        let tensors = Sarl::tensor_names()
-            .into_iter()
-            .map(|n| {
-                let shape = self.tensor_shape(&n).expect("known name");
-                let data = self.tensor(&n).expect("known name");
-                (n, shape, data)
-            })
-            .collect();
-        // A single metadata key keeps the file bytes deterministic.
-        let meta = HashMap::from([(
-            CONFIG_KEY.to_string(),
-            serde_json::to_string(&self.cfg).expect("config serialises"),
-        )]);
-        serialize(tensors, meta)
+        net_to_bytes(self)
     }
 
     /// Parses safetensors bytes. `source_name` (a path or description) is used in
     /// error messages. Validates names, dtype (F32), shapes and finiteness.
     pub fn from_bytes(bytes: &[u8], source_name: &str) -> Result<Sarl, NnError> {
-        let (st, meta) = parse(bytes, source_name)?;
-        let cfg = config_of(&st, &meta, source_name)?;
-        cfg.validate().map_err(|e| NnError::Format {
-            source_name: source_name.to_string(),
-            reason: e.to_string(),
-        })?;
-        let mut model = Sarl::zeros(&cfg);
-        for name in Sarl::tensor_names() {
-            let shape = model.tensor_shape(&name).expect("known name");
-            let data = get(&st, &name, &shape, source_name)?;
-            let ok = model.set_tensor(&name, &data);
-            debug_assert!(ok);
-        }
-        Ok(model)
+        net_from_bytes(bytes, source_name)
     }
 
     /// Writes the checkpoint atomically to `path`.
@@ -294,57 +447,12 @@ impl Sgd {
     /// Optimiser state as safetensors bytes: `momentum.<name>` tensors in PyTorch
     /// layout (omitted before the first step) and `lr`/`momentum`/`steps` metadata.
     pub fn to_bytes(&self, model: &Sarl) -> Vec<u8> {
-        let mut tensors = Vec::new();
-        if self.state.is_some() {
-            for n in Sarl::tensor_names() {
-                let shape = model.tensor_shape(&n).expect("known name");
-                let data = self.momentum_buffer(model, &n).expect("state present");
-                tensors.push((format!("momentum.{n}"), shape, data));
-            }
-        }
-        let m = SgdMeta {
-            lr: self.lr,
-            momentum: self.momentum,
-            steps: self.steps,
-        };
-        let meta = HashMap::from([(
-            SGD_KEY.to_string(),
-            serde_json::to_string(&m).expect("metadata serialises"),
-        )]);
-        serialize(tensors, meta)
+        sgd_to_bytes(self, model)
     }
 
     /// Parses optimiser state for `model`'s configuration.
     pub fn from_bytes(bytes: &[u8], source_name: &str, model: &Sarl) -> Result<Sgd, NnError> {
-        let (st, meta) = parse(bytes, source_name)?;
-        let format = |reason: String| NnError::Format {
-            source_name: source_name.to_string(),
-            reason,
-        };
-        let json = meta
-            .get(SGD_KEY)
-            .ok_or_else(|| format(format!("missing `{SGD_KEY}` metadata")))?;
-        let m: SgdMeta = serde_json::from_str(json)
-            .map_err(|e| format(format!("bad `{SGD_KEY}` metadata: {e}")))?;
-        let mut opt = Sgd::new(m.lr, m.momentum);
-        opt.steps = m.steps;
-        if !st.is_empty() {
-            let mut state: Vec<Vec<f32>> = model
-                .layers
-                .iter()
-                .flat_map(|l| [vec![0.0; l.wt.len()], vec![0.0; l.b.len()]])
-                .collect();
-            for n in Sarl::tensor_names() {
-                let shape = model.tensor_shape(&n).expect("known name");
-                let tname = format!("momentum.{n}");
-                let data = get(&st, &tname, &shape, source_name)?;
-                let (l, is_w) = Sarl::locate(&n).expect("known name");
-                let (bw, bb) = state[2 * l..2 * l + 2].split_at_mut(1);
-                import(&model.layers[l], &mut bw[0], &mut bb[0], is_w, &data);
-            }
-            opt.state = Some(state);
-        }
-        Ok(opt)
+        sgd_from_bytes(bytes, source_name, model, "sarl")
     }
 
     /// Writes the optimiser state atomically to `path`.

@@ -49,8 +49,9 @@ pub const LAYER_NAMES: [&str; 11] = [
 
 const ATT0: usize = 4;
 
+/// `x` rounded up to a multiple of 16 (the SIMD width of the GEMM's columns).
 #[inline]
-fn pad16(x: usize) -> usize {
+pub(crate) fn pad16(x: usize) -> usize {
     x.div_ceil(16) * 16
 }
 
@@ -76,7 +77,8 @@ pub(crate) struct Layer {
 }
 
 impl Layer {
-    fn zeros(fan_in: usize, fan_out: usize, split: usize) -> Layer {
+    /// An all-zero layer; `split` = `fan_in` for a plain layer (one column block).
+    pub(crate) fn zeros(fan_in: usize, fan_out: usize, split: usize) -> Layer {
         let fpad = pad16(fan_out);
         let seg0 = pad16(split);
         let ldw = seg0 + pad16(fan_in - split);
@@ -117,6 +119,32 @@ impl Layer {
                     }
                 }
             }
+        }
+    }
+
+    /// `torch.nn.Linear`'s default initialisation: the weight in PyTorch row-major order
+    /// (`for out { for in { .. } }`), then the bias, each entry
+    /// `rng.random_range(-bound..bound)` with `bound = 1.0f32 / (fan_in as f32).sqrt()`.
+    pub(crate) fn init_linear(&mut self, rng: &mut ChaCha8Rng) {
+        let bound = 1.0f32 / (self.fan_in as f32).sqrt();
+        self.init_weight(rng, bound);
+        self.init_bias(rng, bound);
+        self.refresh();
+    }
+
+    /// Draws the weight in PyTorch row-major order from `U(−bound, bound)` (no refresh).
+    pub(crate) fn init_weight(&mut self, rng: &mut ChaCha8Rng, bound: f32) {
+        for o in 0..self.fan_out {
+            for i in 0..self.fan_in {
+                *self.weight_mut(o, i) = rng.random_range(-bound..bound);
+            }
+        }
+    }
+
+    /// Draws the bias from `U(−bound, bound)`.
+    pub(crate) fn init_bias(&mut self, rng: &mut ChaCha8Rng, bound: f32) {
+        for o in 0..self.fan_out {
+            self.b[o] = rng.random_range(-bound..bound);
         }
     }
 
@@ -169,16 +197,7 @@ impl Sarl {
         let mut s = Sarl::zeros(cfg);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for layer in &mut s.layers {
-            let bound = 1.0f32 / (layer.fan_in as f32).sqrt();
-            for o in 0..layer.fan_out {
-                for i in 0..layer.fan_in {
-                    *layer.weight_mut(o, i) = rng.random_range(-bound..bound);
-                }
-            }
-            for o in 0..layer.fan_out {
-                layer.b[o] = rng.random_range(-bound..bound);
-            }
-            layer.refresh();
+            layer.init_linear(&mut rng);
         }
         s
     }
@@ -271,6 +290,21 @@ impl Sarl {
             layer.b[..layer.fan_out].copy_from_slice(data);
         }
         true
+    }
+}
+
+impl crate::params::Params for Sarl {
+    fn names(&self) -> Vec<String> {
+        Sarl::tensor_names()
+    }
+    fn layers(&self) -> &[Layer] {
+        &self.layers
+    }
+    fn layers_mut(&mut self) -> &mut [Layer] {
+        &mut self.layers
+    }
+    fn locate(&self, name: &str) -> Option<(usize, bool)> {
+        Sarl::locate(name)
     }
 }
 
@@ -369,8 +403,9 @@ pub(crate) struct SarlScratch {
     grads: Option<Grads>,
 }
 
+/// Grows `v` to at least `len` entries (never shrinks: scratch keeps its largest size).
 #[inline]
-fn fit(v: &mut Vec<f32>, len: usize) {
+pub(crate) fn fit(v: &mut Vec<f32>, len: usize) {
     if v.len() < len {
         v.resize(len, 0.0);
     }
@@ -454,7 +489,7 @@ pub(crate) fn exp_det(x: f32) -> f32 {
 
 /// `out[j] = Σ_r d[r·ld + j]` for `j < ld`, summed in increasing `r`.
 #[inline]
-fn colsum(d: &[f32], rows: usize, ld: usize, out: &mut [f32]) {
+pub(crate) fn colsum(d: &[f32], rows: usize, ld: usize, out: &mut [f32]) {
     let out = &mut out[..ld];
     out.fill(0.0);
     for row in d[..rows * ld].chunks_exact(ld) {
@@ -938,20 +973,8 @@ impl Sgd {
             grads.shape.cfg, model.cfg,
             "grads made for another configuration"
         );
-        let mut params: Vec<&mut [f32]> = Vec::with_capacity(2 * model.layers.len());
-        for layer in model.layers.iter_mut() {
-            params.push(&mut layer.wt);
-            params.push(&mut layer.b);
-        }
-        let g: Vec<&[f32]> = grads
-            .layers
-            .iter()
-            .flat_map(|(gw, gb)| [gw.as_slice(), gb.as_slice()])
-            .collect();
-        self.update(&mut params, &g);
-        for layer in model.layers.iter_mut() {
-            layer.refresh();
-        }
+        // The 22 tensors `wt`, `b` of each layer in turn (allocation-free).
+        crate::params::sgd_step::<22>(self, &mut model.layers, &grads.layers);
     }
 
     /// One update of any network's parameter tensors by their gradients (same shapes, same
