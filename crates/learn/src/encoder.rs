@@ -6,6 +6,11 @@
 //! it) into one batch. Each network kind has its encoder (`ModelConfig::encoder`):
 //! - [`Rotate`]: SARL's and CADRL's 13-value robot-centric rows (paper eq. 1,
 //!   `herd_sim::observe::rotate_into`), one per human in the world's order.
+//! - [`OccupancyMaps`]: OM-SARL's: each row is the 13 values followed by a local map of the
+//!   other humans around that human (`cell_num² × channels` values). In the lookahead the
+//!   maps are built once per decision from the first candidate's humans and reused for every
+//!   candidate (CrowdNav's quirk; with an invisible robot every candidate has the same
+//!   humans, so it changes nothing there).
 //!
 //! A world with no humans is encoded as one placeholder human at rest
 //! [`PLACEHOLDER_DISTANCE`] behind the robot (away from the goal, radius 0.3): every network
@@ -100,5 +105,141 @@ impl Encoder for Rotate {
             rotate_into(robot, goal, humans, unicycle, out);
             humans.len()
         }
+    }
+}
+
+/// OM-SARL's encoder: [`Rotate`]'s 13 values, then the local occupancy map of the other
+/// humans around each human (CrowdNav's `build_occupancy_maps`, f64, cast to f32).
+///
+/// For human i with `φ_i = atan2(v_y^i, v_x^i)` and every other human j (humans equal to i
+/// in every value are skipped too: CrowdNav's `other_human != human`): `d = ‖p_j − p_i‖`,
+/// `ρ = atan2(Δy, Δx) − φ_i`, `(x, y) = d·(cos ρ, sin ρ)`; the cell is
+/// `(⌊x/cell_size + cell_num/2⌋, ⌊y/cell_size + cell_num/2⌋)`, j is left out when either
+/// index is outside `[0, cell_num)`, and the cell's index is `cell_num·y_idx + x_idx`. With 3
+/// channels, cell k holds `[3k] = 1` if any j is in it, `[3k+1]`, `[3k+2]` the means of the
+/// js' velocities rotated by `−φ_i` (`‖v_j‖·(cos ψ, sin ψ)`, `ψ = atan2(v_y^j, v_x^j) − φ_i`);
+/// with 2 channels only the two means, with 1 only the occupancy. Empty cells are 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OccupancyMaps {
+    pub kinematics: Kinematics,
+    /// Cells per side of the square map (CrowdNav: 4).
+    pub cell_num: usize,
+    /// Side of a cell (m) (CrowdNav: 1).
+    pub cell_size: f64,
+    /// Values per cell: 1 (occupancy), 2 (mean velocity) or 3 (both; CrowdNav's default).
+    pub channels: usize,
+}
+
+impl OccupancyMaps {
+    /// Values of one human's map.
+    pub fn map_len(&self) -> usize {
+        self.cell_num * self.cell_num * self.channels
+    }
+
+    /// The map of every human of `humans`, `map_len()` values each, appended to `out` (f64).
+    pub fn maps(&self, humans: &[ObservableState], out: &mut Vec<f64>) {
+        let cells = self.cell_num * self.cell_num;
+        let half = self.cell_num as f64 / 2.0;
+        let mut sums = vec![[0.0f64; 3]; cells];
+        let mut counts = vec![0usize; cells];
+        for hi in humans {
+            sums.iter_mut().for_each(|s| *s = [0.0; 3]);
+            counts.iter_mut().for_each(|c| *c = 0);
+            let phi = hi.vy.atan2(hi.vx);
+            for hj in humans.iter().filter(|hj| *hj != hi) {
+                let (dx, dy) = (hj.px - hi.px, hj.py - hi.py);
+                let rho = dy.atan2(dx) - phi;
+                let d = norm(dx, dy);
+                let (x, y) = (rho.cos() * d, rho.sin() * d);
+                let xi = (x / self.cell_size + half).floor();
+                let yi = (y / self.cell_size + half).floor();
+                let inside = |i: f64| i >= 0.0 && i < self.cell_num as f64;
+                if !(inside(xi) && inside(yi)) {
+                    continue;
+                }
+                let k = self.cell_num * yi as usize + xi as usize;
+                let psi = hj.vy.atan2(hj.vx) - phi;
+                let s = norm(hj.vx, hj.vy);
+                counts[k] += 1;
+                sums[k][0] += 1.0;
+                sums[k][1] += psi.cos() * s;
+                sums[k][2] += psi.sin() * s;
+            }
+            for k in 0..cells {
+                let mean = |v: f64| {
+                    if counts[k] == 0 {
+                        0.0
+                    } else {
+                        v / counts[k] as f64
+                    }
+                };
+                match self.channels {
+                    1 => out.push(mean(sums[k][0])),
+                    2 => out.extend([mean(sums[k][1]), mean(sums[k][2])]),
+                    _ => out.extend([mean(sums[k][0]), mean(sums[k][1]), mean(sums[k][2])]),
+                }
+            }
+        }
+    }
+
+    /// Rows of (robot, humans) with the maps `maps` (one per human, or per placeholder).
+    fn encode_with(
+        &self,
+        robot: &FullState,
+        goal: (f64, f64),
+        humans: &[ObservableState],
+        maps: &[f64],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        let mut rows = Vec::new();
+        let n = Rotate {
+            kinematics: self.kinematics,
+        }
+        .encode(robot, goal, humans, &mut rows);
+        let m = self.map_len();
+        for i in 0..n {
+            out.extend_from_slice(&rows[i * ROW..(i + 1) * ROW]);
+            match maps.get(i * m..(i + 1) * m) {
+                Some(map) => out.extend(map.iter().map(|&v| v as f32)),
+                None => out.extend(std::iter::repeat_n(0.0f32, m)),
+            }
+        }
+        n
+    }
+}
+
+impl Encoder for OccupancyMaps {
+    fn row_dim(&self) -> usize {
+        ROW + self.map_len()
+    }
+
+    fn encode(
+        &self,
+        robot: &FullState,
+        goal: (f64, f64),
+        humans: &[ObservableState],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        let mut maps = Vec::new();
+        self.maps(humans, &mut maps);
+        self.encode_with(robot, goal, humans, &maps, out)
+    }
+
+    fn encode_candidates(
+        &self,
+        _now: &Observation,
+        robots: &[FullState],
+        humans: &[ObservableState],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        let n = humans.len() / robots.len().max(1);
+        let mut maps = Vec::new();
+        self.maps(&humans[..n.min(humans.len())], &mut maps);
+        let mut rows = 0;
+        for (k, r) in robots.iter().enumerate() {
+            let hk = &humans[k * n..(k + 1) * n];
+            rows = self.encode_with(r, (r.gx, r.gy), hk, &maps, out);
+        }
+        rows
     }
 }

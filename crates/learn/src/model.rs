@@ -20,7 +20,7 @@ use herd_sim::Kinematics;
 use herd_sim::observe::{ROW, SELF_DIM};
 
 use crate::config::Lookahead;
-use crate::encoder::{Encoder, Rotate};
+use crate::encoder::{Encoder, OccupancyMaps, Rotate};
 use crate::error::LearnError;
 
 /// The value network of a run and its sizes.
@@ -29,6 +29,65 @@ use crate::error::LearnError;
 pub enum ModelConfig {
     /// SARL (the paper's; CrowdNav's `sarl.py` with `with_global_state = true`).
     Sarl(SarlConfig),
+    /// OM-SARL (`sarl.py` with `with_om = true`; the SARL paper's LM-SARL): SARL on rows
+    /// extended by each human's local occupancy map.
+    OmSarl(OmSarlConfig),
+}
+
+/// OM-SARL's `[model]` fields: SARL's widths (the input width follows from the map) and the
+/// occupancy map's (CrowdNav's `[om]` section).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OmSarlConfig {
+    pub mlp1_dims: [usize; 2],
+    pub mlp2_dims: [usize; 2],
+    pub attention_dims: [usize; 2],
+    pub mlp3_dims: [usize; 3],
+    /// Cells per side of each human's map (CrowdNav: 4).
+    pub cell_num: usize,
+    /// Side of a cell (m) (CrowdNav: 1).
+    pub cell_size: f64,
+    /// Values per cell: 1 occupancy, 2 mean relative velocity, 3 both (CrowdNav: 3).
+    pub om_channel_size: usize,
+}
+
+impl Default for OmSarlConfig {
+    fn default() -> Self {
+        let s = SarlConfig::default();
+        OmSarlConfig {
+            mlp1_dims: s.mlp1_dims,
+            mlp2_dims: s.mlp2_dims,
+            attention_dims: s.attention_dims,
+            mlp3_dims: s.mlp3_dims,
+            cell_num: 4,
+            cell_size: 1.0,
+            om_channel_size: 3,
+        }
+    }
+}
+
+impl OmSarlConfig {
+    /// The encoder of these maps.
+    pub fn maps(&self, kinematics: Kinematics) -> OccupancyMaps {
+        OccupancyMaps {
+            kinematics,
+            cell_num: self.cell_num,
+            cell_size: self.cell_size,
+            channels: self.om_channel_size,
+        }
+    }
+
+    /// The network's sizes: SARL's with `13 + cell_num²·channels` inputs per row.
+    pub fn network(&self) -> SarlConfig {
+        SarlConfig {
+            input_dim: self.maps(Kinematics::Holonomic).row_dim(),
+            self_state_dim: SELF_DIM,
+            mlp1_dims: self.mlp1_dims,
+            mlp2_dims: self.mlp2_dims,
+            attention_dims: self.attention_dims,
+            mlp3_dims: self.mlp3_dims,
+        }
+    }
 }
 
 impl Default for ModelConfig {
@@ -42,6 +101,7 @@ impl ModelConfig {
     pub fn kind(&self) -> &'static str {
         match self {
             ModelConfig::Sarl(_) => "sarl",
+            ModelConfig::OmSarl(_) => "om_sarl",
         }
     }
 
@@ -49,6 +109,7 @@ impl ModelConfig {
     pub fn build(&self, seed: u64) -> Box<dyn ValueNet> {
         match self {
             ModelConfig::Sarl(c) => Box::new(Sarl::new(c, seed)),
+            ModelConfig::OmSarl(c) => Box::new(Sarl::new(&c.network(), seed)),
         }
     }
 
@@ -71,6 +132,11 @@ impl ModelConfig {
                 let got = m.config().clone();
                 checked(m, &got, c, path)
             }
+            ModelConfig::OmSarl(c) => {
+                let m = Sarl::load_safetensors(path)?;
+                let got = m.config().clone();
+                checked(m, &got, &c.network(), path)
+            }
         }
     }
 
@@ -78,6 +144,7 @@ impl ModelConfig {
     pub fn encoder(&self, kinematics: Kinematics) -> Box<dyn Encoder> {
         match self {
             ModelConfig::Sarl(_) => Box::new(Rotate { kinematics }),
+            ModelConfig::OmSarl(c) => Box::new(c.maps(kinematics)),
         }
     }
 
@@ -97,6 +164,24 @@ impl ModelConfig {
             ModelConfig::Sarl(c) => {
                 c.validate().map_err(|e| format!("model: {e}"))?;
                 check_rows(c.input_dim, c.self_state_dim, ROW)
+            }
+            ModelConfig::OmSarl(c) => {
+                if !(1..=16).contains(&c.cell_num) {
+                    return Err(format!("model.cell_num = {}: must be 1 to 16", c.cell_num));
+                }
+                if !(c.cell_size.is_finite() && c.cell_size > 0.0) {
+                    return Err(format!(
+                        "model.cell_size = {}: must be a finite number > 0 (metres)",
+                        c.cell_size
+                    ));
+                }
+                if !(1..=3).contains(&c.om_channel_size) {
+                    return Err(format!(
+                        "model.om_channel_size = {}: must be 1, 2 or 3",
+                        c.om_channel_size
+                    ));
+                }
+                c.network().validate().map_err(|e| format!("model: {e}"))
             }
         }
     }

@@ -524,3 +524,32 @@ fn an_action_set_that_does_not_fit_the_kinematics_is_refused() {
     .unwrap();
     assert_eq!(ok.env.kinematics, Kinematics::Unicycle);
 }
+
+#[test]
+fn the_model_table_is_tagged_by_kind_and_checks_each_kinds_fields() {
+    use herd_learn::ModelConfig;
+    // A [model] table without a kind (every run folder from before the family) is SARL's.
+    let old = RunConfig::from_toml("[model]\nmlp1_dims = [150, 100]\n", "old.toml", &[]).unwrap();
+    assert_eq!(old.model, ModelConfig::default());
+    for (kind, params) in [("sarl", 96_502), ("om_sarl", 103_702)] {
+        let cfg =
+            RunConfig::from_toml(&format!("[model]\nkind = \"{kind}\"\n"), "k.toml", &[]).unwrap();
+        assert_eq!(cfg.model.kind(), kind);
+        let net = cfg.model.build(0);
+        assert_eq!(net.num_params(), params, "{kind}");
+        assert_eq!(
+            net.row_dim(),
+            cfg.model.encoder(Kinematics::Holonomic).row_dim()
+        );
+        // The resolved config writes the kind and reads back to the same config.
+        let again = RunConfig::from_toml(&cfg.to_toml(), "resolved.toml", &[]).unwrap();
+        assert_eq!(again, cfg);
+    }
+    let e = config_error("[model]\nkind = \"resnet\"\n", "r.toml");
+    assert!(
+        e.contains("r.toml") && e.contains("resnet") && e.contains("om_sarl"),
+        "{e}"
+    );
+    let e = config_error("[model]\nkind = \"om_sarl\"\ncell_num = 0\n", "o.toml");
+    assert!(e.contains("model.cell_num"), "{e}");
+}
