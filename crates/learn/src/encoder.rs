@@ -6,6 +6,9 @@
 //! it) into one batch. Each network kind has its encoder (`ModelConfig::encoder`):
 //! - [`Rotate`]: SARL's and CADRL's 13-value robot-centric rows (paper eq. 1,
 //!   `herd_sim::observe::rotate_into`), one per human in the world's order.
+//! - [`ByDistance`]: LSTM-RL's: the same rows, humans sorted by decreasing distance to the
+//!   robot (the closest last, read last by the LSTM). In the lookahead the order is the
+//!   present state's, kept for every candidate (CrowdNav sorts the state before predicting).
 //! - [`OccupancyMaps`]: OM-SARL's: each row is the 13 values followed by a local map of the
 //!   other humans around that human (`cell_num² × channels` values). In the lookahead the
 //!   maps are built once per decision from the first candidate's humans and reused for every
@@ -105,6 +108,84 @@ impl Encoder for Rotate {
             rotate_into(robot, goal, humans, unicycle, out);
             humans.len()
         }
+    }
+}
+
+/// LSTM-RL's encoder: [`Rotate`]'s rows, humans by decreasing distance to the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ByDistance {
+    pub kinematics: Kinematics,
+}
+
+/// The order of `humans` by decreasing distance to `robot` (stable: equal distances keep
+/// the world's order, as Python's `sorted(…, reverse=True)` does).
+fn farthest_first(robot: &FullState, humans: &[ObservableState]) -> Vec<usize> {
+    let d: Vec<f64> = humans
+        .iter()
+        .map(|h| norm(h.px - robot.px, h.py - robot.py))
+        .collect();
+    let mut order: Vec<usize> = (0..humans.len()).collect();
+    order.sort_by(|&a, &b| d[b].total_cmp(&d[a]));
+    order
+}
+
+impl ByDistance {
+    fn rotate(&self) -> Rotate {
+        Rotate {
+            kinematics: self.kinematics,
+        }
+    }
+
+    /// Rows of `humans` taken in `order`.
+    fn encode_in(
+        &self,
+        robot: &FullState,
+        goal: (f64, f64),
+        humans: &[ObservableState],
+        order: &[usize],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        let sorted: Vec<ObservableState> = order.iter().map(|&i| humans[i]).collect();
+        self.rotate().encode(robot, goal, &sorted, out)
+    }
+}
+
+impl Encoder for ByDistance {
+    fn row_dim(&self) -> usize {
+        ROW
+    }
+
+    fn encode(
+        &self,
+        robot: &FullState,
+        goal: (f64, f64),
+        humans: &[ObservableState],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        let order = farthest_first(robot, humans);
+        self.encode_in(robot, goal, humans, &order, out)
+    }
+
+    fn encode_candidates(
+        &self,
+        now: &Observation,
+        robots: &[FullState],
+        humans: &[ObservableState],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        let n = humans.len() / robots.len().max(1);
+        let order = farthest_first(&now.robot, &now.humans);
+        let order = if order.len() == n {
+            order
+        } else {
+            (0..n).collect()
+        };
+        let mut rows = 0;
+        for (k, r) in robots.iter().enumerate() {
+            let hk = &humans[k * n..(k + 1) * n];
+            rows = self.encode_in(r, (r.gx, r.gy), hk, &order, out);
+        }
+        rows
     }
 }
 

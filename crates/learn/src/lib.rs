@@ -26,11 +26,11 @@ pub mod run;
 pub mod trainer;
 
 pub use config::{Lookahead, MemoryInit, PolicyConfig, RunConfig, TdTarget, TrainConfig};
-pub use encoder::{Encoder, OccupancyMaps, Rotate};
+pub use encoder::{ByDistance, Encoder, OccupancyMaps, Rotate};
 pub use error::LearnError;
 pub use experience::Trace;
 pub use memory::ReplayMemory;
-pub use model::{ModelConfig, OmSarlConfig};
+pub use model::{CadrlModel, ModelConfig, OmSarlConfig};
 pub use policy::{
     ConstantVelocity, EpsilonGreedy, LookaheadPolicy, Prediction, TrueStep, WorldModel,
 };

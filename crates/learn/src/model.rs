@@ -15,12 +15,12 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use herd_nn::{Sarl, SarlConfig, ValueNet};
+use herd_nn::{Cadrl, CadrlConfig, LstmRl, LstmRlConfig, Sarl, SarlConfig, ValueNet};
 use herd_sim::Kinematics;
 use herd_sim::observe::{ROW, SELF_DIM};
 
 use crate::config::Lookahead;
-use crate::encoder::{Encoder, OccupancyMaps, Rotate};
+use crate::encoder::{ByDistance, Encoder, OccupancyMaps, Rotate};
 use crate::error::LearnError;
 
 /// The value network of a run and its sizes.
@@ -29,9 +29,48 @@ use crate::error::LearnError;
 pub enum ModelConfig {
     /// SARL (the paper's; CrowdNav's `sarl.py` with `with_global_state = true`).
     Sarl(SarlConfig),
+    /// CADRL (`cadrl.py`): one (robot, human) row at a time, the minimum over humans.
+    Cadrl(CadrlModel),
+    /// LSTM-RL (`lstm_rl.py`, `ValueNetwork1`): an LSTM over the rows, closest human last.
+    LstmRl(LstmRlConfig),
     /// OM-SARL (`sarl.py` with `with_om = true`; the SARL paper's LM-SARL): SARL on rows
     /// extended by each human's local occupancy map.
     OmSarl(OmSarlConfig),
+}
+
+/// CADRL's `[model]` fields.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CadrlModel {
+    /// Hidden widths of `mlp(13, [.., .., .., 1])` (CrowdNav: 150, 100, 100).
+    pub mlp_dims: [usize; 3],
+    /// Train and validate with `env.humans` humans. CrowdNav's CADRL has
+    /// `multiagent_training = false`: its training and validation world has 1 human, and
+    /// only the test world has 5 (quirk, kept by default so results compare).
+    pub multiagent_training: bool,
+    /// Query the true simulator in the lookahead whatever `policy.lookahead` says
+    /// (CrowdNav's `cadrl.py` always calls `env.onestep_lookahead`; quirk, on by default).
+    pub always_query_env: bool,
+}
+
+impl Default for CadrlModel {
+    fn default() -> Self {
+        CadrlModel {
+            mlp_dims: CadrlConfig::default().mlp_dims,
+            multiagent_training: false,
+            always_query_env: true,
+        }
+    }
+}
+
+impl CadrlModel {
+    /// The network's sizes.
+    pub fn network(&self) -> CadrlConfig {
+        CadrlConfig {
+            input_dim: ROW,
+            mlp_dims: self.mlp_dims,
+        }
+    }
 }
 
 /// OM-SARL's `[model]` fields: SARL's widths (the input width follows from the map) and the
@@ -101,6 +140,8 @@ impl ModelConfig {
     pub fn kind(&self) -> &'static str {
         match self {
             ModelConfig::Sarl(_) => "sarl",
+            ModelConfig::Cadrl(_) => "cadrl",
+            ModelConfig::LstmRl(_) => "lstm_rl",
             ModelConfig::OmSarl(_) => "om_sarl",
         }
     }
@@ -109,6 +150,8 @@ impl ModelConfig {
     pub fn build(&self, seed: u64) -> Box<dyn ValueNet> {
         match self {
             ModelConfig::Sarl(c) => Box::new(Sarl::new(c, seed)),
+            ModelConfig::Cadrl(c) => Box::new(Cadrl::new(&c.network(), seed)),
+            ModelConfig::LstmRl(c) => Box::new(LstmRl::new(c, seed)),
             ModelConfig::OmSarl(c) => Box::new(Sarl::new(&c.network(), seed)),
         }
     }
@@ -132,6 +175,16 @@ impl ModelConfig {
                 let got = m.config().clone();
                 checked(m, &got, c, path)
             }
+            ModelConfig::Cadrl(c) => {
+                let m = Cadrl::load_safetensors(path)?;
+                let got = m.config().clone();
+                checked(m, &got, &c.network(), path)
+            }
+            ModelConfig::LstmRl(c) => {
+                let m = LstmRl::load_safetensors(path)?;
+                let got = m.config().clone();
+                checked(m, &got, c, path)
+            }
             ModelConfig::OmSarl(c) => {
                 let m = Sarl::load_safetensors(path)?;
                 let got = m.config().clone();
@@ -143,25 +196,37 @@ impl ModelConfig {
     /// The kind's joint-state encoder for a robot of `kinematics`.
     pub fn encoder(&self, kinematics: Kinematics) -> Box<dyn Encoder> {
         match self {
-            ModelConfig::Sarl(_) => Box::new(Rotate { kinematics }),
+            ModelConfig::Sarl(_) | ModelConfig::Cadrl(_) => Box::new(Rotate { kinematics }),
+            ModelConfig::LstmRl(_) => Box::new(ByDistance { kinematics }),
             ModelConfig::OmSarl(c) => Box::new(c.maps(kinematics)),
         }
     }
 
     /// Humans in the training and validation worlds of a stage meant to have `humans`.
     pub fn stage_humans(&self, humans: usize) -> usize {
-        humans
+        match self {
+            ModelConfig::Cadrl(c) if !c.multiagent_training => humans.min(1),
+            _ => humans,
+        }
     }
 
     /// The lookahead this kind uses when the config asks for `configured`.
     pub fn lookahead(&self, configured: Lookahead) -> Lookahead {
-        configured
+        match self {
+            ModelConfig::Cadrl(c) if c.always_query_env => Lookahead::QueryEnv,
+            _ => configured,
+        }
     }
 
     /// Range checks of the kind's fields; the message names the field and the fix.
     pub fn validate(&self) -> Result<(), String> {
         match self {
             ModelConfig::Sarl(c) => {
+                c.validate().map_err(|e| format!("model: {e}"))?;
+                check_rows(c.input_dim, c.self_state_dim, ROW)
+            }
+            ModelConfig::Cadrl(c) => c.network().validate().map_err(|e| format!("model: {e}")),
+            ModelConfig::LstmRl(c) => {
                 c.validate().map_err(|e| format!("model: {e}"))?;
                 check_rows(c.input_dim, c.self_state_dim, ROW)
             }

@@ -1,8 +1,9 @@
-//! The joint-state encoders of the network family, checked against hand-worked scenes.
+//! The joint-state encoders of the network family: LSTM-RL's distance order and OM-SARL's
+//! occupancy maps, checked against hand-worked scenes.
 
-use herd_learn::{Encoder, OccupancyMaps, Rotate};
+use herd_learn::{ByDistance, Encoder, OccupancyMaps, Rotate};
 use herd_sim::observe::ROW;
-use herd_sim::{FullState, Kinematics, ObservableState};
+use herd_sim::{FullState, Kinematics, ObservableState, Observation};
 
 fn robot() -> FullState {
     FullState {
@@ -110,4 +111,42 @@ fn om_rows_are_the_rotated_row_then_the_map() {
     assert_eq!(OM.encode(&r, (r.gx, r.gy), &[], &mut empty), 1);
     assert_eq!(empty.len(), 61);
     assert!(empty[ROW..].iter().all(|&v| v == 0.0));
+}
+
+#[test]
+fn lstm_rows_put_the_closest_human_last_and_keep_the_present_order_in_the_lookahead() {
+    let r = robot();
+    let humans = [
+        human(0.0, -3.0, 0.0, 0.0),  // 1 m
+        human(3.0, -4.0, 0.0, 0.0),  // 3 m
+        human(0.0, 0.0, 0.0, 0.0),   // 4 m
+        human(-2.0, -4.0, 0.0, 0.0), // 2 m
+    ];
+    let enc = ByDistance {
+        kinematics: Kinematics::Holonomic,
+    };
+    let mut rows = Vec::new();
+    assert_eq!(enc.encode(&r, (r.gx, r.gy), &humans, &mut rows), 4);
+    let d: Vec<f32> = (0..4).map(|i| rows[i * ROW + 11]).collect();
+    assert_eq!(d, vec![4.0, 3.0, 2.0, 1.0]);
+    // Candidates: human 0 is predicted to walk far away; the order stays the present one.
+    let mut moved = humans;
+    moved[0].py = 10.0;
+    let now = Observation {
+        robot: r,
+        humans: humans.to_vec(),
+        time_step: 0.25,
+        kinematics: Kinematics::Holonomic,
+    };
+    let mut cand = Vec::new();
+    assert_eq!(
+        enc.encode_candidates(&now, &[r, r], &[humans, moved].concat(), &mut cand),
+        4
+    );
+    assert_eq!(&cand[..4 * ROW], &rows[..]);
+    assert_eq!(
+        cand[4 * ROW + 3 * ROW + 11],
+        14.0,
+        "moved human 0 still read last"
+    );
 }

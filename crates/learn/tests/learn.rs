@@ -531,7 +531,12 @@ fn the_model_table_is_tagged_by_kind_and_checks_each_kinds_fields() {
     // A [model] table without a kind (every run folder from before the family) is SARL's.
     let old = RunConfig::from_toml("[model]\nmlp1_dims = [150, 100]\n", "old.toml", &[]).unwrap();
     assert_eq!(old.model, ModelConfig::default());
-    for (kind, params) in [("sarl", 96_502), ("om_sarl", 103_702)] {
+    for (kind, params) in [
+        ("sarl", 96_502),
+        ("cadrl", 27_401),
+        ("lstm_rl", 46_851),
+        ("om_sarl", 103_702),
+    ] {
         let cfg =
             RunConfig::from_toml(&format!("[model]\nkind = \"{kind}\"\n"), "k.toml", &[]).unwrap();
         assert_eq!(cfg.model.kind(), kind);
@@ -545,11 +550,28 @@ fn the_model_table_is_tagged_by_kind_and_checks_each_kinds_fields() {
         let again = RunConfig::from_toml(&cfg.to_toml(), "resolved.toml", &[]).unwrap();
         assert_eq!(again, cfg);
     }
+    let e = config_error(
+        "[model]\nkind = \"cadrl\"\nmlp1_dims = [150, 100]\n",
+        "c.toml",
+    );
+    assert!(e.contains("c.toml") && e.contains("mlp1_dims"), "{e}");
     let e = config_error("[model]\nkind = \"resnet\"\n", "r.toml");
     assert!(
-        e.contains("r.toml") && e.contains("resnet") && e.contains("om_sarl"),
+        e.contains("r.toml") && e.contains("resnet") && e.contains("cadrl"),
         "{e}"
     );
     let e = config_error("[model]\nkind = \"om_sarl\"\ncell_num = 0\n", "o.toml");
     assert!(e.contains("model.cell_num"), "{e}");
+    // CADRL's quirks by default: a 1-human training world and the true-simulator lookahead.
+    let cadrl = RunConfig::from_toml("[model]\nkind = \"cadrl\"\n", "c.toml", &[]).unwrap();
+    assert_eq!(cadrl.stages(), vec![1]);
+    assert_eq!(cadrl.effective_policy().lookahead, Lookahead::QueryEnv);
+    let multi = RunConfig::from_toml(
+        "[model]\nkind = \"cadrl\"\nmultiagent_training = true\nalways_query_env = false\n",
+        "m.toml",
+        &[],
+    )
+    .unwrap();
+    assert_eq!(multi.stages(), vec![5]);
+    assert_eq!(multi.effective_policy().lookahead, Lookahead::Cvm);
 }
