@@ -1,26 +1,31 @@
-//! `herd reproduce`: Table I over seeds.
+//! `herd reproduce`: a results table over seeds (the paper's Table I, or the SARL paper's
+//! comparison of CrowdNav's family with `--table crowdnav`).
 
 use std::path::PathBuf;
 
 use clap::Args;
-use herd_learn::reproduce::{ReproduceOptions, RunEvent, markdown, reproduce};
+use herd_learn::reproduce::{ReproduceOptions, RunEvent, Table, markdown_of, reproduce};
 use herd_learn::trainer::Progress;
 
 use crate::progress;
 
 #[derive(Args, Debug)]
 pub struct ReproduceArgs {
+    /// Which table: `table1` (the paper's) or `crowdnav` (the SARL paper's comparison:
+    /// ORCA, CADRL, LSTM-RL, SARL, OM-SARL, and SARL with a unicycle robot).
+    #[arg(long, default_value = "table1")]
+    pub table: Table,
     /// Seeds per recipe (seed 0, 1, …).
     #[arg(long, default_value_t = 3)]
     pub seeds: u64,
     /// RL episodes per stage [default: the paper's 10,000].
     #[arg(long)]
     pub episodes: Option<u64>,
-    /// Folder of the runs and of table1.md / table1.json.
-    #[arg(long, default_value = "runs/table1")]
-    pub out: PathBuf,
-    /// Only these recipes, comma-separated (rl-demo, rl-il-demo, rl-her-demo, rl, rl-rs,
-    /// rl-her-cl).
+    /// Folder of the runs and of <table>.md / <table>.json [default: runs/<table>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Only these recipes, comma-separated (table1: rl-demo, rl-il-demo, rl-her-demo, rl,
+    /// rl-rs, rl-her-cl; crowdnav: cadrl, lstm-rl, sarl, om-sarl, sarl-unicycle).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
     /// Override a configuration field of every run (repeatable).
@@ -29,10 +34,15 @@ pub struct ReproduceArgs {
 }
 
 pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(args.table.stem()));
     let opts = ReproduceOptions {
+        table: args.table,
         seeds: args.seeds,
         episodes: args.episodes,
-        out: args.out.clone(),
+        out: out.clone(),
         only: args.only.clone(),
         sets: args.sets.clone(),
     };
@@ -81,12 +91,16 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         }
     };
     let rows = reproduce(&opts, &mut on_event)?;
-    figures(&opts)?;
-    print!("{}", markdown(&rows));
+    match opts.table {
+        Table::Table1 => figures(&opts)?,
+        Table::Crowdnav => figures_crowdnav(&opts)?,
+    }
+    print!("{}", markdown_of(opts.table, &rows));
+    let stem = opts.table.stem();
     eprintln!(
         "wrote {} and {}",
-        args.out.join("table1.md").display(),
-        args.out.join("table1.json").display()
+        out.join(format!("{stem}.md")).display(),
+        out.join(format!("{stem}.json")).display()
     );
     Ok(())
 }
@@ -95,13 +109,10 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
 /// with demonstrations (Fig. 2) and without (Figs. 3–4), and trajectories of RL+IL and
 /// RL+HER+CL on one test case (Fig. 5).
 fn figures(opts: &ReproduceOptions) -> anyhow::Result<()> {
-    use herd_learn::reproduce::{RECIPES, read_test, run_dir};
+    use herd_learn::reproduce::RECIPES;
     let dir = opts.out.join("figures");
     std::fs::create_dir_all(&dir)?;
-    let finished = |name: &str| -> anyhow::Result<Option<(String, PathBuf)>> {
-        let d = run_dir(&opts.out, name, 0);
-        Ok(read_test(&d)?.map(|_| (name.to_string(), d)))
-    };
+    let finished = |name: &str| finished_seed0(opts, name);
     for (stem, demo) in [("curves-with-demo", true), ("curves-without-demo", false)] {
         let mut runs = Vec::new();
         for r in RECIPES.iter().filter(|r| r.demo == demo) {
@@ -126,6 +137,41 @@ fn figures(opts: &ReproduceOptions) -> anyhow::Result<()> {
         for p in crate::figures::trajectories_of_runs(&pair, 0, &stem)? {
             eprintln!("wrote {}", p.display());
         }
+    }
+    Ok(())
+}
+
+/// The seed-0 run of `name` as (label, folder), if it is finished.
+fn finished_seed0(
+    opts: &ReproduceOptions,
+    name: &str,
+) -> anyhow::Result<Option<(String, PathBuf)>> {
+    use herd_learn::reproduce::{read_test, run_dir};
+    let d = run_dir(&opts.out, name, 0);
+    Ok(read_test(&d)?.map(|_| (name.to_string(), d)))
+}
+
+/// The comparison's figures from the finished seed-0 runs: the learners' learning curves
+/// and every learner's trajectory on test case 0.
+fn figures_crowdnav(opts: &ReproduceOptions) -> anyhow::Result<()> {
+    use herd_learn::reproduce::CROWDNAV_RECIPES;
+    let dir = opts.out.join("figures");
+    std::fs::create_dir_all(&dir)?;
+    let mut runs = Vec::new();
+    for r in &CROWDNAV_RECIPES {
+        if let Some(run) = finished_seed0(opts, r.name)? {
+            runs.push(run);
+        }
+    }
+    if runs.is_empty() {
+        return Ok(());
+    }
+    for p in herd_viz::plot_learning_curves(&runs, &dir.join("curves"), &Default::default())? {
+        eprintln!("wrote {}", p.display());
+    }
+    let stem = dir.join("trajectories-case0");
+    for p in crate::figures::trajectories_of_runs(&runs, 0, &stem)? {
+        eprintln!("wrote {}", p.display());
     }
     Ok(())
 }

@@ -526,3 +526,59 @@ fn the_trainer_writes_the_csv_headers_the_plotter_reads() {
         herd_viz::VAL_HEADER.join(",")
     );
 }
+
+#[test]
+fn reproduce_builds_the_crowdnav_comparison_with_orca_computed() {
+    let out = tmp("crowdnav");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = herd(&[
+        "reproduce",
+        "--table",
+        "crowdnav",
+        "--seeds",
+        "1",
+        "--episodes",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--only",
+        "cadrl,lstm-rl,om-sarl",
+        "--set",
+        "train.init_episodes=4",
+        "--set",
+        "train.batches_per_episode=2",
+        "--set",
+        "train.il_epochs=1",
+        "--set",
+        "train.val_episodes=2",
+        "--set",
+        "train.test_episodes=20",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("crowdnav.md")).unwrap();
+    for row in ["| ORCA |", "| CADRL |", "| LSTM-RL |", "| OM-SARL |"] {
+        assert!(md.contains(row), "{row} missing:\n{md}");
+    }
+    assert!(md.contains("0.43 / 0.57 / 10.86 / —"), "{md}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("crowdnav.json")).unwrap()).unwrap();
+    let rows = json.as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    assert_eq!(rows[0]["recipe"], "orca");
+    assert_eq!(rows[0]["test_episodes"], 20);
+    // Each learner's run folder holds its own network kind.
+    for (name, kind) in [
+        ("cadrl", "cadrl"),
+        ("lstm-rl", "lstm_rl"),
+        ("om-sarl", "om_sarl"),
+    ] {
+        let cfg = std::fs::read_to_string(out.join(format!("{name}-seed0/config.toml"))).unwrap();
+        assert!(cfg.contains(&format!("kind = \"{kind}\"")), "{cfg}");
+    }
+    assert!(out.join("figures/curves.png").exists());
+    assert!(out.join("figures/trajectories-case0.png").exists());
+    let o = herd(&["reproduce", "--table", "crowdnav", "--only", "resnet"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("resnet") && err.contains("om-sarl"), "{err}");
+}

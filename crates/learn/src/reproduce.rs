@@ -1,5 +1,9 @@
-//! `reproduce`: the paper's Table I — every recipe for K seeds, one `train` run each, then
-//! `table1.md` and `table1.json` with the mean and a 95% confidence interval over seeds.
+//! `reproduce`: a results table — every recipe for K seeds, one `train` run each, then
+//! `<table>.md` and `<table>.json` with the mean and a 95% confidence interval over seeds
+//! beside the published numbers. Two tables ([`Table`]): the paper's Table I
+//! ([`RECIPES`], `table1.md`) and the SARL paper's comparison of CrowdNav's family
+//! ([`CROWDNAV_RECIPES`], `crowdnav.md`: ORCA, computed on the spot since it learns nothing,
+//! then CADRL, LSTM-RL, SARL, OM-SARL and SARL with a unicycle robot).
 //!
 //! Resumable: a run whose `test.json` exists is finished and skipped; a run folder with a
 //! `config.toml` but no `test.json` is resumed from its checkpoint; anything else starts. A
@@ -16,29 +20,144 @@ use crate::config::RunConfig;
 use crate::error::{LearnError, write_atomic};
 use crate::trainer::{Progress, TestReport, TrainOptions, train};
 
-/// The paper's Table I values of one row: success, collision, danger, time (s), reward.
+/// A paper's values of one row: success, collision, danger, time (s), reward (`None`: not
+/// published).
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct PaperRow {
     pub success: f64,
     pub collision: f64,
-    pub danger: f64,
+    pub danger: Option<f64>,
     pub time: Option<f64>,
-    pub reward: f64,
+    pub reward: Option<f64>,
 }
 
-/// One Table I recipe.
+/// One recipe of a table.
 #[derive(Clone, Copy, Debug)]
 pub struct Recipe {
-    /// File stem in `configs/` and run-folder prefix.
+    /// File stem in the table's config folder and run-folder prefix.
     pub name: &'static str,
-    /// Uses demonstrations.
+    /// Uses demonstrations (Table I's first column).
     pub demo: bool,
     /// The method as the paper writes it.
     pub method: &'static str,
-    /// The recipe's TOML (the same text as `configs/<name>.toml`).
+    /// The recipe's TOML (the same text as `configs/…/<name>.toml`).
     pub toml: &'static str,
-    pub paper: PaperRow,
+    /// The published numbers (`None`: a row the paper does not have).
+    pub paper: Option<PaperRow>,
+    /// How the published numbers read when the paper gives ranges.
+    pub paper_text: Option<&'static str>,
 }
+
+/// Which table to reproduce.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Table {
+    /// The paper's Table I (SARL with and without demonstrations, HER, RS, CL).
+    #[default]
+    Table1,
+    /// The SARL paper's Table I: CrowdNav's policy family in CrowdNav's protocol.
+    Crowdnav,
+}
+
+impl Table {
+    /// Its recipes, in the paper's order.
+    pub fn recipes(self) -> &'static [Recipe] {
+        match self {
+            Table::Table1 => &RECIPES,
+            Table::Crowdnav => &CROWDNAV_RECIPES,
+        }
+    }
+
+    /// Stem of its files (`table1.md`, `crowdnav.json`).
+    pub fn stem(self) -> &'static str {
+        match self {
+            Table::Table1 => "table1",
+            Table::Crowdnav => "crowdnav",
+        }
+    }
+
+    /// Where its recipes' TOML files are.
+    pub fn config_dir(self) -> &'static str {
+        match self {
+            Table::Table1 => "configs",
+            Table::Crowdnav => "configs/crowdnav",
+        }
+    }
+}
+
+impl std::str::FromStr for Table {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "table1" => Ok(Table::Table1),
+            "crowdnav" => Ok(Table::Crowdnav),
+            _ => Err(format!("unknown table `{s}` (allowed: table1, crowdnav)")),
+        }
+    }
+}
+
+const fn published(success: f64, collision: f64, time: f64, reward: f64) -> Option<PaperRow> {
+    Some(PaperRow {
+        success,
+        collision,
+        danger: None,
+        time: Some(time),
+        reward: Some(reward),
+    })
+}
+
+/// The SARL paper's comparison (Chen et al., ICRA 2019, Table I, invisible robot, 5
+/// humans; POLICIES.md), in its order, plus SARL with a unicycle robot.
+pub const CROWDNAV_RECIPES: [Recipe; 5] = [
+    Recipe {
+        name: "cadrl",
+        demo: true,
+        method: "CADRL",
+        toml: include_str!("../../../configs/crowdnav/cadrl.toml"),
+        paper: published(0.78, 0.22, 10.80, 0.222),
+        paper_text: None,
+    },
+    Recipe {
+        name: "lstm-rl",
+        demo: true,
+        method: "LSTM-RL",
+        toml: include_str!("../../../configs/crowdnav/lstm-rl.toml"),
+        paper: published(0.95, 0.03, 11.82, 0.279),
+        paper_text: None,
+    },
+    Recipe {
+        name: "sarl",
+        demo: true,
+        method: "SARL",
+        toml: include_str!("../../../configs/crowdnav/sarl.toml"),
+        paper: published(0.99, 0.01, 10.55, 0.338),
+        paper_text: Some("0.99–1.00 / 0.00–0.01 / 10.55 / 0.338"),
+    },
+    Recipe {
+        name: "om-sarl",
+        demo: true,
+        method: "OM-SARL",
+        toml: include_str!("../../../configs/crowdnav/om-sarl.toml"),
+        paper: published(1.00, 0.00, 10.46, 0.342),
+        paper_text: None,
+    },
+    Recipe {
+        name: "sarl-unicycle",
+        demo: true,
+        method: "SARL, unicycle",
+        toml: include_str!("../../../configs/crowdnav/sarl-unicycle.toml"),
+        paper: None,
+        paper_text: None,
+    },
+];
+
+/// The SARL paper's ORCA row: success, collision, time (no reward published).
+pub const CROWDNAV_ORCA: PaperRow = PaperRow {
+    success: 0.43,
+    collision: 0.57,
+    danger: None,
+    time: Some(10.86),
+    reward: None,
+};
 
 /// The six rows of Table I, in the paper's order.
 pub const RECIPES: [Recipe; 6] = [
@@ -47,84 +166,92 @@ pub const RECIPES: [Recipe; 6] = [
         demo: true,
         method: "RL",
         toml: include_str!("../../../configs/rl-demo.toml"),
-        paper: PaperRow {
+        paper: Some(PaperRow {
             success: 1.00,
             collision: 0.00,
-            danger: 0.47,
+            danger: Some(0.47),
             time: Some(10.58),
-            reward: 0.3342,
-        },
+            reward: Some(0.3342),
+        }),
+        paper_text: None,
     },
     Recipe {
         name: "rl-il-demo",
         demo: true,
         method: "RL+IL",
         toml: include_str!("../../../configs/rl-il-demo.toml"),
-        paper: PaperRow {
+        paper: Some(PaperRow {
             success: 1.00,
             collision: 0.00,
-            danger: 0.23,
+            danger: Some(0.23),
             time: Some(10.72),
-            reward: 0.3320,
-        },
+            reward: Some(0.3320),
+        }),
+        paper_text: None,
     },
     Recipe {
         name: "rl-her-demo",
         demo: true,
         method: "RL+HER",
         toml: include_str!("../../../configs/rl-her-demo.toml"),
-        paper: PaperRow {
+        paper: Some(PaperRow {
             success: 1.00,
             collision: 0.00,
-            danger: 0.17,
+            danger: Some(0.17),
             time: Some(10.57),
-            reward: 0.3370,
-        },
+            reward: Some(0.3370),
+        }),
+        paper_text: None,
     },
     Recipe {
         name: "rl",
         demo: false,
         method: "RL",
         toml: include_str!("../../../configs/rl.toml"),
-        paper: PaperRow {
+        paper: Some(PaperRow {
             success: 0.00,
             collision: 0.00,
-            danger: 0.00,
+            danger: Some(0.00),
             time: None,
-            reward: 0.0,
-        },
+            reward: Some(0.0),
+        }),
+        paper_text: None,
     },
     Recipe {
         name: "rl-rs",
         demo: false,
         method: "RL+RS",
         toml: include_str!("../../../configs/rl-rs.toml"),
-        paper: PaperRow {
+        paper: Some(PaperRow {
             success: 0.78,
             collision: 0.22,
-            danger: 1.23,
+            danger: Some(1.23),
             time: Some(11.48),
-            reward: 0.1420,
-        },
+            reward: Some(0.1420),
+        }),
+        paper_text: None,
     },
     Recipe {
         name: "rl-her-cl",
         demo: false,
         method: "RL+HER+CL",
         toml: include_str!("../../../configs/rl-her-cl.toml"),
-        paper: PaperRow {
+        paper: Some(PaperRow {
             success: 0.97,
             collision: 0.03,
-            danger: 0.27,
+            danger: Some(0.27),
             time: Some(12.32),
-            reward: 0.2642,
-        },
+            reward: Some(0.2642),
+        }),
+        paper_text: None,
     },
 ];
 
 /// What to reproduce.
 #[derive(Clone, Debug)]
 pub struct ReproduceOptions {
+    /// Which table.
+    pub table: Table,
     pub seeds: u64,
     /// RL episodes per stage (the paper's 10,000 unless set).
     pub episodes: Option<u64>,
@@ -156,7 +283,10 @@ pub struct TableRow {
     pub danger: Stat,
     pub time: Stat,
     pub reward: Stat,
-    pub paper: PaperRow,
+    pub paper: Option<PaperRow>,
+    /// The published numbers as the paper writes them, where it gives ranges.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub paper_text: Option<String>,
     /// Test episodes of each run.
     pub test_episodes: u64,
     /// Wall time of each run (s), in seed order.
@@ -213,7 +343,8 @@ pub fn run_config(r: &Recipe, seed: u64, opts: &ReproduceOptions) -> Result<RunC
         sets.push(format!("train.episodes={e}"));
     }
     sets.extend(opts.sets.iter().cloned());
-    RunConfig::from_toml(r.toml, &format!("configs/{}.toml", r.name), &sets)
+    let source = format!("{}/{}.toml", opts.table.config_dir(), r.name);
+    RunConfig::from_toml(r.toml, &source, &sets)
 }
 
 /// Reads a finished run's `test.json`; `None` if the run is not finished.
@@ -233,16 +364,17 @@ pub fn read_test(dir: &Path) -> Result<Option<TestReport>, LearnError> {
 
 /// Which recipes `opts` selects; unknown names are an error.
 pub fn selected(opts: &ReproduceOptions) -> Result<Vec<Recipe>, LearnError> {
+    let recipes = opts.table.recipes();
     for o in &opts.only {
-        if !RECIPES.iter().any(|r| r.name == o) {
-            let names: Vec<&str> = RECIPES.iter().map(|r| r.name).collect();
+        if !recipes.iter().any(|r| r.name == o) {
+            let names: Vec<&str> = recipes.iter().map(|r| r.name).collect();
             return Err(LearnError::Config {
                 source_name: "--only".into(),
                 message: format!("unknown recipe `{o}` (allowed: {})", names.join(", ")),
             });
         }
     }
-    Ok(RECIPES
+    Ok(recipes
         .iter()
         .filter(|r| opts.only.is_empty() || opts.only.iter().any(|o| o == r.name))
         .copied()
@@ -313,7 +445,7 @@ pub fn reproduce(
         }
     }
     let rows = table(opts)?;
-    write_table(&opts.out, &rows)?;
+    write_table(opts.table, &opts.out, &rows)?;
     Ok(rows)
 }
 
@@ -322,7 +454,7 @@ pub fn reproduce(
 /// finished run are left out.
 pub fn table(opts: &ReproduceOptions) -> Result<Vec<TableRow>, LearnError> {
     let mut rows = Vec::new();
-    for r in RECIPES {
+    for r in opts.table.recipes() {
         let mut reports = Vec::new();
         let mut runs = Vec::new();
         for seed in 0..opts.seeds {
@@ -349,12 +481,43 @@ pub fn table(opts: &ReproduceOptions) -> Result<Vec<TableRow>, LearnError> {
             time: stat(&col(&|t| t.metrics.nav_time)),
             reward: stat(&col(&|t| Some(t.metrics.discounted_reward))),
             paper: r.paper,
+            paper_text: r.paper_text.map(str::to_string),
             test_episodes: reports[0].metrics.episodes,
             wall_seconds: reports.iter().map(|t| t.run_wall_seconds).collect(),
             runs,
         });
     }
+    if opts.table == Table::Crowdnav && !rows.is_empty() {
+        let episodes = rows[0].test_episodes;
+        rows.insert(0, orca_row(episodes)?);
+    }
     Ok(rows)
+}
+
+/// The ORCA robot on the first `episodes` test cases: it learns nothing, so its row is
+/// computed, not trained (a second or two).
+fn orca_row(episodes: u64) -> Result<TableRow, LearnError> {
+    let mut orca = herd_sim::OrcaPolicy::new(0.0);
+    let env = herd_sim::EnvConfig::default();
+    let start = std::time::Instant::now();
+    let m = herd_sim::evaluate(&env, &mut orca, herd_sim::Phase::Test, 0..episodes, &mut [])?;
+    let one = |v: f64| stat(&[Some(v)]);
+    Ok(TableRow {
+        recipe: "orca".into(),
+        demo: false,
+        method: "ORCA".into(),
+        seeds: 0,
+        success: one(m.success_rate),
+        collision: one(m.collision_rate),
+        danger: one(m.danger_per_episode),
+        time: stat(&[m.nav_time]),
+        reward: one(m.discounted_reward),
+        paper: Some(CROWDNAV_ORCA),
+        paper_text: None,
+        test_episodes: m.episodes,
+        wall_seconds: vec![start.elapsed().as_secs_f64()],
+        runs: Vec::new(),
+    })
 }
 
 fn cell(s: &Stat, digits: usize) -> String {
@@ -365,27 +528,44 @@ fn cell(s: &Stat, digits: usize) -> String {
     }
 }
 
-/// The table as Markdown.
+fn wall(r: &TableRow) -> String {
+    let w: Vec<String> = r
+        .wall_seconds
+        .iter()
+        .map(|&w| {
+            if w < 120.0 {
+                format!("{w:.0} s")
+            } else {
+                format!("{:.0} min", w / 60.0)
+            }
+        })
+        .collect();
+    w.join(", ")
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("—".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// Table I as Markdown.
 pub fn markdown(rows: &[TableRow]) -> String {
     let mut s = String::from(
         "| Demo | Method | Success | Collision | Danger | Time (s) | Reward | Paper (S / C / D / T / R) | Seeds | Wall time per run |\n\
          |---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let p = &r.paper;
-        let wall: Vec<String> = r
-            .wall_seconds
-            .iter()
-            .map(|&w| {
-                if w < 120.0 {
-                    format!("{w:.0} s")
-                } else {
-                    format!("{:.0} min", w / 60.0)
-                }
-            })
-            .collect();
+        let paper = r.paper.map_or("—".to_string(), |p| {
+            format!(
+                "{:.2} / {:.2} / {} / {} / {}",
+                p.success,
+                p.collision,
+                opt(p.danger, 2),
+                opt(p.time, 2),
+                opt(p.reward, 4)
+            )
+        });
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {:.2} / {:.2} / {:.2} / {} / {:.4} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {paper} | {} | {} |\n",
             if r.demo { "use" } else { "not use" },
             r.method,
             cell(&r.success, 3),
@@ -393,27 +573,80 @@ pub fn markdown(rows: &[TableRow]) -> String {
             cell(&r.danger, 2),
             cell(&r.time, 2),
             cell(&r.reward, 4),
-            p.success,
-            p.collision,
-            p.danger,
-            p.time.map_or("—".to_string(), |t| format!("{t:.2}")),
-            p.reward,
             r.seeds,
-            wall.join(", "),
+            wall(r),
         ));
     }
-    let episodes = rows.first().map_or(500, |r| r.test_episodes);
-    s.push_str(&format!(
-        "\nMeans over seeds ± half-width of the 95% Student-t interval; {episodes} test episodes \
-         per run. Danger = Danger steps per episode (the paper's definition); time = mean \
-         navigation time of successful episodes.\n"
-    ));
+    s.push_str(&footnote(rows));
     s
 }
 
-/// Writes `table1.md` and `table1.json` into `out`.
-pub fn write_table(out: &Path, rows: &[TableRow]) -> Result<(), LearnError> {
-    write_atomic(&out.join("table1.md"), markdown(rows).as_bytes())?;
+fn footnote(rows: &[TableRow]) -> String {
+    let episodes = rows.first().map_or(500, |r| r.test_episodes);
+    format!(
+        "\nMeans over seeds ± half-width of the 95% Student-t interval; {episodes} test episodes \
+         per run. Danger = Danger steps per episode (the paper's definition); time = mean \
+         navigation time of successful episodes.\n"
+    )
+}
+
+/// The SARL paper's comparison as Markdown: success, collision, time and reward beside the
+/// published ones (which give no danger), then herd's danger.
+pub fn markdown_crowdnav(rows: &[TableRow]) -> String {
+    let mut s = String::from(
+        "| Method | Success | Collision | Time (s) | Reward | Danger | Published (S / C / T / R) | Seeds | Wall time per run |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let paper = match (&r.paper_text, r.paper) {
+            (Some(t), _) => t.clone(),
+            (None, Some(p)) => format!(
+                "{:.2} / {:.2} / {} / {}",
+                p.success,
+                p.collision,
+                opt(p.time, 2),
+                opt(p.reward, 3)
+            ),
+            (None, None) => "—".to_string(),
+        };
+        let seeds = if r.runs.is_empty() {
+            "—".to_string()
+        } else {
+            r.seeds.to_string()
+        };
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {paper} | {seeds} | {} |\n",
+            r.method,
+            cell(&r.success, 3),
+            cell(&r.collision, 3),
+            cell(&r.time, 2),
+            cell(&r.reward, 4),
+            cell(&r.danger, 2),
+            wall(r),
+        ));
+    }
+    s.push_str(&footnote(rows));
+    s.push_str(
+        "ORCA is computed, not trained (it learns nothing). Published: Chen et al., \
+         \"Crowd-Robot Interaction\", ICRA 2019, Table I (invisible robot, 5 humans), from \
+         secondary summaries.\n",
+    );
+    s
+}
+
+/// The table of `table` as Markdown.
+pub fn markdown_of(table: Table, rows: &[TableRow]) -> String {
+    match table {
+        Table::Table1 => markdown(rows),
+        Table::Crowdnav => markdown_crowdnav(rows),
+    }
+}
+
+/// Writes `<stem>.md` and `<stem>.json` of `table` into `out`.
+pub fn write_table(table: Table, out: &Path, rows: &[TableRow]) -> Result<(), LearnError> {
+    let stem = table.stem();
+    let md = markdown_of(table, rows);
+    write_atomic(&out.join(format!("{stem}.md")), md.as_bytes())?;
     let json = serde_json::to_string_pretty(rows).expect("serialisable");
-    write_atomic(&out.join("table1.json"), json.as_bytes())
+    write_atomic(&out.join(format!("{stem}.json")), json.as_bytes())
 }

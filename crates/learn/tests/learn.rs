@@ -575,3 +575,31 @@ fn the_model_table_is_tagged_by_kind_and_checks_each_kinds_fields() {
     assert_eq!(multi.stages(), vec![5]);
     assert_eq!(multi.effective_policy().lookahead, Lookahead::Cvm);
 }
+
+#[test]
+fn every_crowdnav_recipe_loads_in_crowdnavs_protocol() {
+    use herd_learn::reproduce::CROWDNAV_RECIPES;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/crowdnav");
+    let mut kinds = Vec::new();
+    for r in &CROWDNAV_RECIPES {
+        let cfg = RunConfig::load(&dir.join(format!("{}.toml", r.name)), &[]).unwrap();
+        assert_eq!(cfg.policy.action_space.build(1.0).len(), 81, "{}", r.name);
+        assert_eq!(cfg.effective_policy().lookahead, Lookahead::QueryEnv);
+        assert_eq!(cfg.train.episodes, 10_000);
+        assert_eq!(cfg.train.epsilon_decay_episodes, 4000);
+        assert_eq!(cfg.train.il_epochs, 50);
+        assert_eq!(cfg.train.td_target, herd_learn::TdTarget::Stored);
+        assert_eq!(cfg, RunConfig::from_toml(r.toml, "embedded", &[]).unwrap());
+        kinds.push((cfg.model.kind(), cfg.env.kinematics));
+    }
+    assert_eq!(
+        kinds,
+        vec![
+            ("cadrl", Kinematics::Holonomic),
+            ("lstm_rl", Kinematics::Holonomic),
+            ("sarl", Kinematics::Holonomic),
+            ("om_sarl", Kinematics::Holonomic),
+            ("sarl", Kinematics::Unicycle),
+        ]
+    );
+}
