@@ -582,3 +582,63 @@ fn reproduce_builds_the_crowdnav_comparison_with_orca_computed() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("resnet") && err.contains("om-sarl"), "{err}");
 }
+
+#[test]
+fn a_unicycle_robot_is_recorded_with_its_heading_and_action_set() {
+    let dir = tmp("unicycle");
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let o = herd(&[
+        "simulate",
+        "--policy",
+        "random",
+        "--actions",
+        "crowdnav-unicycle",
+        "--kinematics",
+        "unicycle",
+        "--episodes",
+        "2",
+        "--record",
+        d,
+        "--render",
+        "1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("test_0001.json")).unwrap())
+            .unwrap();
+    assert_eq!(rec["action_space"], "crowdnav_unicycle");
+    assert_eq!(rec["env"]["kinematics"], "unicycle");
+    let thetas: Vec<f64> = rec["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["robot_theta"].as_f64().unwrap())
+        .collect();
+    assert!((thetas[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert!(
+        thetas.windows(2).any(|w| w[0] != w[1]),
+        "the heading never changed"
+    );
+    assert!(
+        rec["steps"][0]["action"]["Rot"].is_object(),
+        "{}",
+        rec["steps"][0]
+    );
+    assert!(dir.join("test_0001.gif").exists());
+    // The unicycle action set on a holonomic robot is refused, naming the fix.
+    let o = herd(&[
+        "simulate",
+        "--policy",
+        "random",
+        "--actions",
+        "crowdnav-unicycle",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("crowdnav_unicycle") && err.contains("--kinematics"),
+        "{err}"
+    );
+}
