@@ -16,6 +16,9 @@ pub enum LearnError {
     Run { path: PathBuf, message: String },
     #[error("{}: {err}", path.display())]
     Io { path: PathBuf, err: std::io::Error },
+    /// An observation a policy cannot act on (a NaN, the wrong kinematics).
+    #[error("observation: {0}")]
+    Observation(String),
     #[error(transparent)]
     Sim(#[from] herd_sim::SimError),
     #[error(transparent)]

@@ -26,6 +26,7 @@ use herd_sim::{
 
 use crate::config::{Lookahead, PolicyConfig};
 use crate::encoder::Encoder;
+use crate::error::LearnError;
 
 /// What a world model says one action leads to.
 #[derive(Clone, Debug, Default)]
@@ -276,6 +277,31 @@ impl LookaheadPolicy {
     /// The lookahead values of the last [`LookaheadPolicy::score`], in action-set order.
     pub fn action_values(&self) -> &[f32] {
         &self.values
+    }
+
+    /// [`LookaheadPolicy::decide`] for an observation from any world (a Python env, another
+    /// simulator), refused unless every number is finite and the robot's kinematics are
+    /// those of the policy's action set.
+    pub fn act_on(
+        &mut self,
+        obs: &Observation,
+        world: &mut dyn WorldModel,
+    ) -> Result<Action, LearnError> {
+        if !obs.is_finite() {
+            return Err(LearnError::Observation(
+                "a state or the time step is NaN or infinite; pass finite numbers".into(),
+            ));
+        }
+        if !(obs.time_step > 0.0 && obs.robot.v_pref > 0.0 && obs.robot.radius > 0.0) {
+            return Err(LearnError::Observation(
+                "time_step, robot.v_pref and robot.radius must be > 0".into(),
+            ));
+        }
+        self.cfg
+            .action_space
+            .check(obs.kinematics, "the policy's action set")
+            .map_err(LearnError::Observation)?;
+        Ok(self.decide(obs, world))
     }
 
     /// The greedy action for `obs`, predicting with `world` (stop at the goal).

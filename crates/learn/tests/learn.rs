@@ -603,3 +603,58 @@ fn every_crowdnav_recipe_loads_in_crowdnavs_protocol() {
         ]
     );
 }
+
+/// Every network kind trains through the same trainer (demonstrations, IL, HER, the
+/// curriculum), gives the same bytes for the same seed, and resumes from a checkpoint to the
+/// bytes of a run that never stopped (LSTM-RL's optimiser keeps its tensors in an order of
+/// its own, OM-SARL's memory rows are 61 values wide, CADRL trains in a 1-human world).
+#[test]
+fn every_network_kind_trains_deterministically_and_resumes_bit_exactly() {
+    for kind in ["cadrl", "lstm_rl", "om_sarl"] {
+        let cfg = tiny(&[
+            &format!("model.kind=\"{kind}\""),
+            "train.il_epochs=1",
+            "train.her=true",
+            "train.curriculum=[2]",
+        ]);
+        assert_eq!(cfg.model.kind(), kind);
+        let (a, b) = (
+            tmpdir(&format!("kind-a-{kind}")),
+            tmpdir(&format!("kind-b-{kind}")),
+        );
+        train(&cfg, &a, opts(false, None)).unwrap();
+        train(&cfg, &b, opts(false, Some(6))).unwrap();
+        train(&cfg, &b, opts(true, None)).unwrap();
+        assert_same(&a, &b, kind);
+        let config = std::fs::read_to_string(a.join("config.toml")).unwrap();
+        assert!(config.contains(&format!("kind = \"{kind}\"")), "{config}");
+        let (_, policy) = herd_learn::load_policy(&a).unwrap();
+        assert_eq!(policy.name(), kind);
+        for d in [a, b] {
+            std::fs::remove_dir_all(d).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_policy_acts_on_any_worlds_observation_and_refuses_bad_ones() {
+    let mut env = CrowdEnv::new(EnvConfig::default());
+    env.reset(Phase::Test, 4).unwrap();
+    let model = Sarl::new(&SarlConfig::default(), 5);
+    let mut policy = sarl_policy(model, PolicyConfig::default());
+    let obs = env.observation();
+    let mut world = ConstantVelocity {
+        reward: env.config().reward.clone(),
+    };
+    // The observation path and the env path choose the same action.
+    let a = policy.act_on(&obs, &mut world).unwrap();
+    assert_eq!(a, policy.act(&mut env));
+    let mut bad = obs.clone();
+    bad.humans[2].vx = f64::NAN;
+    let e = policy.act_on(&bad, &mut world).unwrap_err().to_string();
+    assert!(e.contains("observation") && e.contains("NaN"), "{e}");
+    let mut uni = obs.clone();
+    uni.kinematics = Kinematics::Unicycle;
+    let e = policy.act_on(&uni, &mut world).unwrap_err().to_string();
+    assert!(e.contains("crowdnav_unicycle"), "{e}");
+}
