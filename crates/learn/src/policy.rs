@@ -32,7 +32,7 @@ use crate::error::LearnError;
 #[derive(Clone, Debug, Default)]
 pub struct Prediction {
     /// The robot after the action.
-    pub robot: Option<FullState>,
+    pub robot: FullState,
     /// The humans after the action.
     pub humans: Vec<ObservableState>,
     /// The (training) reward of the step.
@@ -69,7 +69,7 @@ impl WorldModel for ConstantVelocity {
         let goal_distance = norm(next.px - next.gx, next.py - next.gy);
         out.reward = self.reward.training(&event, dt, goal_distance);
         out.terminal = event.is_terminal();
-        out.robot = Some(next);
+        out.robot = next;
     }
 }
 
@@ -82,7 +82,7 @@ pub struct TrueStep<'a> {
 impl WorldModel for TrueStep<'_> {
     fn predict(&mut self, obs: &Observation, action: &Action, out: &mut Prediction) {
         let peek = self.env.peek(action);
-        out.robot = Some(obs.kinematics.propagate(&obs.robot, action, obs.time_step));
+        out.robot = obs.kinematics.propagate(&obs.robot, action, obs.time_step);
         out.humans.clear();
         out.humans.extend_from_slice(&peek.humans);
         out.reward = peek.result.train_reward;
@@ -212,8 +212,7 @@ impl LookaheadPolicy {
         for a in &self.actions {
             world.predict(obs, a, &mut self.prediction);
             let p = &self.prediction;
-            self.robots
-                .push(p.robot.expect("a world model predicts the robot"));
+            self.robots.push(p.robot);
             self.humans.extend_from_slice(&p.humans);
             self.rewards.push(p.reward);
             self.terminal.push(p.terminal);

@@ -14,7 +14,6 @@
 //! MLP again on just the `B` argmin rows (the same bits as in the full forward: a row's
 //! output does not depend on the other rows) and backpropagates through those.
 
-use std::any::Any;
 use std::path::Path;
 
 use crate::config::CadrlConfig;
@@ -22,7 +21,7 @@ use crate::error::NnError;
 use crate::io::{NetFile, net_from_bytes, net_to_bytes, read_file, write_atomic};
 use crate::mlp::{self, MlpScratch};
 use crate::model::{Layer, Sgd, fit};
-use crate::net::{ValueNet, Workspace, same_kind};
+use crate::net::{ValueNet, Workspace};
 use crate::params::{self, LayerGrads, Params};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -382,54 +381,12 @@ struct CadrlScratch {
 }
 
 impl ValueNet for Cadrl {
+    crate::net::delegate_value_net!(Cadrl);
     fn kind(&self) -> &'static str {
         "cadrl"
     }
-    fn row_dim(&self) -> usize {
-        self.cfg.input_dim
-    }
-    fn num_params(&self) -> usize {
-        self.cfg.num_params()
-    }
-    fn forward(
-        &self,
-        input: &[f32],
-        batch: usize,
-        humans: usize,
-        ws: &mut Workspace,
-        out: &mut [f32],
-    ) {
-        Cadrl::forward(self, input, batch, humans, ws, out)
-    }
-    fn train_step(
-        &mut self,
-        input: &[f32],
-        batch: usize,
-        humans: usize,
-        targets: &[f32],
-        opt: &mut Sgd,
-        ws: &mut Workspace,
-    ) -> f32 {
-        Cadrl::train_step(self, input, batch, humans, targets, opt, ws)
-    }
-    fn copy_from(&mut self, other: &dyn ValueNet) {
-        let other = same_kind::<Cadrl>(self, other);
-        Cadrl::copy_from(self, other)
-    }
-    fn clone_box(&self) -> Box<dyn ValueNet> {
-        Box::new(self.clone())
-    }
-    fn as_any(&self) -> &dyn Any {
-        self
-    }
-    fn tensor_names(&self) -> Vec<String> {
-        Cadrl::tensor_names()
-    }
     fn tensor(&self, name: &str) -> Option<(Vec<usize>, Vec<f32>)> {
         Some((self.param_shape(name)?, self.param(name)?))
-    }
-    fn to_bytes(&self) -> Vec<u8> {
-        Cadrl::to_bytes(self)
     }
     fn optimizer_to_bytes(&self, opt: &Sgd) -> Vec<u8> {
         crate::io::sgd_to_bytes(opt, self)

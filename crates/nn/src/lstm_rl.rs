@@ -35,7 +35,6 @@
 //!
 //! and `∂W_ih = Σ_t ∂z_t x_tᵀ`, `∂W_hh = Σ_t ∂z_t h_{t−1}ᵀ`, `∂b_ih = ∂b_hh = Σ_t ∂z_t`.
 
-use std::any::Any;
 use std::path::Path;
 
 use crate::activation::{sigmoid_slice, tanh_slice};
@@ -45,7 +44,7 @@ use crate::io::{NetFile, net_from_bytes, net_to_bytes, read_file, write_atomic};
 use crate::kernel::Gemm;
 use crate::mlp::{self, MlpScratch};
 use crate::model::{Layer, Sgd, colsum, fit, pad16};
-use crate::net::{ValueNet, Workspace, same_kind};
+use crate::net::{ValueNet, Workspace};
 use crate::params::{self, LayerGrads, Params};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -582,54 +581,12 @@ struct LstmRlScratch {
 }
 
 impl ValueNet for LstmRl {
+    crate::net::delegate_value_net!(LstmRl);
     fn kind(&self) -> &'static str {
         "lstm_rl"
     }
-    fn row_dim(&self) -> usize {
-        self.cfg.input_dim
-    }
-    fn num_params(&self) -> usize {
-        self.cfg.num_params()
-    }
-    fn forward(
-        &self,
-        input: &[f32],
-        batch: usize,
-        humans: usize,
-        ws: &mut Workspace,
-        out: &mut [f32],
-    ) {
-        LstmRl::forward(self, input, batch, humans, ws, out)
-    }
-    fn train_step(
-        &mut self,
-        input: &[f32],
-        batch: usize,
-        humans: usize,
-        targets: &[f32],
-        opt: &mut Sgd,
-        ws: &mut Workspace,
-    ) -> f32 {
-        LstmRl::train_step(self, input, batch, humans, targets, opt, ws)
-    }
-    fn copy_from(&mut self, other: &dyn ValueNet) {
-        let other = same_kind::<LstmRl>(self, other);
-        LstmRl::copy_from(self, other)
-    }
-    fn clone_box(&self) -> Box<dyn ValueNet> {
-        Box::new(self.clone())
-    }
-    fn as_any(&self) -> &dyn Any {
-        self
-    }
-    fn tensor_names(&self) -> Vec<String> {
-        LstmRl::tensor_names()
-    }
     fn tensor(&self, name: &str) -> Option<(Vec<usize>, Vec<f32>)> {
         Some((self.param_shape(name)?, self.param(name)?))
-    }
-    fn to_bytes(&self) -> Vec<u8> {
-        LstmRl::to_bytes(self)
     }
     fn optimizer_to_bytes(&self, opt: &Sgd) -> Vec<u8> {
         crate::io::sgd_to_bytes(opt, self)

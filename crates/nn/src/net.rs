@@ -164,25 +164,61 @@ pub fn same_kind<'a, T: 'static>(me: &dyn ValueNet, other: &'a dyn ValueNet) -> 
     })
 }
 
+/// The [`ValueNet`] methods every network of this crate implements the same way: by its
+/// inherent method of the same name, with its `cfg.input_dim` rows and `cfg.num_params()`.
+macro_rules! delegate_value_net {
+    ($t:ty) => {
+        fn row_dim(&self) -> usize {
+            self.cfg.input_dim
+        }
+        fn num_params(&self) -> usize {
+            self.cfg.num_params()
+        }
+        fn forward(
+            &self,
+            input: &[f32],
+            batch: usize,
+            humans: usize,
+            ws: &mut $crate::Workspace,
+            out: &mut [f32],
+        ) {
+            <$t>::forward(self, input, batch, humans, ws, out)
+        }
+        fn train_step(
+            &mut self,
+            input: &[f32],
+            batch: usize,
+            humans: usize,
+            targets: &[f32],
+            opt: &mut $crate::Sgd,
+            ws: &mut $crate::Workspace,
+        ) -> f32 {
+            <$t>::train_step(self, input, batch, humans, targets, opt, ws)
+        }
+        fn copy_from(&mut self, other: &dyn $crate::ValueNet) {
+            let other = $crate::same_kind::<$t>(self, other);
+            <$t>::copy_from(self, other)
+        }
+        fn clone_box(&self) -> Box<dyn $crate::ValueNet> {
+            Box::new(self.clone())
+        }
+        fn as_any(&self) -> &dyn std::any::Any {
+            self
+        }
+        fn tensor_names(&self) -> Vec<String> {
+            <$t>::tensor_names()
+        }
+        fn to_bytes(&self) -> Vec<u8> {
+            <$t>::to_bytes(self)
+        }
+    };
+}
+pub(crate) use delegate_value_net;
+
 impl ValueNet for crate::Sarl {
+    crate::net::delegate_value_net!(crate::Sarl);
     fn kind(&self) -> &'static str {
         "sarl"
-    }
-    fn row_dim(&self) -> usize {
-        self.cfg.input_dim
-    }
-    fn num_params(&self) -> usize {
-        self.cfg.num_params()
-    }
-    fn forward(
-        &self,
-        input: &[f32],
-        batch: usize,
-        humans: usize,
-        ws: &mut Workspace,
-        out: &mut [f32],
-    ) {
-        crate::Sarl::forward(self, input, batch, humans, ws, out)
     }
     fn forward_with_attention(
         &self,
@@ -196,35 +232,8 @@ impl ValueNet for crate::Sarl {
         crate::Sarl::forward_with_attention(self, input, batch, humans, ws, out, attention);
         true
     }
-    fn train_step(
-        &mut self,
-        input: &[f32],
-        batch: usize,
-        humans: usize,
-        targets: &[f32],
-        opt: &mut Sgd,
-        ws: &mut Workspace,
-    ) -> f32 {
-        crate::Sarl::train_step(self, input, batch, humans, targets, opt, ws)
-    }
-    fn copy_from(&mut self, other: &dyn ValueNet) {
-        let other = same_kind::<crate::Sarl>(self, other);
-        crate::Sarl::copy_from(self, other)
-    }
-    fn clone_box(&self) -> Box<dyn ValueNet> {
-        Box::new(self.clone())
-    }
-    fn as_any(&self) -> &dyn Any {
-        self
-    }
-    fn tensor_names(&self) -> Vec<String> {
-        crate::Sarl::tensor_names()
-    }
     fn tensor(&self, name: &str) -> Option<(Vec<usize>, Vec<f32>)> {
         Some((self.tensor_shape(name)?, crate::Sarl::tensor(self, name)?))
-    }
-    fn to_bytes(&self) -> Vec<u8> {
-        crate::Sarl::to_bytes(self)
     }
     fn optimizer_to_bytes(&self, opt: &Sgd) -> Vec<u8> {
         opt.to_bytes(self)

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::kinematics::Kinematics;
 
 /// Everything about an agent: CrowdNav's `FullState`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FullState {
     pub px: f64,
     pub py: f64,
@@ -65,17 +65,7 @@ impl Observation {
     /// No robot state yet (all zeros), no humans.
     pub fn empty(time_step: f64, kinematics: Kinematics) -> Observation {
         Observation {
-            robot: FullState {
-                px: 0.0,
-                py: 0.0,
-                vx: 0.0,
-                vy: 0.0,
-                radius: 0.0,
-                gx: 0.0,
-                gy: 0.0,
-                v_pref: 0.0,
-                theta: 0.0,
-            },
+            robot: FullState::default(),
             humans: Vec::new(),
             time_step,
             kinematics,

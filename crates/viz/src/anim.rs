@@ -599,7 +599,8 @@ fn draw_fan<DB: DrawingBackend>(
     Ok(())
 }
 
-/// A candidate action in words: `v 0.54 m/s → 45°` (holonomic) or `v 0.54 m/s, turn +12°`.
+/// A candidate action in words: `v 0.54 → 45°` (holonomic: speed and heading) or
+/// `v 0.54, turn +12°` (unicycle).
 fn action_label(a: &Action) -> String {
     match *a {
         Action::XY { vx, vy } if vx == 0.0 && vy == 0.0 => "stop".into(),
@@ -609,7 +610,7 @@ fn action_label(a: &Action) -> String {
             vx.hypot(vy),
             vy.atan2(vx).to_degrees().rem_euclid(360.0)
         ),
-        Action::Rot { v, r } => format!("v {v:.2} ⟲ {:+.0}°", r.to_degrees()),
+        Action::Rot { v, r } => format!("v {v:.2}, turn {:+.0}°", r.to_degrees()),
     }
 }
 
