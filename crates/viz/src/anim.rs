@@ -282,7 +282,7 @@ fn draw_frame<DB: DrawingBackend>(
             tstyle(16).color(&colour).pos(left),
         ))
         .msg()?;
-    if annotation.is_some() {
+    if annotation.is_some_and(|a| !a.attention.is_empty()) {
         header
             .draw(&Text::new(
                 "numbers beside humans: attention",
