@@ -47,6 +47,10 @@ pub struct CrowdEnv {
     humans: Vec<FullState>,
     observables: Vec<ObservableState>,
     human_actions: Vec<(f64, f64)>,
+    /// Whether `human_actions` are those of the current state (set by a peek of a world
+    /// whose humans ignore the robot: every candidate action then meets the same humans'
+    /// actions, so the lookahead's peeks compute them once per decision, not per action).
+    human_actions_fresh: bool,
     global_time: f64,
     phase: Phase,
     case: u64,
@@ -68,6 +72,7 @@ impl CrowdEnv {
             humans: Vec::new(),
             observables: Vec::new(),
             human_actions: Vec::new(),
+            human_actions_fresh: false,
             global_time: 0.0,
             phase: Phase::Val,
             case: 0,
@@ -95,6 +100,7 @@ impl CrowdEnv {
         self.robot = scene.robot;
         self.humans = scene.humans;
         self.global_time = 0.0;
+        self.human_actions_fresh = false;
         self.refresh_observables();
     }
 
@@ -216,7 +222,10 @@ impl CrowdEnv {
     /// One step of the world with the robot taking `action` (a command its kinematics
     /// cannot follow is fitted to them first: [`crate::Kinematics::fit`]).
     pub fn step(&mut self, action: &Action) -> StepResult {
-        self.compute_human_actions();
+        if !self.human_actions_fresh {
+            self.compute_human_actions();
+        }
+        self.human_actions_fresh = false;
         let kinematics = self.cfg.kinematics;
         let action = kinematics.fit(action, self.robot.theta);
         let dt = self.cfg.time_step;
@@ -251,6 +260,9 @@ impl CrowdEnv {
         self.humans = saved_humans;
         self.global_time = saved_time;
         self.refresh_observables();
+        // The humans' actions of the restored state are those just computed, unless they
+        // depend on where the robot is (a visible robot).
+        self.human_actions_fresh = !self.cfg.robot_visible;
         peek
     }
 }

@@ -269,3 +269,38 @@ fn a_unicycle_robots_heading_changes_by_at_most_a_quarter_turn_per_step() {
     }
     assert!(steps > 200);
 }
+
+/// The lookahead peeks 81 times per decision; the peeks reuse the humans' ORCA actions of the
+/// state when the robot is invisible. A world stepped with peeks in between must be the world
+/// stepped without, bit for bit, whether the humans see the robot or not.
+#[test]
+fn peeking_between_steps_changes_nothing() {
+    for visible in [false, true] {
+        let cfg = EnvConfig {
+            robot_visible: visible,
+            ..EnvConfig::default()
+        };
+        let actions = herd_sim::ActionSpace::Crowdnav.build(1.0);
+        let (mut plain, mut peeked) = (CrowdEnv::new(cfg.clone()), CrowdEnv::new(cfg));
+        plain.reset(Phase::Test, 7).unwrap();
+        peeked.reset(Phase::Test, 7).unwrap();
+        for t in 0..40 {
+            let a = actions[(t * 13) % actions.len()];
+            let mut peeks = Vec::new();
+            for b in &actions {
+                peeks.push(peeked.peek(b));
+            }
+            // A peek of the action taken predicts the step exactly.
+            let k = actions.iter().position(|b| *b == a).unwrap();
+            let (rp, rq) = (plain.step(&a), peeked.step(&a));
+            assert_eq!(rp, rq, "visible {visible} step {t}");
+            assert_eq!(peeks[k].result, rq);
+            assert_eq!(peeks[k].humans, peeked.human_observables());
+            assert_eq!(plain.robot(), peeked.robot());
+            assert_eq!(plain.humans(), peeked.humans());
+            if rp.done {
+                break;
+            }
+        }
+    }
+}
