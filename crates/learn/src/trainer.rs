@@ -512,7 +512,7 @@ impl Trainer {
                 }
                 let epsilon = self.epsilon(e);
                 let t0 = Instant::now();
-                let (_, summary) = self.train_episode(&mut env, epsilon)?;
+                let summary = self.train_episode(&mut env, epsilon)?;
                 let t1 = Instant::now();
                 let loss = self.optimize(e)?;
                 let t2 = Instant::now();
@@ -693,17 +693,17 @@ impl Trainer {
         Ok(total / batches.max(1) as f64)
     }
 
-    /// One ε-greedy training episode into memory; returns its trace and summary.
+    /// One ε-greedy training episode into memory; returns its summary.
     fn train_episode(
         &mut self,
         env: &mut CrowdEnv,
         epsilon: f64,
-    ) -> Result<(Trace, EpisodeSummary), LearnError> {
+    ) -> Result<EpisodeSummary, LearnError> {
         let mut explorer = EpsilonGreedy::new(&mut self.policy, epsilon, self.explore_seed);
         let (trace, summary) = rollout(env, &mut explorer, self.state.train_case)?;
         self.state.train_case += 1;
         self.store(&trace, false)?;
-        Ok((trace, summary))
+        Ok(summary)
     }
 
     /// Puts an episode into memory by SPEC §7's rules. `imitation`: store MC returns as
