@@ -498,6 +498,17 @@ fn reproduce_runs_end_to_end_and_resumes_by_skipping_finished_runs() {
         before,
         std::fs::read(out.join("rl-seed0/model.safetensors")).unwrap()
     );
+    // Finished runs of another protocol are refused, not tabled as this one's.
+    let mut other = args(&[]);
+    let e = other.iter().position(|a| a == "--episodes").unwrap();
+    other[e + 1] = "4".into();
+    let o = run(other);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("config.toml") && err.contains("another configuration"),
+        "{err}"
+    );
     // A half-written test.json is an error naming it, never mixed into the table.
     std::fs::write(out.join("rl-seed1/test.json"), "{\"success_rate\": 1").unwrap();
     let o = run(args(&[]));

@@ -5,9 +5,11 @@
 //! ([`CROWDNAV_RECIPES`], `crowdnav.md`: ORCA, computed on the spot since it learns nothing,
 //! then CADRL, LSTM-RL, SARL, OM-SARL and SARL with a unicycle robot).
 //!
-//! Resumable: a run whose `test.json` exists is finished and skipped; a run folder with a
-//! `config.toml` but no `test.json` is resumed from its checkpoint; anything else starts. A
-//! `test.json` that does not parse is an error naming it, never silently mixed in.
+//! Resumable: a run whose `test.json` exists is finished and skipped (if its `config.toml`
+//! is the configuration asked for; otherwise an error, never a silent mix of protocols); a
+//! run folder with a `config.toml` but no `test.json` is resumed from its checkpoint;
+//! anything else starts. A `test.json` that does not parse is an error naming it, never
+//! silently mixed in.
 //!
 //! The interval is `mean ± t_{0.975, n−1}·s/√n` (Student's t, s the sample standard
 //! deviation); with one seed there is none.
@@ -362,6 +364,22 @@ pub fn read_test(dir: &Path) -> Result<Option<TestReport>, LearnError> {
     })
 }
 
+/// A finished run counts for the table only if it was made with the configuration asked
+/// for now: `--episodes 300` must not table 10,000-episode runs as 300-episode ones.
+fn same_config(dir: &Path, cfg: &RunConfig) -> Result<(), LearnError> {
+    let path = dir.join("config.toml");
+    let made = RunConfig::load(&path, &[])?;
+    if &made != cfg {
+        return Err(LearnError::run(
+            &path,
+            "this finished run was made with another configuration than the one asked for \
+             (--episodes, --set or the recipe differ); ask for the same, or reproduce into \
+             another --out folder",
+        ));
+    }
+    Ok(())
+}
+
 /// Which recipes `opts` selects; unknown names are an error.
 pub fn selected(opts: &ReproduceOptions) -> Result<Vec<Recipe>, LearnError> {
     let recipes = opts.table.recipes();
@@ -411,11 +429,12 @@ pub fn reproduce(
     for r in &recipes {
         for seed in 0..opts.seeds {
             let dir = run_dir(&opts.out, r.name, seed);
+            let cfg = run_config(r, seed, opts)?;
             if read_test(&dir)?.is_some() {
+                same_config(&dir, &cfg)?;
                 on_event(RunEvent::Skipped { dir: &dir });
                 continue;
             }
-            let cfg = run_config(r, seed, opts)?;
             let resume = dir.join("config.toml").exists();
             on_event(RunEvent::Started {
                 dir: &dir,
