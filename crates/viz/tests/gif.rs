@@ -162,3 +162,39 @@ fn bad_inputs_are_errors() {
     };
     assert!(render_gif(&rec, &dir.join("x.gif"), &opts).is_err());
 }
+
+/// The candidate actions are drawn from the record's action set, not guessed from how many
+/// values there are: 81 unicycle values draw a fan (and the best action in crimson); values
+/// whose count does not match the record's set, or a record without a set, draw none.
+#[test]
+fn action_fans_come_from_the_records_action_set() {
+    use herd_sim::{Action, ActionSpace, Kinematics};
+    let dir = common::scratch("gif_action_set");
+    let mut rec = common::crossing_record(3, 12, true);
+    rec.env.kinematics = Kinematics::Unicycle;
+    rec.action_space = Some(ActionSpace::CrowdnavUnicycle);
+    for (k, s) in rec.steps.iter_mut().enumerate() {
+        s.action = Action::Rot { v: 1.0, r: 0.1 };
+        let a = s.annotation.as_mut().unwrap();
+        a.action_values = (0..81).map(|j| ((j + k) as f32 * 0.37).sin()).collect();
+    }
+    for (k, f) in rec.frames.iter_mut().enumerate() {
+        f.robot_theta = std::f64::consts::FRAC_PI_2 + 0.1 * k as f64;
+    }
+    let opts = RenderOptions::default();
+    let png = |rec: &herd_sim::EpisodeRecord, name: &str| {
+        let p = dir.join(name);
+        render_frame_png(rec, 4, &p, &opts).unwrap();
+        image::open(&p).unwrap().to_rgba8()
+    };
+    let crimson = [220, 20, 60];
+    let with_fan = png(&rec, "unicycle.png");
+    let mut unknown = rec.clone();
+    unknown.action_space = None;
+    let without_set = png(&unknown, "no_set.png");
+    let mut wrong = rec.clone();
+    wrong.action_space = Some(ActionSpace::Paper);
+    let mismatched = png(&wrong, "mismatched.png");
+    assert!(count_near(&with_fan, crimson, 10) > count_near(&without_set, crimson, 10) + 30);
+    assert_eq!(without_set, mismatched);
+}
