@@ -53,13 +53,25 @@ pub trait Encoder: Send + Sync + std::fmt::Debug {
         humans: &[ObservableState],
         out: &mut Vec<f32>,
     ) -> usize {
-        let n = humans.len() / robots.len().max(1);
-        let mut rows = 0;
-        for (k, r) in robots.iter().enumerate() {
-            rows = self.encode(r, (r.gx, r.gy), &humans[k * n..(k + 1) * n], out);
-        }
-        rows
+        each_candidate(robots, humans, |r, hk| {
+            self.encode(r, (r.gx, r.gy), hk, out)
+        })
     }
+}
+
+/// Calls `encode(robot_k, humans_k)` for every candidate k (`humans` holds `n` per
+/// candidate); returns the rows of the last.
+fn each_candidate(
+    robots: &[FullState],
+    humans: &[ObservableState],
+    mut encode: impl FnMut(&FullState, &[ObservableState]) -> usize,
+) -> usize {
+    let n = humans.len() / robots.len().max(1);
+    let mut rows = 0;
+    for (k, r) in robots.iter().enumerate() {
+        rows = encode(r, &humans[k * n..(k + 1) * n]);
+    }
+    rows
 }
 
 /// The one placeholder human of a world without humans, for `robot` heading to `goal`.
@@ -180,12 +192,9 @@ impl Encoder for ByDistance {
         } else {
             (0..n).collect()
         };
-        let mut rows = 0;
-        for (k, r) in robots.iter().enumerate() {
-            let hk = &humans[k * n..(k + 1) * n];
-            rows = self.encode_in(r, (r.gx, r.gy), hk, &order, out);
-        }
-        rows
+        each_candidate(robots, humans, |r, hk| {
+            self.encode_in(r, (r.gx, r.gy), hk, &order, out)
+        })
     }
 }
 
@@ -316,11 +325,8 @@ impl Encoder for OccupancyMaps {
         let n = humans.len() / robots.len().max(1);
         let mut maps = Vec::new();
         self.maps(&humans[..n.min(humans.len())], &mut maps);
-        let mut rows = 0;
-        for (k, r) in robots.iter().enumerate() {
-            let hk = &humans[k * n..(k + 1) * n];
-            rows = self.encode_with(r, (r.gx, r.gy), hk, &maps, out);
-        }
-        rows
+        each_candidate(robots, humans, |r, hk| {
+            self.encode_with(r, (r.gx, r.gy), hk, &maps, out)
+        })
     }
 }
