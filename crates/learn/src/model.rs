@@ -158,37 +158,29 @@ impl ModelConfig {
 
     /// The network of a checkpoint file, refused unless it is of this kind and these sizes.
     pub fn load(&self, path: &Path) -> Result<Box<dyn ValueNet>, LearnError> {
-        fn checked<N: ValueNet + 'static, C: PartialEq>(
-            net: N,
-            got: &C,
-            want: &C,
-            path: &Path,
-        ) -> Result<Box<dyn ValueNet>, LearnError> {
-            if got != want {
-                return Err(sizes_differ(path));
+        let checked = |same: bool, net: Box<dyn ValueNet>| {
+            if same {
+                Ok(net)
+            } else {
+                Err(sizes_differ(path))
             }
-            Ok(Box::new(net))
-        }
+        };
         match self {
             ModelConfig::Sarl(c) => {
                 let m = Sarl::load_safetensors(path)?;
-                let got = m.config().clone();
-                checked(m, &got, c, path)
+                checked(m.config() == c, Box::new(m))
             }
             ModelConfig::Cadrl(c) => {
                 let m = Cadrl::load_safetensors(path)?;
-                let got = m.config().clone();
-                checked(m, &got, &c.network(), path)
+                checked(m.config() == &c.network(), Box::new(m))
             }
             ModelConfig::LstmRl(c) => {
                 let m = LstmRl::load_safetensors(path)?;
-                let got = m.config().clone();
-                checked(m, &got, c, path)
+                checked(m.config() == c, Box::new(m))
             }
             ModelConfig::OmSarl(c) => {
                 let m = Sarl::load_safetensors(path)?;
-                let got = m.config().clone();
-                checked(m, &got, &c.network(), path)
+                checked(m.config() == &c.network(), Box::new(m))
             }
         }
     }

@@ -382,9 +382,6 @@ struct CadrlScratch {
 
 impl ValueNet for Cadrl {
     crate::net::delegate_value_net!(Cadrl);
-    fn kind(&self) -> &'static str {
-        "cadrl"
-    }
     fn tensor(&self, name: &str) -> Option<(Vec<usize>, Vec<f32>)> {
         Some((self.param_shape(name)?, self.param(name)?))
     }
@@ -392,6 +389,6 @@ impl ValueNet for Cadrl {
         crate::io::sgd_to_bytes(opt, self)
     }
     fn optimizer_from_bytes(&self, bytes: &[u8], source_name: &str) -> Result<Sgd, NnError> {
-        crate::io::sgd_from_bytes(bytes, source_name, self, "cadrl")
+        crate::io::sgd_from_bytes(bytes, source_name, self, Self::KIND)
     }
 }

@@ -582,9 +582,6 @@ struct LstmRlScratch {
 
 impl ValueNet for LstmRl {
     crate::net::delegate_value_net!(LstmRl);
-    fn kind(&self) -> &'static str {
-        "lstm_rl"
-    }
     fn tensor(&self, name: &str) -> Option<(Vec<usize>, Vec<f32>)> {
         Some((self.param_shape(name)?, self.param(name)?))
     }
@@ -592,6 +589,6 @@ impl ValueNet for LstmRl {
         crate::io::sgd_to_bytes(opt, self)
     }
     fn optimizer_from_bytes(&self, bytes: &[u8], source_name: &str) -> Result<Sgd, NnError> {
-        crate::io::sgd_from_bytes(bytes, source_name, self, "lstm_rl")
+        crate::io::sgd_from_bytes(bytes, source_name, self, Self::KIND)
     }
 }

@@ -165,9 +165,13 @@ pub fn same_kind<'a, T: 'static>(me: &dyn ValueNet, other: &'a dyn ValueNet) -> 
 }
 
 /// The [`ValueNet`] methods every network of this crate implements the same way: by its
-/// inherent method of the same name, with its `cfg.input_dim` rows and `cfg.num_params()`.
+/// inherent method of the same name, with its checkpoint kind, its `cfg.input_dim` rows and
+/// `cfg.num_params()`.
 macro_rules! delegate_value_net {
     ($t:ty) => {
+        fn kind(&self) -> &'static str {
+            <$t as $crate::io::NetFile>::KIND
+        }
         fn row_dim(&self) -> usize {
             self.cfg.input_dim
         }
@@ -217,9 +221,6 @@ pub(crate) use delegate_value_net;
 
 impl ValueNet for crate::Sarl {
     crate::net::delegate_value_net!(crate::Sarl);
-    fn kind(&self) -> &'static str {
-        "sarl"
-    }
     fn forward_with_attention(
         &self,
         input: &[f32],
