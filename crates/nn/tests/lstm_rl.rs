@@ -359,38 +359,10 @@ fn all_kernel_paths_bit_identical_end_to_end() {
 #[test]
 fn safetensors_round_trip_bit_exact() {
     let d = tmpdir("lstm-rt");
-    let path = d.join("model.safetensors");
-    let opath = d.join("opt.safetensors");
-    let mut m = LstmRl::new(&cfg(), 41);
-    let mut opt = Sgd::new(0.001, 0.9);
-    let mut ws = Workspace::new();
-    let (x, y) = (batch(8, 5, 13, 42), targets(8, 43));
-    m.train_step(&x, 8, 5, &y, &mut opt, &mut ws);
-    m.save_safetensors(&path).unwrap();
-    m.save_optimizer(&opt, &opath).unwrap();
-    let m2 = LstmRl::load_safetensors(&path).unwrap();
-    assert_eq!(m, m2);
-    assert_eq!(m2.to_bytes(), std::fs::read(&path).unwrap());
-    let (mut o1, mut o2) = (vec![0.0; 8], vec![0.0; 8]);
-    m.forward(&x, 8, 5, &mut ws, &mut o1);
-    m2.forward(&x, 8, 5, &mut Workspace::new(), &mut o2);
-    assert_eq!(
-        o1.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-        o2.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-    );
-    let mut opt2 = m2.load_optimizer(&opath).unwrap();
-    assert_eq!(opt, opt2);
-    assert_eq!(m2.optimizer_to_bytes(&opt2), std::fs::read(&opath).unwrap());
-    let mut m2 = m2;
-    m.train_step(&x, 8, 5, &y, &mut opt, &mut ws);
-    m2.train_step(&x, 8, 5, &y, &mut opt2, &mut Workspace::new());
-    assert_eq!(m.to_bytes(), m2.to_bytes());
-    assert_eq!(opt, opt2);
-    let fresh = Sgd::new(0.1, 0.5);
-    assert_eq!(
-        m.optimizer_from_bytes(&m.optimizer_to_bytes(&fresh), "mem")
-            .unwrap(),
-        fresh
+    assert_checkpoint_round_trip(
+        LstmRl::new(&cfg(), 41),
+        |p| LstmRl::load_safetensors(p).unwrap(),
+        &d,
     );
     let small_cfg = LstmRlConfig {
         input_dim: 9,

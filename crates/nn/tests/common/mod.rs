@@ -215,3 +215,45 @@ pub fn assert_batch_independent(net: &dyn herd_nn::ValueNet, x: &[f32], b: usize
     }
     force_path(None);
 }
+
+/// Saves `m` and its optimiser after a train step on a 13-value batch of 8 × 5 into `dir`,
+/// loads both back with `load`: equal parameters and optimiser, the files' own bytes when
+/// written again, the same forward bits, and one more train step of each gives the same
+/// bytes (a resume is bit-exact). A fresh optimiser round-trips too.
+pub fn assert_checkpoint_round_trip<N>(
+    mut m: N,
+    load: fn(&std::path::Path) -> N,
+    dir: &std::path::Path,
+) where
+    N: herd_nn::ValueNet + PartialEq + std::fmt::Debug,
+{
+    use herd_nn::{Sgd, Workspace};
+    let path = dir.join("model.safetensors");
+    let opath = dir.join("opt.safetensors");
+    let mut opt = Sgd::new(0.001, 0.9);
+    let mut ws = Workspace::new();
+    let (x, y) = (batch(8, 5, 13, 42), targets(8, 43));
+    m.train_step(&x, 8, 5, &y, &mut opt, &mut ws);
+    m.save(&path).unwrap();
+    m.save_optimizer(&opt, &opath).unwrap();
+    let mut m2 = load(&path);
+    assert_eq!(m, m2);
+    assert_eq!(m2.to_bytes(), std::fs::read(&path).unwrap());
+    let (mut o1, mut o2) = (vec![0.0; 8], vec![0.0; 8]);
+    m.forward(&x, 8, 5, &mut ws, &mut o1);
+    m2.forward(&x, 8, 5, &mut Workspace::new(), &mut o2);
+    assert_eq!(
+        o1.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        o2.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    let mut opt2 = m2.load_optimizer(&opath).unwrap();
+    assert_eq!(opt, opt2);
+    assert_eq!(m2.optimizer_to_bytes(&opt2), std::fs::read(&opath).unwrap());
+    m.train_step(&x, 8, 5, &y, &mut opt, &mut ws);
+    m2.train_step(&x, 8, 5, &y, &mut opt2, &mut Workspace::new());
+    assert_eq!(m.to_bytes(), m2.to_bytes());
+    assert_eq!(opt, opt2);
+    let fresh = Sgd::new(0.1, 0.5);
+    let bytes = m.optimizer_to_bytes(&fresh);
+    assert_eq!(m.optimizer_from_bytes(&bytes, "mem").unwrap(), fresh);
+}
