@@ -96,6 +96,7 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<()> {
             resume: args.resume,
             stop_after: None,
             progress: Some(&mut on_progress),
+            stop: None,
         },
     )?;
     bar.finish_and_clear();

@@ -286,6 +286,16 @@ impl LookaheadPolicy {
         obs: &Observation,
         world: &mut dyn WorldModel,
     ) -> Result<Action, LearnError> {
+        let best = self.choose_on(obs, world)?;
+        Ok(self.actions(obs.robot.v_pref)[best])
+    }
+
+    /// [`LookaheadPolicy::act_on`] as an index into the action set.
+    pub fn choose_on(
+        &mut self,
+        obs: &Observation,
+        world: &mut dyn WorldModel,
+    ) -> Result<usize, LearnError> {
         if !obs.is_finite() {
             return Err(LearnError::Observation(
                 "a state or the time step is NaN or infinite; pass finite numbers".into(),
@@ -300,17 +310,23 @@ impl LookaheadPolicy {
             .action_space
             .check(obs.kinematics, "the policy's action set")
             .map_err(LearnError::Observation)?;
-        Ok(self.decide(obs, world))
+        Ok(self.choose(obs, world))
     }
 
     /// The greedy action for `obs`, predicting with `world` (stop at the goal).
     pub fn decide(&mut self, obs: &Observation, world: &mut dyn WorldModel) -> Action {
+        let best = self.choose(obs, world);
+        self.actions(obs.robot.v_pref)[best]
+    }
+
+    /// [`LookaheadPolicy::decide`] as an index into the action set (0, the stop action that
+    /// begins every set, at the goal).
+    pub fn choose(&mut self, obs: &Observation, world: &mut dyn WorldModel) -> usize {
         self.last = None;
         if obs.robot.goal_distance() < obs.robot.radius {
-            return self.cfg.action_space.stop();
+            return 0;
         }
-        let best = self.score(obs, world);
-        self.actions[best]
+        self.score(obs, world)
     }
 }
 

@@ -453,6 +453,7 @@ pub fn reproduce(
                     resume,
                     stop_after: None,
                     progress: Some(&mut forward),
+                    stop: None,
                 },
             )?;
             let report = read_test(&dir)?

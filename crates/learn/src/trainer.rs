@@ -77,6 +77,10 @@ pub struct TrainOptions<'a> {
     /// Stop (as if killed) once this many RL episodes are done in total: for tests of resume.
     pub stop_after: Option<u64>,
     pub progress: Option<&'a mut dyn FnMut(&Progress)>,
+    /// Set from elsewhere (a Ctrl-C handler) to stop cleanly: the run writes a checkpoint
+    /// at the end of the RL episode in progress and returns [`TrainEnd::Stopped`];
+    /// `resume` continues it with the same bytes as a run that never stopped.
+    pub stop: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
 /// How a `train` call ended.
@@ -84,7 +88,7 @@ pub struct TrainOptions<'a> {
 pub enum TrainEnd {
     /// Trained and tested; `test.json` holds the metrics.
     Finished { test: Metrics, wall_seconds: f64 },
-    /// Stopped by `stop_after`.
+    /// Stopped by `stop_after` or `stop`.
     Stopped { episodes: u64 },
 }
 
@@ -119,7 +123,7 @@ pub struct TestReport {
 
 /// `train(cfg, dir, opts)`: runs (or resumes) a whole training run in `dir`.
 pub fn train(cfg: &RunConfig, dir: &Path, opts: TrainOptions) -> Result<TrainEnd, LearnError> {
-    Trainer::open(cfg, dir, opts.resume)?.run(opts.stop_after, opts.progress)
+    Trainer::open(cfg, dir, opts.resume)?.run(opts.stop_after, opts.stop, opts.progress)
 }
 
 struct Trainer {
@@ -474,6 +478,7 @@ impl Trainer {
     fn run(
         mut self,
         stop_after: Option<u64>,
+        stop: Option<&std::sync::atomic::AtomicBool>,
         mut progress: Option<&mut dyn FnMut(&Progress)>,
     ) -> Result<TrainEnd, LearnError> {
         let mut report = |p: Progress| {
@@ -495,6 +500,12 @@ impl Trainer {
             let episodes = self.cfg.train.episodes;
             let mut recent: std::collections::VecDeque<bool> = Default::default();
             while self.state.stage_episode < episodes {
+                if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
+                    self.save_checkpoint()?;
+                    return Ok(TrainEnd::Stopped {
+                        episodes: self.state.global_episode,
+                    });
+                }
                 if stop_after.is_some_and(|n| self.state.global_episode >= n) {
                     self.logs.flush(&self.dir)?;
                     return Ok(TrainEnd::Stopped {
@@ -944,7 +955,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         let mut t = Trainer::open(&tiny(), &dir, false).unwrap();
         t.reuse_targets = reuse_targets;
-        t.run(None, None).unwrap();
+        t.run(None, None, None).unwrap();
         let bytes = std::fs::read(dir.join("model.safetensors")).unwrap();
         let _ = std::fs::remove_dir_all(&dir);
         bytes

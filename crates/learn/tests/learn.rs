@@ -389,6 +389,7 @@ fn opts(resume: bool, stop_after: Option<u64>) -> TrainOptions<'static> {
         resume,
         stop_after,
         progress: None,
+        stop: None,
     }
 }
 

@@ -27,6 +27,10 @@ pub struct StepResult {
     pub train_reward: f64,
     /// Whether the episode ended.
     pub done: bool,
+    /// The smallest boundary-to-boundary distance (m) to a human during the step, on the
+    /// swept segments of step 2: negative at a Collision (the first human found inside),
+    /// ∞ with no humans.
+    pub dmin: f64,
 }
 
 /// What a step would do, without doing it (CrowdNav's `step(action, update=False)`).
@@ -192,6 +196,7 @@ impl CrowdEnv {
                 point_to_segment_dist(px, py, ex, ey, 0.0, 0.0) - h.radius - self.robot.radius;
             if closest < 0.0 {
                 collision = true;
+                dmin = closest;
                 break;
             } else if closest < dmin {
                 dmin = closest;
@@ -216,6 +221,7 @@ impl CrowdEnv {
             reward: reward_cfg.sparse(&event, dt),
             train_reward: reward_cfg.training(&event, dt, goal_distance),
             done: event.is_terminal(),
+            dmin,
         }
     }
 

@@ -22,6 +22,7 @@
 //! EpisodeObserver → EpisodeSummary / EpisodeRecord → Metrics`.
 
 pub mod actions;
+pub mod batch;
 pub mod config;
 pub mod crowd_orca;
 pub mod env;
@@ -40,6 +41,7 @@ pub mod scene;
 pub mod state;
 
 pub use actions::ActionSpace;
+pub use batch::{Autoreset, Command, Commands, ObsLayout, ObsOut, Worlds};
 pub use config::{DiscomfortScale, EnvConfig, RewardConfig, ScenarioKind};
 pub use env::{CrowdEnv, Peek, StepResult};
 pub use error::SimError;

@@ -7,6 +7,7 @@
 //! learning crate's `Trace` is a third. An action with a NaN or ∞ ends the episode as a
 //! Collision without moving the world: a policy bug must not poison it.
 
+use crate::actions::ActionSpace;
 use crate::env::{CrowdEnv, StepResult};
 use crate::error::SimError;
 use crate::metrics::EpisodeSummary;
@@ -71,6 +72,7 @@ pub fn play_episode(
                 reward: penalty,
                 train_reward: penalty,
                 done: true,
+                dmin: f64::NAN,
             }
         };
         let info = StepInfo {
@@ -125,8 +127,10 @@ impl SummaryObserver {
     }
 }
 
-impl EpisodeObserver for SummaryObserver {
-    fn start(&mut self, env: &CrowdEnv, _policy: &dyn RobotPolicy) {
+impl SummaryObserver {
+    /// Starts a new summary at the first state of `env` (what [`EpisodeObserver::start`]
+    /// does, for loops that step a world without a [`RobotPolicy`], like the Python envs').
+    pub fn begin(&mut self, env: &CrowdEnv) {
         *self = SummaryObserver::new(self.gamma);
         self.summary.case = env.case();
         self.summary.seed = env.seed();
@@ -134,7 +138,8 @@ impl EpisodeObserver for SummaryObserver {
         self.v_pref = env.robot().v_pref;
     }
 
-    fn step(&mut self, env: &CrowdEnv, step: &StepInfo) {
+    /// Adds one step (`env` is the world after it).
+    pub fn record(&mut self, env: &CrowdEnv, step: &StepInfo) {
         let s = &mut self.summary;
         let t = s.steps as f64;
         s.discounted_reward += self.gamma.powf(t * self.dt * self.v_pref) * step.result.reward;
@@ -149,6 +154,16 @@ impl EpisodeObserver for SummaryObserver {
             s.outcome = outcome;
             s.time = env.global_time();
         }
+    }
+}
+
+impl EpisodeObserver for SummaryObserver {
+    fn start(&mut self, env: &CrowdEnv, _policy: &dyn RobotPolicy) {
+        self.begin(env);
+    }
+
+    fn step(&mut self, env: &CrowdEnv, step: &StepInfo) {
+        self.record(env, step);
     }
 }
 
@@ -169,15 +184,18 @@ impl Recorder {
     }
 }
 
-impl EpisodeObserver for Recorder {
-    fn start(&mut self, env: &CrowdEnv, policy: &dyn RobotPolicy) {
+impl Recorder {
+    /// Starts a record of the episode `env` has just been reset to, driven by the policy
+    /// `policy` picking from `action_space` (what [`EpisodeObserver::start`] does, for loops
+    /// without a [`RobotPolicy`]).
+    pub fn begin(&mut self, env: &CrowdEnv, policy: &str, action_space: Option<ActionSpace>) {
         self.record = Some(EpisodeRecord {
-            policy: policy.name().to_string(),
+            policy: policy.to_string(),
             phase: env.phase(),
             case: env.case(),
             seed: env.seed(),
             env: env.config().clone(),
-            action_space: policy.action_space(),
+            action_space,
             robot_radius: env.robot().radius,
             robot_goal: [env.robot().gx, env.robot().gy],
             human_radii: env.humans().iter().map(|h| h.radius).collect(),
@@ -188,7 +206,13 @@ impl EpisodeObserver for Recorder {
         });
     }
 
-    fn step(&mut self, env: &CrowdEnv, step: &StepInfo) {
+    /// The record so far.
+    pub fn record(&self) -> Option<&EpisodeRecord> {
+        self.record.as_ref()
+    }
+
+    /// Adds one step (`env` is the world after it).
+    pub fn push(&mut self, env: &CrowdEnv, step: &StepInfo) {
         let Some(rec) = self.record.as_mut() else {
             return;
         };
@@ -202,6 +226,16 @@ impl EpisodeObserver for Recorder {
         if let Some(outcome) = step.result.event.outcome() {
             rec.outcome = outcome;
         }
+    }
+}
+
+impl EpisodeObserver for Recorder {
+    fn start(&mut self, env: &CrowdEnv, policy: &dyn RobotPolicy) {
+        self.begin(env, policy.name(), policy.action_space());
+    }
+
+    fn step(&mut self, env: &CrowdEnv, step: &StepInfo) {
+        self.push(env, step);
     }
 
     fn wants_annotation(&self) -> bool {

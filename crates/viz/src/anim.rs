@@ -216,6 +216,39 @@ pub fn render_frame_png(
         })
 }
 
+/// Frame `frame` of the animation of `record` as RGB pixels, row-major, `height × width × 3`
+/// (what the Python env's `render()` returns).
+pub fn render_frame_rgb(
+    record: &EpisodeRecord,
+    frame: usize,
+    opts: &RenderOptions,
+) -> Result<Vec<u8>, VizError> {
+    let here = Path::new("render");
+    let lay = layout(record, here, opts)?;
+    if frame >= record.frames.len() {
+        return Err(VizError::input(
+            here,
+            format!(
+                "frame {frame} asked for, the record has {} frames",
+                record.frames.len()
+            ),
+        ));
+    }
+    ensure_fonts();
+    let (w, h) = (opts.width, opts.height);
+    let mut buf = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        draw_frame(&root, record, frame, &lay, opts)
+            .and_then(|_| root.present().msg())
+            .map_err(|message| VizError::Draw {
+                path: here.to_path_buf(),
+                message,
+            })?;
+    }
+    Ok(buf)
+}
+
 fn event_text(e: &Event) -> (String, RGBColor) {
     match *e {
         Event::Nothing => (String::new(), TEXT_GREY),

@@ -32,7 +32,7 @@ mod gifenc;
 mod style;
 mod trajectory;
 
-pub use anim::{RenderOptions, RenderSummary, render_frame_png, render_gif};
+pub use anim::{RenderOptions, RenderSummary, render_frame_png, render_frame_rgb, render_gif};
 pub use curves::{CurveOptions, Curves, plot_learning_curves, smooth_training, validation_curves};
 pub use data::{
     RunLogs, TRAIN_HEADER, TrainRow, VAL_HEADER, ValRow, label_runs, load_run, read_train_csv,
