@@ -1,0 +1,72 @@
+"""The options of ``herd/CrowdNav-v0``: keyword arguments → the Rust world's configuration.
+
+Every ``[env]`` field of a herd run config is an option with the same name and default
+(``humans=5``, ``scenario="circle"``, ``robot_visible=False``, ``kinematics="holonomic"``, …;
+``reward`` takes a dict of ``[env.reward]`` fields, ``reward_shaping=True`` is short for
+``reward={"shaping": True}``). Besides them:
+
+- ``obs``: ``"flat"`` (default: SARL's robot-centric rows, one float32 vector of
+  ``humans × 13``), ``"rows"`` (the same as ``(humans, 13)``) or ``"dict"`` (the world-frame
+  state as float64: ``robot`` ``(9,)``, ``humans`` ``(humans, 5)``);
+- ``action_space``: ``"paper"`` (9 actions, the default for a holonomic robot),
+  ``"crowdnav"`` (81) or ``"crowdnav_unicycle"`` (81, the default for a unicycle robot);
+- ``continuous=True``: a ``Box(-1, 1, (2,))`` command scaled to v_pref instead of an index.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from . import _herd
+
+OBS_MODES = ("flat", "rows", "dict")
+_DEFAULT_ENV: dict[str, Any] = json.loads(_herd.default_env())
+
+
+@dataclass(frozen=True)
+class WorldOptions:
+    """Resolved options: the ``[env]`` JSON and how the agent sees and acts."""
+
+    env_json: str
+    env: dict[str, Any]
+    obs: str
+    action_space: str | None
+
+
+def resolve(options: dict[str, Any]) -> WorldOptions:
+    """Checks ``options`` and splits them into the world's config and the interface."""
+    opts = dict(options)
+    obs = opts.pop("obs", "flat")
+    if obs not in OBS_MODES:
+        raise ValueError(f"herd/CrowdNav-v0: obs={obs!r} is unknown (allowed: {', '.join(OBS_MODES)})")
+    continuous = opts.pop("continuous", False)
+    if not isinstance(continuous, bool):
+        raise TypeError(f"herd/CrowdNav-v0: continuous must be True or False, not {continuous!r}")
+    space = opts.pop("action_space", None)
+    if space is not None and not isinstance(space, str):
+        raise TypeError(f"herd/CrowdNav-v0: action_space must be a string, not {space!r}")
+    if opts.pop("reward_shaping", False):
+        reward = dict(opts.get("reward") or {})
+        reward["shaping"] = True
+        opts["reward"] = reward
+    unknown = sorted(set(opts) - set(_DEFAULT_ENV))
+    if unknown:
+        allowed = sorted(set(_DEFAULT_ENV) | {"obs", "continuous", "action_space", "reward_shaping"})
+        raise ValueError(
+            f"herd/CrowdNav-v0: unknown option {unknown[0]!r} (allowed: {', '.join(allowed)})"
+        )
+    env = {**_DEFAULT_ENV, **opts}
+    if isinstance(env.get("reward"), dict):
+        env["reward"] = {**_DEFAULT_ENV["reward"], **env["reward"]}
+    if continuous:
+        if space is not None:
+            raise ValueError("herd/CrowdNav-v0: continuous=True takes no action_space")
+    elif space is None:
+        space = "crowdnav_unicycle" if env.get("kinematics") == "unicycle" else "paper"
+    try:
+        env_json = json.dumps(env, allow_nan=False)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"herd/CrowdNav-v0: an option is not a finite number, string or bool: {e}") from None
+    return WorldOptions(env_json=env_json, env=env, obs=obs, action_space=None if continuous else space)

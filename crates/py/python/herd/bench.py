@@ -1,0 +1,98 @@
+"""``python -m herd.bench``: steps per second of herd's envs from Python, each beside the
+Rust-only rate of the same work measured in the same run (one thread).
+
+Rows: ``gymnasium.make`` single env (with Gymnasium's checker and order wrappers), the raw
+single env, the vector env with N worlds (256 by default), all with uniformly random actions
+of the paper's 9-action set, and ``Policy.act`` batched over N worlds (decisions per second;
+its Rust-only reference is the same decisions made by ``herd_learn`` without Python). Anchor:
+CrowdNav's Python env does 5,200–9,300 steps/s on this project's machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import time
+
+import gymnasium as gym
+import numpy as np
+
+from . import CrowdNavEnv, CrowdNavVectorEnv, Policy, _herd
+
+CROWDNAV_STEPS_PER_S = (5200, 9300)
+
+
+def _best(fn, repeats: int) -> float:
+    """The best rate of ``repeats`` runs of ``fn`` (which returns (count, seconds))."""
+    return max(n / s for n, s in (fn() for _ in range(repeats)))
+
+
+def _single(env, steps: int, seed: int = 0):
+    actions = np.random.default_rng(seed).integers(0, 9, steps)
+    env.reset(seed=seed)
+    t = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(int(a))
+        if term or trunc:
+            env.reset()
+    return steps, time.perf_counter() - t
+
+
+def _vector(envs, steps: int, seed: int = 0):
+    actions = np.random.default_rng(seed).integers(0, 9, (steps, envs.num_envs))
+    envs.reset(seed=seed)
+    t = time.perf_counter()
+    for a in actions:
+        envs.step(a)
+    return steps * envs.num_envs, time.perf_counter() - t
+
+
+def _policy(policy, envs, steps: int):
+    envs.reset(seed=0)
+    t = time.perf_counter()
+    for _ in range(steps):
+        envs.step(policy.act(envs))
+    return steps * envs.num_envs, time.perf_counter() - t
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(prog="python -m herd.bench", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--num-envs", type=int, default=256)
+    ap.add_argument("--steps", type=int, default=200_000, help="single-env steps per repeat")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--policy", default="results/table1/rl-her-cl-seed0", help="run folder for the Policy.act row ('' to skip)")
+    ap.add_argument("--json", type=pathlib.Path, help="also write the figures to this file")
+    args = ap.parse_args(argv)
+    n, steps, reps = args.num_envs, args.steps, args.repeats
+    env_json = _herd.default_env()
+    vec_steps = max(1, steps // n)
+    rows = []
+
+    def rust(num_envs: int, batches: int) -> float:
+        return max(_herd.rust_step_rate(env_json, num_envs, batches) for _ in range(reps))
+
+    rust_1, rust_n = rust(1, steps), rust(n, vec_steps)
+    rows.append(("gymnasium.make single env", _best(lambda: _single(gym.make("herd/CrowdNav-v0"), steps), reps), rust_1))
+    rows.append(("raw single env (herd.CrowdNavEnv)", _best(lambda: _single(CrowdNavEnv(), steps), reps), rust_1))
+    rows.append((f"vector env, {n} worlds", _best(lambda: _vector(CrowdNavVectorEnv(num_envs=n), vec_steps), reps), rust_n))
+    if args.policy:
+        policy = Policy.load(args.policy)
+        envs = CrowdNavVectorEnv(num_envs=n, **policy.env_options())
+        policy_steps = max(1, 20_000 // n)
+        py_rate = _best(lambda: _policy(policy, envs, policy_steps), reps)
+        rust_rate = max(_herd.rust_policy_rate(policy._p, n, policy_steps) for _ in range(reps))
+        rows.append((f"Policy.act + step, {n} worlds ({policy.kind})", py_rate, rust_rate))
+    print(f"| what | steps/s from Python | Rust-only steps/s | Python / Rust | × CrowdNav ({CROWDNAV_STEPS_PER_S[0]:,}–{CROWDNAV_STEPS_PER_S[1]:,}) |")
+    print("|---|---|---|---|---|")
+    for name, py, rs in rows:
+        lo, hi = py / CROWDNAV_STEPS_PER_S[1], py / CROWDNAV_STEPS_PER_S[0]
+        print(f"| {name} | {py:,.0f} | {rs:,.0f} | {py / rs:.0%} | {lo:,.0f}–{hi:,.0f}× |")
+    out = {"rows": [{"what": a, "python_steps_per_s": b, "rust_steps_per_s": c} for a, b, c in rows]}
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1) + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,122 @@
+"""Robots from Python: ``Policy`` (a trained run of ``herd train``, any network kind) and
+``OrcaPolicy`` (CrowdNav's ORCA robot), acting on herd's envs exactly as ``herd test`` and
+``herd simulate`` act.
+
+``Policy.act(env)`` decides from the world inside the env (the robot's full state and what it
+sees of the humans, in float64), so a Python loop over ``env.step(policy.act(env))`` gives
+``herd test``'s episodes bit for bit. On a vector env it decides for every world in one call.
+It also takes a ``dict`` observation (``obs="dict"``) of any source.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+from . import _herd
+
+
+def _worlds_of(env: Any) -> _herd.Worlds | None:
+    base = getattr(env, "unwrapped", env)
+    w = getattr(base, "worlds", None)
+    return w if isinstance(w, _herd.Worlds) else None
+
+
+class Policy:
+    """A trained robot: value network, encoder, action set and one-step lookahead."""
+
+    def __init__(self, inner: _herd.Policy):
+        self._p = inner
+        #: Lookahead values of the last ``act(..., annotate=True)``: ``(actions,)`` or ``(n, actions)``.
+        self.action_values: np.ndarray | None = None
+        #: Attention weights over the humans of the last annotated decision (NaN without attention).
+        self.attention: np.ndarray | None = None
+
+    @classmethod
+    def load(cls, run_dir: str | os.PathLike[str]) -> Policy:
+        """The final policy of a finished run folder (``config.toml`` + ``model.safetensors``)."""
+        return cls(_herd.Policy.load(os.fspath(run_dir)))
+
+    @property
+    def kind(self) -> str:
+        """``"sarl"``, ``"cadrl"``, ``"lstm_rl"`` or ``"om_sarl"``."""
+        return self._p.kind
+
+    @property
+    def action_space(self) -> str:
+        return self._p.action_space
+
+    @property
+    def lookahead(self) -> str:
+        """``"cvm"`` (humans at constant velocity) or ``"query_env"`` (the true simulator)."""
+        return self._p.lookahead
+
+    @property
+    def num_params(self) -> int:
+        return self._p.num_params
+
+    @property
+    def config_toml(self) -> str:
+        """The run's resolved configuration."""
+        return self._p.config_toml
+
+    def env_options(self) -> dict[str, Any]:
+        """Options for ``gymnasium.make("herd/CrowdNav-v0", **options)`` giving the world the
+        run was trained and tested in, with the policy's action set."""
+        import json
+
+        return {**json.loads(self._p.env_json), "action_space": self.action_space}
+
+    def weights(self) -> dict[str, np.ndarray]:
+        """The network's tensors by name (PyTorch layout, float32 copies)."""
+        return self._p.weights()
+
+    def act(self, env_or_obs: Any, annotate: bool = False) -> Any:
+        """The greedy action index: for a herd env (an ``int``), a herd vector env (an int64
+        array, one per world), or a dict observation ``{"robot": (9,), "humans": (N, 5)}``."""
+        worlds = _worlds_of(env_or_obs)
+        if worlds is not None:
+            idx, values, attention = self._p.act_worlds(worlds, annotate)
+            if getattr(getattr(env_or_obs, "unwrapped", env_or_obs), "num_envs", None) is None:
+                self.action_values = None if values is None else values[0]
+                self.attention = None if attention is None else attention[0]
+                return int(idx[0])
+            self.action_values, self.attention = values, attention
+            return idx
+        if isinstance(env_or_obs, dict) and {"robot", "humans"} <= set(env_or_obs):
+            robot = np.ascontiguousarray(env_or_obs["robot"], dtype=np.float64)
+            humans = np.ascontiguousarray(env_or_obs["humans"], dtype=np.float64)
+            if humans.ndim != 2:
+                raise ValueError(f"humans must be (N, 5), got shape {humans.shape}")
+            self.action_values = self.attention = None
+            return int(self._p.act_joint(robot, humans))
+        raise TypeError(
+            "Policy.act takes a herd env, a herd vector env, or a dict observation "
+            "{'robot', 'humans'} (obs='dict'), not "
+            f"{type(env_or_obs).__name__}: SARL's rows lack the world-frame state the lookahead needs"
+        )
+
+    def __repr__(self) -> str:
+        return f"Policy(kind={self.kind!r}, action_space={self.action_space!r}, params={self.num_params})"
+
+
+class OrcaPolicy:
+    """CrowdNav's ORCA robot (it sees every human), for envs made with ``continuous=True``:
+    ``act(env)`` returns the command ``velocity / v_pref`` that the env scales back."""
+
+    def __init__(self, safety_space: float = 0.0):
+        self.safety_space = float(safety_space)
+
+    def act(self, env: Any) -> np.ndarray:
+        """The command for a herd env (``(2,)``) or every world of a vector env (``(n, 2)``)."""
+        worlds = _worlds_of(env)
+        if worlds is None:
+            raise TypeError(f"OrcaPolicy.act takes a herd env or vector env, not {type(env).__name__}")
+        if worlds.n_actions:
+            raise ValueError("OrcaPolicy commands velocities: make the env with continuous=True")
+        cmds = worlds.orca_commands(self.safety_space)
+        if getattr(getattr(env, "unwrapped", env), "num_envs", None) is None:
+            return cmds[0]
+        return cmds

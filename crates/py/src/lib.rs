@@ -1,0 +1,59 @@
+//! herd-py: the compiled module `herd._herd` behind the Python package `herd`.
+//!
+//! Principal types: [`worlds::PyWorlds`] (N crowd worlds over `herd_sim::Worlds`, the core of
+//! the Gymnasium env and vector env written in Python), [`policy::PyPolicy`] (a trained run's
+//! `LookaheadPolicy`, acting on all worlds in one call) and [`run`]'s `train`/`test`. The
+//! Gymnasium classes themselves live in `python/herd` (the checker and Stable-Baselines3 need
+//! real Python subclasses); this module only moves numbers.
+//!
+//! `Python (herd.CrowdNavEnv / CrowdNavVectorEnv) → PyWorlds → herd_sim::Worlds →
+//! numpy arrays`, with the GIL released while worlds step and policies decide.
+//!
+//! Errors: every failure is a `ValueError` (bad values, configs, run folders) or `TypeError`
+//! (wrong kinds of argument, from PyO3's extraction) carrying the CLI's message; a panic, which
+//! would be a bug, is caught and raised as `RuntimeError`, never as `PanicException`.
+
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+pub mod policy;
+pub mod run;
+pub mod worlds;
+
+/// Any error as a `ValueError` with its message.
+pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Runs `f`, turning a panic into a `RuntimeError` (a panic is a bug of herd's; it must not
+/// reach Python as `PanicException`, which is not an `Exception`).
+pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(PyRuntimeError::new_err(format!(
+                "herd internal error (please report it): {msg}"
+            )))
+        }
+    }
+}
+
+#[pymodule]
+fn _herd(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<worlds::PyWorlds>()?;
+    m.add_class::<policy::PyPolicy>()?;
+    m.add_function(wrap_pyfunction!(run::train, m)?)?;
+    m.add_function(wrap_pyfunction!(run::test, m)?)?;
+    m.add_function(wrap_pyfunction!(run::metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(run::default_env, m)?)?;
+    m.add_function(wrap_pyfunction!(worlds::rust_step_rate, m)?)?;
+    m.add_function(wrap_pyfunction!(policy::rust_policy_rate, m)?)?;
+    m.add("EVENT_NAMES", herd_sim::batch::EVENT_NAMES.to_vec())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,61 @@
+"""Training from Python: the CLI's run folders, progress, Ctrl-C and resume."""
+
+from __future__ import annotations
+
+import pytest
+
+import herd
+
+# A run of seconds: 1-human curriculum-free world, a few episodes, every feature on.
+TINY = {
+    "env": {"humans": 2},
+    "train": {
+        "episodes": 12,
+        "init_episodes": 6,
+        "il_epochs": 2,
+        "batches_per_episode": 4,
+        "val_every": 6,
+        "val_episodes": 3,
+        "test_episodes": 5,
+        "checkpoint_every": 100,
+        "memory_init": "demo",
+        "her": True,
+    },
+}
+
+
+def test_train_returns_the_test_metrics_that_herd_test_gives(tmp_path):
+    events = []
+    metrics = herd.train(TINY, out=tmp_path / "run", on_progress=events.append)
+    assert metrics["episodes"] == 5
+    assert herd.test(tmp_path / "run", episodes=5) == metrics
+    kinds = {e["event"] for e in events}
+    assert {"init", "imitation", "episode", "validation", "testing"} <= kinds
+    assert (tmp_path / "run" / "model.safetensors").exists()
+
+
+def test_an_interrupt_checkpoints_and_resume_gives_the_same_bytes(tmp_path):
+    herd.train(TINY, out=tmp_path / "whole")
+
+    def interrupt_at_episode_5(p):
+        if p["event"] == "episode" and p["episode"] == 4:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        herd.train(TINY, out=tmp_path / "cut", on_progress=interrupt_at_episode_5)
+    assert (tmp_path / "cut" / "checkpoint" / "latest.json").exists()
+    assert not (tmp_path / "cut" / "model.safetensors").exists()
+    herd.train(TINY, out=tmp_path / "cut", resume=True)
+    for name in ("model.safetensors", "train.csv", "val.csv"):
+        assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
+
+
+def test_bad_configs_raise_with_the_field_named(tmp_path):
+    with pytest.raises(ValueError, match="episodez"):
+        herd.train({"train": {"episodez": 3}}, out=tmp_path / "a")
+    with pytest.raises(ValueError, match="nope.toml"):
+        herd.train(tmp_path / "nope.toml", out=tmp_path / "b")
+    with pytest.raises(TypeError, match="callable"):
+        herd.train(TINY, out=tmp_path / "c", on_progress=3)
+    with pytest.raises(ValueError, match="resume"):
+        herd.train(TINY, out=tmp_path / "d", resume=True)
