@@ -1,11 +1,15 @@
-"""The Gymnasium spaces of a world: finite observation bounds from the Rust core."""
+"""The Rust worlds behind an env, their Gymnasium spaces (finite observation bounds from the
+Rust core) and their observations as the env's mode shapes them."""
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 
 from . import _herd
+from ._options import WorldOptions
 
 
 def observation_space(worlds: _herd.Worlds, obs: str) -> spaces.Space:
@@ -28,3 +32,19 @@ def action_space(worlds: _herd.Worlds) -> spaces.Space:
     if worlds.n_actions:
         return spaces.Discrete(worlds.n_actions)
     return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+
+
+def make_worlds(options: WorldOptions, num_envs: int, autoreset: str, record: bool) -> _herd.Worlds:
+    """The Rust worlds of resolved ``options``."""
+    layout = "dict" if options.obs == "dict" else "rows"
+    return _herd.Worlds(options.env_json, num_envs, layout, options.action_space, autoreset, record)
+
+
+def as_observation(raw: Any, obs: str, lead: tuple[int, ...], humans: int) -> Any:
+    """The env's observation from the arrays ``Worlds`` returned (``lead``: the batch shape)."""
+    if obs == "dict":
+        robot, people = raw
+        return {"robot": robot, "humans": people}
+    if obs == "rows":
+        return raw.reshape(*lead, humans, 13)
+    return raw

@@ -63,18 +63,10 @@ class CrowdNavEnv(gym.Env):
         self.options = _options.resolve(options)
         self.render_mode = render_mode
         self.render_size = int(render_size)
-        self._w = _herd.Worlds(
-            self.options.env_json,
-            1,
-            "dict" if self.options.obs == "dict" else "rows",
-            self.options.action_space,
-            "disabled",
-            render_mode is not None,
-        )
+        self._w = _spaces.make_worlds(self.options, 1, "disabled", render_mode is not None)
         self.observation_space = _spaces.observation_space(self._w, self.options.obs)
         self.action_space = _spaces.action_space(self._w)
         self._discrete = self._w.n_actions > 0
-        self._rows_shape = (self._w.humans, 13) if self.options.obs == "rows" else None
         self._seeded = False
 
     @property
@@ -83,12 +75,7 @@ class CrowdNavEnv(gym.Env):
         return self._w
 
     def _obs(self, raw: Any) -> Any:
-        if self.options.obs == "dict":
-            robot, humans = raw
-            return {"robot": robot, "humans": humans}
-        if self._rows_shape is not None:
-            return raw.reshape(self._rows_shape)
-        return raw
+        return _spaces.as_observation(raw, self.options.obs, (), self._w.humans)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

@@ -65,14 +65,7 @@ class CrowdNavVectorEnv(gym.vector.VectorEnv):
         self.render_mode = render_mode
         self.render_size = int(render_size)
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        self._w = _herd.Worlds(
-            self.options.env_json,
-            self.num_envs,
-            "dict" if self.options.obs == "dict" else "rows",
-            self.options.action_space,
-            mode.name.lower(),
-            render_mode is not None,
-        )
+        self._w = _spaces.make_worlds(self.options, self.num_envs, mode.name.lower(), render_mode is not None)
         self.single_observation_space = _spaces.observation_space(self._w, self.options.obs)
         self.single_action_space = _spaces.action_space(self._w)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -86,12 +79,7 @@ class CrowdNavVectorEnv(gym.vector.VectorEnv):
         return self._w
 
     def _obs(self, raw: Any) -> Any:
-        if self.options.obs == "dict":
-            robot, humans = raw
-            return {"robot": robot, "humans": humans}
-        if self.options.obs == "rows":
-            return raw.reshape(self.num_envs, self._w.humans, 13)
-        return raw
+        return _spaces.as_observation(raw, self.options.obs, (self.num_envs,), self._w.humans)
 
     def _seed(self, seed: int | list[int] | None) -> None:
         if seed is None:
