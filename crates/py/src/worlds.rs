@@ -199,7 +199,7 @@ impl PyWorlds {
     /// `(lo, hi)`: finite bounds per value of a row (rows) or of the robot then a human (dict).
     #[getter]
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        let Bounds { lo, hi } = self.inner.bounds().clone();
+        let Bounds { lo, hi, .. } = self.inner.bounds().clone();
         (lo, hi)
     }
 

@@ -39,3 +39,40 @@ fn test_500_episodes_orca_robot() -> u64 {
         })
         .sum()
 }
+
+/// 256 worlds stepped as one with random actions of the paper's set and SARL's rows written
+/// (the Python vector env's work without Python).
+#[divan::bench(sample_count = 20)]
+fn worlds_256_random_steps(bencher: divan::Bencher) {
+    use herd_sim::observe::ROW;
+    use herd_sim::policy::mix;
+    use herd_sim::{ActionSpace, Autoreset, Command, Commands, ObsLayout, ObsOut, Worlds};
+    let n = 256;
+    let cfg = EnvConfig::default();
+    let mut w = Worlds::new(
+        &cfg,
+        n,
+        ObsLayout::Rows,
+        Command::Discrete(ActionSpace::Paper),
+        Autoreset::NextStep,
+    )
+    .unwrap();
+    for i in 0..n {
+        w.seed(i, i as u64);
+        w.reset(i, None).unwrap();
+    }
+    let mut obs = vec![0f32; n * 5 * ROW];
+    let mut t = 0u64;
+    bencher
+        .counter(divan::counter::ItemsCount::new(n))
+        .bench_local(|| {
+            let actions: Vec<i64> = (0..n as u64).map(|i| (mix(t, i) % 9) as i64).collect();
+            t += 1;
+            w.step(
+                Commands::Discrete(&actions),
+                &mut ObsOut::Rows(&mut obs),
+                None,
+            )
+            .unwrap();
+        });
+}

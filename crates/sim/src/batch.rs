@@ -169,6 +169,9 @@ pub struct Bounds {
     /// Per value of a row, or of the robot then one human in the joint layout.
     pub lo: Vec<f64>,
     pub hi: Vec<f64>,
+    /// The same as f32, rounded as numpy rounds a float64 bound into a float32 `Box`.
+    pub lo32: Vec<f32>,
+    pub hi32: Vec<f32>,
 }
 
 impl Worlds {
@@ -354,13 +357,11 @@ impl Worlds {
                     &mut self.rows,
                 );
                 let n = self.rows.len();
-                for (k, (o, &v)) in buf[i * n..(i + 1) * n]
-                    .iter_mut()
-                    .zip(&self.rows)
-                    .enumerate()
-                {
-                    let c = k % ROW;
-                    *o = v.clamp(b.lo[c] as f32, b.hi[c] as f32);
+                let rows = buf[i * n..(i + 1) * n].chunks_exact_mut(ROW);
+                for (o, v) in rows.zip(self.rows.chunks_exact(ROW)) {
+                    for c in 0..ROW {
+                        o[c] = v[c].clamp(b.lo32[c], b.hi32[c]);
+                    }
                 }
             }
             ObsOut::Joint { robot, humans } => {
@@ -611,5 +612,7 @@ fn bounds(cfg: &EnvConfig, layout: ObsLayout) -> Bounds {
         .into_iter()
         .unzip(),
     };
-    Bounds { lo, hi }
+    let lo32 = lo.iter().map(|&x| x as f32).collect();
+    let hi32 = hi.iter().map(|&x| x as f32).collect();
+    Bounds { lo, hi, lo32, hi32 }
 }

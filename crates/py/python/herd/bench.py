@@ -4,8 +4,9 @@ Rust-only rate of the same work measured in the same run (one thread).
 Rows: ``gymnasium.make`` single env (with Gymnasium's checker and order wrappers), the raw
 single env, the vector env with N worlds (256 by default), all with uniformly random actions
 of the paper's 9-action set, and ``Policy.act`` batched over N worlds (decisions per second;
-its Rust-only reference is the same decisions made by ``herd_learn`` without Python). Anchor:
-CrowdNav's Python env does 5,200–9,300 steps/s on this project's machine.
+its Rust-only reference is the same decisions made by ``herd_learn`` without Python). Anchors:
+CrowdNav's Python env does 5,200–9,300 steps/s on this project's machine, and its SARL
+decides in 7.2 ms.
 """
 
 from __future__ import annotations
@@ -20,12 +21,10 @@ import numpy as np
 
 from . import CrowdNavEnv, CrowdNavVectorEnv, Policy, _herd
 
+#: CrowdNav's Python env with 5 ORCA humans (``shared/anchors/crowdnav-speed.md``).
 CROWDNAV_STEPS_PER_S = (5200, 9300)
-
-
-def _best(fn, repeats: int) -> float:
-    """The best rate of ``repeats`` runs of ``fn`` (which returns (count, seconds))."""
-    return max(n / s for n, s in (fn() for _ in range(repeats)))
+#: CrowdNav's SARL decision over 9 actions, 7.2 ms (the same file), as decisions per second.
+CROWDNAV_SARL_DECISIONS_PER_S = (1 / 7.2e-3, 1 / 7.2e-3)
 
 
 def _single(env, steps: int, seed: int = 0):
@@ -69,26 +68,37 @@ def main(argv: list[str] | None = None) -> dict:
     vec_steps = max(1, steps // n)
     rows = []
 
-    def rust(num_envs: int, batches: int) -> float:
-        return max(_herd.rust_step_rate(env_json, num_envs, batches) for _ in range(reps))
+    def pair(python, rust) -> tuple[float, float]:
+        """Best rates of ``reps`` alternating runs of each (the machine's speed drifts)."""
+        py_best = rs_best = 0.0
+        for _ in range(reps):
+            rs_best = max(rs_best, rust())
+            count, seconds = python()
+            py_best = max(py_best, count / seconds)
+        return py_best, rs_best
 
-    rust_1, rust_n = rust(1, steps), rust(n, vec_steps)
-    rows.append(("gymnasium.make single env", _best(lambda: _single(gym.make("herd/CrowdNav-v0"), steps), reps), rust_1))
-    rows.append(("raw single env (herd.CrowdNavEnv)", _best(lambda: _single(CrowdNavEnv(), steps), reps), rust_1))
-    rows.append((f"vector env, {n} worlds", _best(lambda: _vector(CrowdNavVectorEnv(num_envs=n), vec_steps), reps), rust_n))
+    def rust_steps(num_envs: int, batches: int):
+        return lambda: _herd.rust_step_rate(env_json, num_envs, batches)
+
+    single = pair(lambda: _single(gym.make("herd/CrowdNav-v0"), steps), rust_steps(1, steps))
+    rows.append(("gymnasium.make single env", *single, CROWDNAV_STEPS_PER_S))
+    raw = pair(lambda: _single(CrowdNavEnv(), steps), rust_steps(1, steps))
+    rows.append(("raw single env (herd.CrowdNavEnv)", *raw, CROWDNAV_STEPS_PER_S))
+    vec = pair(lambda: _vector(CrowdNavVectorEnv(num_envs=n), vec_steps), rust_steps(n, vec_steps))
+    rows.append((f"vector env, {n} worlds", *vec, CROWDNAV_STEPS_PER_S))
     if args.policy:
         policy = Policy.load(args.policy)
         envs = CrowdNavVectorEnv(num_envs=n, **policy.env_options())
         policy_steps = max(1, 20_000 // n)
-        py_rate = _best(lambda: _policy(policy, envs, policy_steps), reps)
-        rust_rate = max(_herd.rust_policy_rate(policy._p, n, policy_steps) for _ in range(reps))
-        rows.append((f"Policy.act + step, {n} worlds ({policy.kind})", py_rate, rust_rate))
-    print(f"| what | steps/s from Python | Rust-only steps/s | Python / Rust | × CrowdNav ({CROWDNAV_STEPS_PER_S[0]:,}–{CROWDNAV_STEPS_PER_S[1]:,}) |")
+        acting = pair(lambda: _policy(policy, envs, policy_steps), lambda: _herd.rust_policy_rate(policy._p, n, policy_steps))
+        rows.append((f"Policy.act + step, {n} worlds ({policy.kind}; decisions/s)", *acting, CROWDNAV_SARL_DECISIONS_PER_S))
+    print("| what | steps/s from Python | Rust-only steps/s | Python / Rust | × CrowdNav |")
     print("|---|---|---|---|---|")
-    for name, py, rs in rows:
-        lo, hi = py / CROWDNAV_STEPS_PER_S[1], py / CROWDNAV_STEPS_PER_S[0]
-        print(f"| {name} | {py:,.0f} | {rs:,.0f} | {py / rs:.0%} | {lo:,.0f}–{hi:,.0f}× |")
-    out = {"rows": [{"what": a, "python_steps_per_s": b, "rust_steps_per_s": c} for a, b, c in rows]}
+    for name, py, rs, (slow, fast) in rows:
+        lo, hi = py / fast, py / slow
+        times = f"{lo:,.0f}×" if round(lo) == round(hi) else f"{lo:,.0f}–{hi:,.0f}×"
+        print(f"| {name} | {py:,.0f} | {rs:,.0f} | {py / rs:.0%} | {times} |")
+    out = {"rows": [{"what": a, "python_steps_per_s": b, "rust_steps_per_s": c} for a, b, c, _ in rows]}
     if args.json:
         args.json.write_text(json.dumps(out, indent=1) + "\n")
     return out
