@@ -31,6 +31,10 @@ pub struct ReproduceArgs {
     /// Override a configuration field of every run (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Train only seed K of each recipe (one cell: what one worker of a cluster runs); the
+    /// table covers every finished seed below max(--seeds, K + 1).
+    #[arg(long, value_name = "K")]
+    pub seed: Option<u64>,
 }
 
 pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
@@ -45,6 +49,7 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         out: out.clone(),
         only: args.only.clone(),
         sets: args.sets.clone(),
+        seed: args.seed,
     };
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut on_event = |e: RunEvent| match e {

@@ -523,6 +523,16 @@ fn reproduce_runs_end_to_end_and_resumes_by_skipping_finished_runs() {
     let o = run(args(&[]));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("rl-seed1: resuming"));
+    // --seed K trains only seed K of each recipe (one cell each); the table then covers
+    // seeds 0..=K.
+    let o = run(args(&["--seed", "2"]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches(": starting").count(), 2, "{err}");
+    assert!(err.contains("rl-seed2: starting") && err.contains("rl-il-demo-seed2: starting"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("table1.json")).unwrap()).unwrap();
+    assert_eq!(json[0]["seeds"], 3);
 }
 
 #[test]

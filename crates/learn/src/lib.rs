@@ -18,6 +18,7 @@ pub mod config;
 pub mod encoder;
 pub mod error;
 pub mod experience;
+pub mod lease;
 pub mod memory;
 pub mod model;
 pub mod policy;
@@ -29,6 +30,7 @@ pub use config::{Lookahead, MemoryInit, PolicyConfig, RunConfig, TdTarget, Train
 pub use encoder::{ByDistance, Encoder, OccupancyMaps, Rotate};
 pub use error::LearnError;
 pub use experience::Trace;
+pub use lease::Lease;
 pub use memory::ReplayMemory;
 pub use model::{CadrlModel, ModelConfig, OmSarlConfig};
 pub use policy::{

@@ -262,6 +262,24 @@ pub struct ReproduceOptions {
     pub only: Vec<String>,
     /// Extra `--set` overrides for every run.
     pub sets: Vec<String>,
+    /// Train only this seed (one cell per selected recipe: what a cluster worker runs);
+    /// the table still covers seeds `0..max(seeds, seed + 1)` that are finished.
+    pub seed: Option<u64>,
+}
+
+impl ReproduceOptions {
+    /// The seeds this call trains.
+    pub fn seeds_to_train(&self) -> std::ops::Range<u64> {
+        match self.seed {
+            Some(k) => k..k + 1,
+            None => 0..self.seeds,
+        }
+    }
+
+    /// The seeds the table covers.
+    pub fn seeds_to_table(&self) -> std::ops::Range<u64> {
+        0..self.seed.map_or(self.seeds, |k| self.seeds.max(k + 1))
+    }
 }
 
 /// Mean and 95% interval of one metric over seeds.
@@ -427,7 +445,7 @@ pub fn reproduce(
     std::fs::create_dir_all(&opts.out).map_err(|e| LearnError::io(&opts.out, e))?;
     let recipes = selected(opts)?;
     for r in &recipes {
-        for seed in 0..opts.seeds {
+        for seed in opts.seeds_to_train() {
             let dir = run_dir(&opts.out, r.name, seed);
             let cfg = run_config(r, seed, opts)?;
             if read_test(&dir)?.is_some() {
@@ -477,7 +495,7 @@ pub fn table(opts: &ReproduceOptions) -> Result<Vec<TableRow>, LearnError> {
     for r in opts.table.recipes() {
         let mut reports = Vec::new();
         let mut runs = Vec::new();
-        for seed in 0..opts.seeds {
+        for seed in opts.seeds_to_table() {
             let dir = run_dir(&opts.out, r.name, seed);
             if let Some(t) = read_test(&dir)? {
                 reports.push(t);

@@ -34,6 +34,7 @@ use herd_sim::{
 use crate::config::{MemoryInit, RunConfig, TdTarget};
 use crate::error::{LearnError, write_atomic};
 use crate::experience::Trace;
+use crate::lease::Lease;
 use crate::memory::ReplayMemory;
 use crate::policy::{EpsilonGreedy, LookaheadPolicy};
 
@@ -122,7 +123,11 @@ pub struct TestReport {
 }
 
 /// `train(cfg, dir, opts)`: runs (or resumes) a whole training run in `dir`.
+///
+/// The run holds the folder's [`Lease`] throughout: a second `train` of the same folder,
+/// in this process or another, on this host or another, is refused while it runs.
 pub fn train(cfg: &RunConfig, dir: &Path, opts: TrainOptions) -> Result<TrainEnd, LearnError> {
+    let _lease = Lease::acquire(dir)?;
     Trainer::open(cfg, dir, opts.resume)?.run(opts.stop_after, opts.stop, opts.progress)
 }
 

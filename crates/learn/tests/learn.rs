@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use herd_learn::config::Lookahead;
-use herd_learn::trainer::{epsilon_schedule, rollout};
+use herd_learn::trainer::{Progress, epsilon_schedule, rollout};
 use herd_learn::{
     ConstantVelocity, Encoder, LookaheadPolicy, PolicyConfig, Rotate, RunConfig, Trace, TrainEnd,
     TrainOptions, train,
@@ -658,4 +658,44 @@ fn a_policy_acts_on_any_worlds_observation_and_refuses_bad_ones() {
     uni.kinematics = Kinematics::Unicycle;
     let e = policy.act_on(&uni, &mut world).unwrap_err().to_string();
     assert!(e.contains("crowdnav_unicycle"), "{e}");
+}
+
+/// Two trainers of one folder: the second is refused while the first runs, and the folder
+/// resumes once the first has gone (its lock dies with it).
+#[test]
+fn a_second_trainer_of_a_live_run_folder_is_refused() {
+    let cfg = tiny(&[]);
+    let dir = tmpdir("lease");
+    let (entered, wait) = (std::sync::Barrier::new(2), std::sync::Barrier::new(2));
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let mut first = true;
+            let mut hold = |p: &Progress| {
+                if first && matches!(p, Progress::Episode { .. }) {
+                    first = false;
+                    entered.wait();
+                    wait.wait();
+                }
+            };
+            let o = TrainOptions {
+                resume: false,
+                stop_after: Some(3),
+                progress: Some(&mut hold),
+                stop: None,
+            };
+            train(&cfg, &dir, o).unwrap();
+        });
+        entered.wait();
+        let err = train(&cfg, &dir, opts(true, None)).unwrap_err().to_string();
+        wait.wait();
+        assert!(
+            err.contains("is being trained by another process") && err.contains("pid"),
+            "{err}"
+        );
+    });
+    assert!(matches!(
+        train(&cfg, &dir, opts(true, None)),
+        Ok(TrainEnd::Finished { .. })
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
 }
