@@ -1,13 +1,10 @@
 //! `herd plot` and `herd render`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
-use herd_sim::{CrowdEnv, EpisodeRecord, Phase, run_episode};
-use herd_viz::{
-    CurveOptions, RenderOptions, TrajectoryOptions, label_runs, plot_learning_curves,
-    plot_trajectories, render_gif,
-};
+use herd_sim::EpisodeRecord;
+use herd_viz::{CurveOptions, RenderOptions, label_runs, plot_learning_curves, render_gif};
 
 #[derive(Args, Debug)]
 pub struct PlotArgs {
@@ -38,31 +35,11 @@ pub fn run_plot(args: PlotArgs) -> anyhow::Result<()> {
     }
     if let Some(case) = args.case {
         let stem = PathBuf::from(format!("{}-case{case}", args.out.display()));
-        for p in trajectories_of_runs(&runs, case, &stem)? {
+        for p in herd_report::trajectories_of_runs(&runs, case, &stem)? {
             eprintln!("wrote {}", p.display());
         }
     }
     Ok(())
-}
-
-/// Plays test case `case` with each run's final model and draws the episodes side by side.
-pub fn trajectories_of_runs(
-    runs: &[(String, PathBuf)],
-    case: u64,
-    stem: &Path,
-) -> anyhow::Result<Vec<PathBuf>> {
-    let mut panels = Vec::new();
-    for (label, dir) in runs {
-        let (run, mut policy) = herd_learn::load_policy(dir)?;
-        let mut env = CrowdEnv::new(run.env);
-        let (_, rec) = run_episode(&mut env, &mut policy, Phase::Test, case, true)?;
-        panels.push((format!("{label}, test case {case}"), rec.expect("recorded")));
-    }
-    Ok(plot_trajectories(
-        &panels,
-        stem,
-        &TrajectoryOptions::default(),
-    )?)
 }
 
 #[derive(Args, Debug)]

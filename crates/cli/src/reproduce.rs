@@ -96,9 +96,8 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         }
     };
     let rows = reproduce(&opts, &mut on_event)?;
-    match opts.table {
-        Table::Table1 => figures(&opts)?,
-        Table::Crowdnav => figures_crowdnav(&opts)?,
+    for p in herd_report::table_figures(&opts)? {
+        eprintln!("wrote {}", p.display());
     }
     print!("{}", markdown_of(opts.table, &rows));
     let stem = opts.table.stem();
@@ -107,76 +106,5 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         out.join(format!("{stem}.md")).display(),
         out.join(format!("{stem}.json")).display()
     );
-    Ok(())
-}
-
-/// The paper's figures from the seed-0 runs that are finished: learning curves of the rows
-/// with demonstrations (Fig. 2) and without (Figs. 3–4), and trajectories of RL+IL and
-/// RL+HER+CL on one test case (Fig. 5).
-fn figures(opts: &ReproduceOptions) -> anyhow::Result<()> {
-    use herd_learn::reproduce::RECIPES;
-    let dir = opts.out.join("figures");
-    std::fs::create_dir_all(&dir)?;
-    let finished = |name: &str| finished_seed0(opts, name);
-    for (stem, demo) in [("curves-with-demo", true), ("curves-without-demo", false)] {
-        let mut runs = Vec::new();
-        for r in RECIPES.iter().filter(|r| r.demo == demo) {
-            if let Some(run) = finished(r.name)? {
-                runs.push(run);
-            }
-        }
-        if !runs.is_empty() {
-            for p in herd_viz::plot_learning_curves(&runs, &dir.join(stem), &Default::default())? {
-                eprintln!("wrote {}", p.display());
-            }
-        }
-    }
-    let mut pair = Vec::new();
-    for name in ["rl-il-demo", "rl-her-cl"] {
-        if let Some(run) = finished(name)? {
-            pair.push(run);
-        }
-    }
-    if !pair.is_empty() {
-        let stem = dir.join("trajectories-case0");
-        for p in crate::figures::trajectories_of_runs(&pair, 0, &stem)? {
-            eprintln!("wrote {}", p.display());
-        }
-    }
-    Ok(())
-}
-
-/// The seed-0 run of `name` as (label, folder), if it is finished.
-fn finished_seed0(
-    opts: &ReproduceOptions,
-    name: &str,
-) -> anyhow::Result<Option<(String, PathBuf)>> {
-    use herd_learn::reproduce::{read_test, run_dir};
-    let d = run_dir(&opts.out, name, 0);
-    Ok(read_test(&d)?.map(|_| (name.to_string(), d)))
-}
-
-/// The comparison's figures from the finished seed-0 runs: the learners' learning curves
-/// and every learner's trajectory on test case 0.
-fn figures_crowdnav(opts: &ReproduceOptions) -> anyhow::Result<()> {
-    use herd_learn::reproduce::CROWDNAV_RECIPES;
-    let dir = opts.out.join("figures");
-    std::fs::create_dir_all(&dir)?;
-    let mut runs = Vec::new();
-    for r in &CROWDNAV_RECIPES {
-        if let Some(run) = finished_seed0(opts, r.name)? {
-            runs.push(run);
-        }
-    }
-    if runs.is_empty() {
-        return Ok(());
-    }
-    for p in herd_viz::plot_learning_curves(&runs, &dir.join("curves"), &Default::default())? {
-        eprintln!("wrote {}", p.display());
-    }
-    let stem = dir.join("trajectories-case0");
-    for p in crate::figures::trajectories_of_runs(&runs, 0, &stem)? {
-        eprintln!("wrote {}", p.display());
-    }
     Ok(())
 }

@@ -1,0 +1,116 @@
+//! herd-report: what a results table leaves behind once its runs are finished — the table
+//! (`<table>.md`, `<table>.json`, from `herd_learn::reproduce`) and its figures (learning
+//! curves and test-case trajectories, drawn by `herd_viz`). `herd reproduce` and the Python
+//! sweeps (`herd.sweep`) both write their reports here, so they cannot differ.
+//!
+//! Principal items: [`write_report`] (table and figures), [`table_figures`],
+//! [`trajectories_of_runs`], [`ReportError`].
+//!
+//! `finished run folders → reproduce::table → <table>.md/json + figures/`.
+
+use std::path::{Path, PathBuf};
+
+use herd_learn::LearnError;
+use herd_learn::reproduce::{
+    CROWDNAV_RECIPES, RECIPES, ReproduceOptions, Table, TableRow, read_test, run_dir, table,
+    write_table,
+};
+use herd_sim::{CrowdEnv, Phase, SimError, run_episode};
+use herd_viz::{TrajectoryOptions, VizError, plot_learning_curves, plot_trajectories};
+
+/// What can go wrong while reporting; every message names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Learn(#[from] LearnError),
+    #[error(transparent)]
+    Viz(#[from] VizError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
+}
+
+/// The table of the finished runs in `opts.out` and its figures; returns the rows and the
+/// figure files written.
+pub fn write_report(opts: &ReproduceOptions) -> Result<(Vec<TableRow>, Vec<PathBuf>), ReportError> {
+    let rows = table(opts)?;
+    write_table(opts.table, &opts.out, &rows)?;
+    let figures = table_figures(opts)?;
+    Ok((rows, figures))
+}
+
+/// The table's figures from its finished seed-0 runs (into `opts.out/figures`). Table I:
+/// learning curves with demonstrations (Fig. 2) and without (Figs. 3–4), trajectories of
+/// RL+IL and RL+HER+CL on test case 0 (Fig. 5). The comparison: every learner's curves and
+/// its trajectory on test case 0.
+pub fn table_figures(opts: &ReproduceOptions) -> Result<Vec<PathBuf>, ReportError> {
+    let dir = opts.out.join("figures");
+    std::fs::create_dir_all(&dir).map_err(|err| ReportError::Io {
+        path: dir.clone(),
+        err,
+    })?;
+    let finished = |names: &mut dyn Iterator<Item = &str>| -> Result<Vec<_>, ReportError> {
+        let mut runs = Vec::new();
+        for name in names {
+            let d = run_dir(&opts.out, name, 0);
+            if read_test(&d)?.is_some() {
+                runs.push((name.to_string(), d));
+            }
+        }
+        Ok(runs)
+    };
+    let mut written = Vec::new();
+    let mut curves = |runs: &[(String, PathBuf)], stem: &str| -> Result<(), ReportError> {
+        if !runs.is_empty() {
+            written.extend(plot_learning_curves(
+                runs,
+                &dir.join(stem),
+                &Default::default(),
+            )?);
+        }
+        Ok(())
+    };
+    let pair = match opts.table {
+        Table::Table1 => {
+            for (stem, demo) in [("curves-with-demo", true), ("curves-without-demo", false)] {
+                let names = RECIPES.iter().filter(|r| r.demo == demo).map(|r| r.name);
+                curves(&finished(&mut names.into_iter())?, stem)?;
+            }
+            finished(&mut ["rl-il-demo", "rl-her-cl"].into_iter())?
+        }
+        Table::Crowdnav => {
+            let runs = finished(&mut CROWDNAV_RECIPES.iter().map(|r| r.name))?;
+            curves(&runs, "curves")?;
+            runs
+        }
+    };
+    if !pair.is_empty() {
+        written.extend(trajectories_of_runs(
+            &pair,
+            0,
+            &dir.join("trajectories-case0"),
+        )?);
+    }
+    Ok(written)
+}
+
+/// Plays test case `case` with each run's final model and draws the episodes side by side.
+pub fn trajectories_of_runs(
+    runs: &[(String, PathBuf)],
+    case: u64,
+    stem: &Path,
+) -> Result<Vec<PathBuf>, ReportError> {
+    let mut panels = Vec::new();
+    for (label, dir) in runs {
+        let (run, mut policy) = herd_learn::load_policy(dir)?;
+        let mut env = CrowdEnv::new(run.env);
+        let (_, rec) = run_episode(&mut env, &mut policy, Phase::Test, case, true)?;
+        panels.push((format!("{label}, test case {case}"), rec.expect("recorded")));
+    }
+    Ok(plot_trajectories(
+        &panels,
+        stem,
+        &TrajectoryOptions::default(),
+    )?)
+}
