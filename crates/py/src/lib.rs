@@ -51,6 +51,9 @@ fn _herd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run::test, m)?)?;
     m.add_function(wrap_pyfunction!(run::metrics, m)?)?;
     m.add_function(wrap_pyfunction!(run::default_env, m)?)?;
+    m.add_function(wrap_pyfunction!(run::recipes, m)?)?;
+    m.add_function(wrap_pyfunction!(run::reproduce_config, m)?)?;
+    m.add_function(wrap_pyfunction!(run::write_report, m)?)?;
     m.add_function(wrap_pyfunction!(worlds::rust_step_rate, m)?)?;
     m.add_function(wrap_pyfunction!(policy::rust_policy_rate, m)?)?;
     m.add("EVENT_NAMES", herd_sim::batch::EVENT_NAMES.to_vec())?;

@@ -5,6 +5,7 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use herd_learn::reproduce::{ReproduceOptions, Table, markdown_of, run_config, selected};
 use herd_learn::{Progress, RunConfig, TrainEnd, TrainOptions, load_policy};
 use herd_sim::{EnvConfig, EpisodeSummary, Metrics, Phase};
 use pyo3::prelude::*;
@@ -66,8 +67,10 @@ fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDi
 /// (`key=value` overrides) into `out`. Returns the test metrics as JSON, or raises what
 /// stopped it (KeyboardInterrupt after a checkpoint that `resume=True` continues, or the
 /// callback's exception).
+/// `config_text` (a TOML text, e.g. from [`reproduce_config`]) replaces the file.
 #[pyfunction]
-#[pyo3(signature = (config_path, sets, out, resume=false, quick=false, on_progress=None))]
+#[pyo3(signature = (config_path, sets, out, resume=false, quick=false, on_progress=None, config_text=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn train(
     py: Python<'_>,
     config_path: Option<&str>,
@@ -76,11 +79,13 @@ pub fn train(
     resume: bool,
     quick: bool,
     on_progress: Option<Py<PyAny>>,
+    config_text: Option<&str>,
 ) -> PyResult<String> {
     guard(|| {
-        let mut cfg = match config_path {
-            Some(p) => RunConfig::load(Path::new(p), &sets),
-            None => RunConfig::from_toml("", "herd.train", &sets),
+        let mut cfg = match (config_path, config_text) {
+            (Some(p), _) => RunConfig::load(Path::new(p), &sets),
+            (None, Some(text)) => RunConfig::from_toml(text, "herd.sweep", &sets),
+            (None, None) => RunConfig::from_toml("", "herd.train", &sets),
         }
         .map_err(value_error)?;
         if quick {
@@ -177,4 +182,70 @@ pub fn metrics(summaries_json: &str) -> PyResult<String> {
 #[pyfunction]
 pub fn default_env() -> String {
     serde_json::to_string(&EnvConfig::default()).expect("serialisable")
+}
+
+fn table_options(
+    table: &str,
+    out: &str,
+    seeds: u64,
+    episodes: Option<u64>,
+    only: Vec<String>,
+    sets: Vec<String>,
+) -> PyResult<ReproduceOptions> {
+    let table: Table = table.parse().map_err(value_error)?;
+    Ok(ReproduceOptions {
+        table,
+        seeds,
+        episodes,
+        out: out.into(),
+        only,
+        sets,
+        seed: None,
+    })
+}
+
+/// The recipe names of a table (`"table1"` or `"crowdnav"`).
+#[pyfunction]
+pub fn recipes(table: &str) -> PyResult<Vec<&'static str>> {
+    let table: Table = table.parse().map_err(value_error)?;
+    Ok(table.recipes().iter().map(|r| r.name).collect())
+}
+
+/// The resolved configuration (TOML) of `recipe`'s run with `seed` in `table`, exactly as
+/// `herd reproduce --episodes EPISODES --set …` makes it.
+#[pyfunction]
+#[pyo3(signature = (table, recipe, seed, episodes=None, sets=Vec::new()))]
+pub fn reproduce_config(
+    table: &str,
+    recipe: &str,
+    seed: u64,
+    episodes: Option<u64>,
+    sets: Vec<String>,
+) -> PyResult<String> {
+    let opts = table_options(table, "", 1, episodes, vec![recipe.to_string()], sets)?;
+    let r = selected(&opts).map_err(value_error)?;
+    let cfg = run_config(&r[0], seed, &opts).map_err(value_error)?;
+    Ok(cfg.to_toml())
+}
+
+/// `herd reproduce`'s report of the finished runs in `out` (`<table>.md`, `<table>.json`,
+/// `figures/`): the markdown table.
+#[pyfunction]
+#[pyo3(signature = (table, out, seeds, episodes=None, only=Vec::new(), sets=Vec::new()))]
+pub fn write_report(
+    py: Python<'_>,
+    table: &str,
+    out: &str,
+    seeds: u64,
+    episodes: Option<u64>,
+    only: Vec<String>,
+    sets: Vec<String>,
+) -> PyResult<String> {
+    guard(|| {
+        let opts = table_options(table, out, seeds, episodes, only, sets)?;
+        let (rows, _) = py
+            .detach(|| herd_report::write_report(&opts))
+            .map_err(value_error)?;
+        Ok(markdown_of(opts.table, &rows))
+    })
 }
