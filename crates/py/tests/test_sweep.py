@@ -100,6 +100,21 @@ def test_an_interrupted_experiment_is_restored_and_finishes(local_ray, tmp_path)
     assert json.loads((runs / "table1.json").read_text())[0]["seeds"] == 2
 
 
+def test_a_search_samples_config_fields_into_their_own_run_folders(local_ray, tmp_path):
+    from ray import tune
+
+    space = {"train.rl_learning_rate": tune.loguniform(1e-4, 1e-2), "train.her": tune.choice([True, False])}
+    over = {"train": {**QUICK["train"], "episodes": 20, "val_every": 5}}
+    results = sw.search(ROOT / "configs" / "rl.toml", space, num_samples=3, storage=tmp_path, overrides=over, grace_period=1)
+    assert len(results) == 3 and not results.errors
+    for r in results:
+        folder = tmp_path / "search" / "runs" / r.metrics["trial_id"]
+        config = (folder / "config.toml").read_text()
+        assert f"rl_learning_rate = {r.config['search']['train.rl_learning_rate']!r}" in config
+        assert "val_success" in r.metrics
+    assert 0.0 <= results.get_best_result().metrics["val_success"] <= 1.0
+
+
 RACER = """
 import sys, herd
 try:

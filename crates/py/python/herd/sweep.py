@@ -17,6 +17,7 @@ A finished table sweep writes ``herd reproduce``'s report (``table1.md``, ``tabl
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import shutil
@@ -53,10 +54,23 @@ def _restore_from_tune(run_dir: str) -> None:
             shutil.copytree(d, run_dir, dirs_exist_ok=True)
 
 
+def _val_metrics(row: Mapping[str, Any]) -> dict[str, Any]:
+    """Tune's metrics of one validation (a progress event's metrics or a ``val.csv`` row)."""
+    time_ = row["nav_time"]
+    return {
+        "val_success": float(row["success_rate"]),
+        "val_collision": float(row["collision_rate"]),
+        "val_time": float(time_) if time_ not in (None, "") else float("nan"),
+    }
+
+
 def _final(run_dir: str) -> dict[str, Any]:
+    """The last validation (so that searches see their metric at the end too) and the test."""
+    with open(os.path.join(run_dir, "val.csv")) as f:
+        last = list(csv.DictReader(f))[-1]
     with open(os.path.join(run_dir, "test.json")) as f:
         test = json.load(f)
-    return {f"test_{k}": v for k, v in test.items() if v is not None} | {"done": True}
+    return _val_metrics(last) | {f"test_{k}": v for k, v in test.items() if v is not None} | {"done": True}
 
 
 def train_trial(config: dict[str, Any], on_progress: Callable[[dict[str, Any]], Any] | None = None) -> None:
@@ -74,14 +88,7 @@ def train_trial(config: dict[str, Any], on_progress: Callable[[dict[str, Any]], 
         if on_progress is not None:
             on_progress(p)
         if p["event"] == "validation":
-            m = json.loads(p["metrics"])
-            metrics = {
-                "val_success": m["success_rate"],
-                "val_collision": m["collision_rate"],
-                "val_time": m["nav_time"] if m["nav_time"] is not None else float("nan"),
-                "stage": p["stage"],
-                "episode": p["episode"],
-            }
+            metrics = _val_metrics(json.loads(p["metrics"])) | {"stage": p["stage"], "episode": p["episode"]}
             tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(run_dir))
 
     resume = os.path.exists(os.path.join(run_dir, "config.toml"))

@@ -86,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
             cpus_per_trial=args.cpus_per_trial, address=args.address, resume=args.resume,
         )
         best = results.get_best_result()
-        print(json.dumps({"best_config": best.config.get("search"), "best_metrics": best.metrics}, indent=1, default=str))
+        metrics = {k: v for k, v in best.metrics.items() if k.startswith(("val_", "test_"))}
+        print(json.dumps({"best": best.config.get("search"), "trial": best.metrics.get("trial_id"), "metrics": metrics}, indent=1, default=str))
         return 0
     md = sw.sweep(
         args.what, args.seeds, args.storage, args.name, args.only.split(",") if args.only else None,
