@@ -17,7 +17,6 @@ import ray
 import ray.cloudpickle
 from conftest import ROOT
 
-import herd
 from herd import _herd
 from herd import sweep as sw
 

@@ -26,6 +26,12 @@ def test_the_vector_env_agrees_step_for_step_with_single_envs(options):
     singles = [herd.CrowdNavEnv(**options) for _ in range(n)]
     obs, _ = envs.reset(seed=10)
     single_obs = [e.reset(seed=10 + i)[0] for i, e in enumerate(singles)]
+    for i, o in enumerate(single_obs):
+        if isinstance(o, dict):
+            for k in o:
+                np.testing.assert_array_equal(obs[k][i], o[k])
+        else:
+            np.testing.assert_array_equal(obs[i], o)
     envs.action_space.seed(5)
     pending_reset = [False] * n
     ends = 0

@@ -48,3 +48,25 @@ def as_observation(raw: Any, obs: str, lead: tuple[int, ...], humans: int) -> An
     if obs == "rows":
         return raw.reshape(*lead, humans, 13)
     return raw
+
+
+def check_render_mode(render_mode: str | None) -> None:
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode={render_mode!r} is unknown (allowed: None, 'rgb_array')")
+
+
+class WorldsBacked:
+    """What the env and the vector env share: the Rust worlds behind them and how their
+    observations are shaped (``_lead``: the batch shape, ``()`` for one world)."""
+
+    _w: _herd.Worlds
+    _lead: tuple[int, ...]
+    options: WorldOptions
+
+    @property
+    def worlds(self) -> _herd.Worlds:
+        """The Rust worlds behind this env (for ``herd.Policy.act``)."""
+        return self._w
+
+    def _obs(self, raw: Any) -> Any:
+        return as_observation(raw, self.options.obs, self._lead, self._w.humans)

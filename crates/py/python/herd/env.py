@@ -51,15 +51,14 @@ def check_reset_options(options: dict[str, Any] | None, allowed: frozenset[str])
     return phase, case
 
 
-class CrowdNavEnv(gym.Env):
+class CrowdNavEnv(_spaces.WorldsBacked, gym.Env):
     """A robot crossing a circle of radius 4 m through humans moved by ORCA (see the module doc;
     every option is described in ``herd._options``)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, render_mode: str | None = None, render_size: int = 480, **options: Any):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode={render_mode!r} is unknown (allowed: None, 'rgb_array')")
+        _spaces.check_render_mode(render_mode)
         self.options = _options.resolve(options)
         self.render_mode = render_mode
         self.render_size = int(render_size)
@@ -68,14 +67,7 @@ class CrowdNavEnv(gym.Env):
         self.action_space = _spaces.action_space(self._w)
         self._discrete = self._w.n_actions > 0
         self._seeded = False
-
-    @property
-    def worlds(self) -> _herd.Worlds:
-        """The Rust world behind this env (for ``herd.Policy.act``)."""
-        return self._w
-
-    def _obs(self, raw: Any) -> Any:
-        return _spaces.as_observation(raw, self.options.obs, (), self._w.humans)
+        self._lead = ()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

@@ -25,7 +25,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from . import _herd, _options, _spaces
+from . import _options, _spaces
 from .env import EVENTS, check_reset_options
 
 _EVENTS = np.array(EVENTS)
@@ -42,7 +42,7 @@ def _mode(mode: AutoresetMode | str) -> AutoresetMode:
     raise ValueError(f"autoreset_mode={mode!r} is unknown (allowed: NEXT_STEP, SAME_STEP, DISABLED)")
 
 
-class CrowdNavVectorEnv(gym.vector.VectorEnv):
+class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
     """``num_envs`` worlds of ``herd/CrowdNav-v0`` with the same options (see the module doc)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4, "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -57,8 +57,7 @@ class CrowdNavVectorEnv(gym.vector.VectorEnv):
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} must be an integer >= 1")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode={render_mode!r} is unknown (allowed: None, 'rgb_array')")
+        _spaces.check_render_mode(render_mode)
         mode = _mode(autoreset_mode)
         self.options = _options.resolve(options)
         self.num_envs = int(num_envs)
@@ -72,14 +71,7 @@ class CrowdNavVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._discrete = self._w.n_actions > 0
         self._seeded = False
-
-    @property
-    def worlds(self) -> _herd.Worlds:
-        """The Rust worlds behind this env (for ``herd.Policy.act``)."""
-        return self._w
-
-    def _obs(self, raw: Any) -> Any:
-        return _spaces.as_observation(raw, self.options.obs, (self.num_envs,), self._w.humans)
+        self._lead = (self.num_envs,)
 
     def _seed(self, seed: int | list[int] | None) -> None:
         if seed is None:
