@@ -663,3 +663,62 @@ fn a_unicycle_robot_is_recorded_with_its_heading_and_action_set() {
         "{err}"
     );
 }
+
+/// A learning rate of 1000 makes the loss NaN at once. herd used to train on with a NaN in
+/// every row of train.csv and end with a useless model; now the run stops with exit 2 and the
+/// cause, keeps its last good checkpoint, and resumes with a smaller rate.
+#[test]
+fn a_diverging_run_stops_with_exit_2_and_resumes_with_a_smaller_learning_rate() {
+    let out = tmp("diverge");
+    let _ = std::fs::remove_dir_all(&out);
+    let train = |lr: &str, resume: bool| {
+        let mut a: Vec<String> = [
+            "train",
+            "configs/rl-demo.toml",
+            "--set",
+            "train.episodes=8",
+            "--set",
+            "train.init_episodes=6",
+            "--set",
+            "train.il_epochs=1",
+            "--set",
+            "train.val_episodes=2",
+            "--set",
+            "train.test_episodes=3",
+            "--set",
+            "train.checkpoint_every=4",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.push(out.to_str().unwrap().to_string());
+        a.extend(["--set".into(), format!("train.rl_learning_rate={lr}")]);
+        if resume {
+            a.push("--resume".into());
+        }
+        Command::new(env!("CARGO_BIN_EXE_herd"))
+            .current_dir(env!("CARGO_MANIFEST_DIR").to_string() + "/../..")
+            .args(a)
+            .output()
+            .unwrap()
+    };
+    let o = train("1000", false);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("training diverged")
+            && err.contains("the RL loss is NaN in stage 1, episode 0")
+            && err.contains("train.rl_learning_rate = 1000"),
+        "{err}"
+    );
+    let csv = std::fs::read_to_string(out.join("train.csv")).unwrap();
+    assert!(!csv.contains("NaN"), "{csv}");
+    assert!(out.join("checkpoint/latest.json").exists());
+    let o = train("0.001", true);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("test.json").exists());
+    let cfg = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(cfg.contains("rl_learning_rate = 0.001"), "{cfg}");
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -291,6 +291,15 @@ impl RunConfig {
         Ok(())
     }
 
+    /// Whether `other` continues this run: the same configuration but, perhaps, for the
+    /// learning rates (what a run that diverged resumes with).
+    pub fn same_run_as(&self, other: &RunConfig) -> bool {
+        let mut a = other.clone();
+        a.train.rl_learning_rate = self.train.rl_learning_rate;
+        a.train.il_learning_rate = self.train.il_learning_rate;
+        &a == self
+    }
+
     /// Human counts of every stage's training and validation world, in order (the last is
     /// `env.humans`, unless the network kind trains in a world of its own, as CADRL's 1
     /// human). The test world always has `env.humans`.

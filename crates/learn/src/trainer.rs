@@ -297,12 +297,17 @@ impl Trainer {
             // Compared as configurations, not as text: a folder written before a field was
             // added (the model's `kind`) still resumes.
             let old = RunConfig::load(&config_path, &[])?;
-            if &old != cfg {
+            if !old.same_run_as(cfg) {
                 return Err(LearnError::run(
                     &config_path,
                     "this run was made with a different configuration; resume with the same \
-                     CONFIG, --set and --quick, or train into a new --out folder",
+                     CONFIG, --set and --quick (only the learning rates may change), or train \
+                     into a new --out folder",
                 ));
+            }
+            if &old != cfg {
+                // A new learning rate (after a divergence): the folder records it.
+                write_atomic(&config_path, resolved.as_bytes())?;
             }
             if dir.join("test.json").exists() {
                 return Err(LearnError::run(
@@ -448,7 +453,10 @@ impl Trainer {
         }
         let model = self.cfg.model.load(&d.join("model.safetensors"))?;
         let target = self.cfg.model.load(&d.join("target.safetensors"))?;
-        let opt = model.load_optimizer(&d.join("optimizer.safetensors"))?;
+        let mut opt = model.load_optimizer(&d.join("optimizer.safetensors"))?;
+        // The configuration's rate, which a resume after a divergence may have lowered (the
+        // same number otherwise).
+        opt.lr = self.cfg.train.rl_learning_rate as f32;
         let memory = ReplayMemory::load(&d.join("memory.safetensors"))?;
         if memory.row_dim() != self.policy.encoder().row_dim() {
             return Err(LearnError::run(
@@ -531,6 +539,9 @@ impl Trainer {
                 let summary = self.train_episode(&mut env, epsilon)?;
                 let t1 = Instant::now();
                 let loss = self.optimize(e)?;
+                if let Some(l) = loss {
+                    self.check_loss(l, "RL", e)?;
+                }
                 let t2 = Instant::now();
                 if (e + 1).is_multiple_of(self.cfg.train.target_update_every) {
                     self.sync_target();
@@ -617,6 +628,30 @@ impl Trainer {
         })
     }
 
+    /// Stops a run whose loss is no longer a number, before it is logged or checkpointed:
+    /// the last checkpoint (taken while every loss was finite) stays, for `--resume` with a
+    /// smaller learning rate.
+    fn check_loss(&self, loss: f64, phase: &str, at: u64) -> Result<(), LearnError> {
+        if loss.is_finite() {
+            return Ok(());
+        }
+        let t = &self.cfg.train;
+        let (field, lr, unit) = if phase == "RL" {
+            ("train.rl_learning_rate", t.rl_learning_rate, "episode")
+        } else {
+            ("train.il_learning_rate", t.il_learning_rate, "epoch")
+        };
+        Err(LearnError::run(
+            &self.dir,
+            format!(
+                "training diverged: the {phase} loss is {loss} in stage {}, {unit} {at}; the \
+                 likely cause is {field} = {lr}, too large. The last good checkpoint is kept: \
+                 lower it and continue with --resume (--set {field}=…), or start again",
+                self.state.stage + 1
+            ),
+        ))
+    }
+
     /// ε for RL episode `e` of a stage: linear from start to end over the decay episodes.
     fn epsilon(&self, e: u64) -> f64 {
         epsilon_schedule(&self.cfg.train, e)
@@ -663,6 +698,7 @@ impl Trainer {
             let mut il_opt = Sgd::new(t.il_learning_rate as f32, t.momentum as f32);
             for epoch in 0..t.il_epochs {
                 let loss = self.imitation_epoch(&mut il_opt, epoch)?;
+                self.check_loss(loss, "imitation", epoch)?;
                 writeln!(self.logs.il, "{},{},{}", stage + 1, epoch, loss)
                     .map_err(|e| LearnError::io(&self.dir, e))?;
                 report(Progress::Imitation { stage, epoch, loss });
