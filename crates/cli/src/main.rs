@@ -2,6 +2,7 @@
 //! the library crates.
 
 mod figures;
+mod generalise;
 mod progress;
 mod reproduce;
 mod simulate;
@@ -40,6 +41,9 @@ enum Command {
     Test(train::TestArgs),
     /// Reproduce the paper's Table I: every recipe for several seeds, resumable.
     Reproduce(reproduce::ReproduceArgs),
+    /// Test trained robots and ORCA in worlds they were not trained in (10 humans, square
+    /// crossing, randomized humans, a visible robot).
+    Generalise(generalise::GeneraliseArgs),
     /// Learning curves of training runs (PNG and SVG), and their trajectories on a test case.
     Plot(figures::PlotArgs),
     /// Animate an episode record as a GIF.
@@ -54,6 +58,7 @@ fn main() -> ExitCode {
         Command::Train(args) => train::run_train(args),
         Command::Test(args) => train::run_test(args),
         Command::Reproduce(args) => reproduce::run(args),
+        Command::Generalise(args) => generalise::run(args),
         Command::Plot(args) => figures::run_plot(args),
         Command::Render(args) => figures::run_render(args),
     };

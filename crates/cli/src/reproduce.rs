@@ -35,6 +35,10 @@ pub struct ReproduceArgs {
     /// table covers every finished seed below max(--seeds, K + 1).
     #[arg(long, value_name = "K")]
     pub seed: Option<u64>,
+    /// Also test every finished seed-0 model (and ORCA) in worlds it was not trained in,
+    /// into generalisation.md / generalisation.json (see `herd generalise`).
+    #[arg(long)]
+    pub generalisation: bool,
 }
 
 pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
@@ -98,6 +102,11 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
     let rows = reproduce(&opts, &mut on_event)?;
     for p in herd_report::table_figures(&opts)? {
         eprintln!("wrote {}", p.display());
+    }
+    if args.generalisation {
+        let names = &mut opts.table.recipes().iter().map(|r| r.name);
+        let runs = herd_report::seed0_runs(&opts.out, names)?;
+        crate::generalise::write(&runs, &opts.out, 500)?;
     }
     print!("{}", markdown_of(opts.table, &rows));
     let stem = opts.table.stem();

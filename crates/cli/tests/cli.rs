@@ -722,3 +722,60 @@ fn a_diverging_run_stops_with_exit_2_and_resumes_with_a_smaller_learning_rate() 
     assert!(cfg.contains("rl_learning_rate = 0.001"), "{cfg}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn generalise_tests_models_and_orca_in_the_changed_worlds() {
+    let out = tmp("generalise");
+    let root = env!("CARGO_MANIFEST_DIR").to_string() + "/../..";
+    let model = format!("{root}/results/table1/rl-her-cl-seed0");
+    let o = herd(&[
+        "generalise",
+        &model,
+        "--episodes",
+        "20",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("generalisation.json")).unwrap())
+            .unwrap();
+    assert_eq!(rows.as_array().unwrap().len(), 2);
+    let worlds: Vec<&str> = rows[1]["worlds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w[0].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        worlds,
+        [
+            "as trained",
+            "10 humans",
+            "square crossing",
+            "randomized humans",
+            "visible robot"
+        ]
+    );
+    // ORCA in the training world is `herd simulate --policy orca`; the 10-human world is
+    // `--humans 10`.
+    for (k, extra) in [(0, vec![]), (1, vec!["--humans", "10"])] {
+        let mut a = vec!["simulate", "--policy", "orca", "--episodes", "20", "--json"];
+        a.extend(extra);
+        let sim: serde_json::Value = serde_json::from_slice(&herd(&a).stdout).unwrap();
+        let m = &rows[0]["worlds"][k][1];
+        assert_eq!(m["success_rate"], sim["success_rate"], "world {k}");
+        assert_eq!(m["collision_rate"], sim["collision_rate"], "world {k}");
+    }
+    // The model in its training world is `herd test`.
+    let t: serde_json::Value = serde_json::from_slice(
+        &herd(&["test", "--model", &model, "--episodes", "20", "--json"]).stdout,
+    )
+    .unwrap();
+    assert_eq!(rows[1]["worlds"][0][1]["success_rate"], t["success_rate"]);
+    assert_eq!(
+        rows[1]["worlds"][0][1]["discounted_reward"],
+        t["discounted_reward"]
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

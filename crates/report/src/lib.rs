@@ -4,9 +4,12 @@
 //! sweeps (`herd.sweep`) both write their reports here, so they cannot differ.
 //!
 //! Principal items: [`write_report`] (table and figures), [`table_figures`],
-//! [`trajectories_of_runs`], [`ReportError`].
+//! [`trajectories_of_runs`], [`ReportError`]; [`generalisation`] tests trained robots in
+//! worlds they were not trained in.
 //!
 //! `finished run folders → reproduce::table → <table>.md/json + figures/`.
+
+pub mod generalisation;
 
 use std::path::{Path, PathBuf};
 
@@ -50,16 +53,7 @@ pub fn table_figures(opts: &ReproduceOptions) -> Result<Vec<PathBuf>, ReportErro
         path: dir.clone(),
         err,
     })?;
-    let finished = |names: &mut dyn Iterator<Item = &str>| -> Result<Vec<_>, ReportError> {
-        let mut runs = Vec::new();
-        for name in names {
-            let d = run_dir(&opts.out, name, 0);
-            if read_test(&d)?.is_some() {
-                runs.push((name.to_string(), d));
-            }
-        }
-        Ok(runs)
-    };
+    let finished = |names: &mut dyn Iterator<Item = &str>| seed0_runs(&opts.out, names);
     let mut written = Vec::new();
     let mut curves = |runs: &[(String, PathBuf)], stem: &str| -> Result<(), ReportError> {
         if !runs.is_empty() {
@@ -93,6 +87,21 @@ pub fn table_figures(opts: &ReproduceOptions) -> Result<Vec<PathBuf>, ReportErro
         )?);
     }
     Ok(written)
+}
+
+/// The finished seed-0 runs of `names` in `out`, as (recipe, folder).
+pub fn seed0_runs(
+    out: &Path,
+    names: &mut dyn Iterator<Item = &str>,
+) -> Result<Vec<(String, PathBuf)>, ReportError> {
+    let mut runs = Vec::new();
+    for name in names {
+        let d = run_dir(out, name, 0);
+        if read_test(&d)?.is_some() {
+            runs.push((name.to_string(), d));
+        }
+    }
+    Ok(runs)
 }
 
 /// Plays test case `case` with each run's final model and draws the episodes side by side.
