@@ -73,6 +73,16 @@ pub enum TdTarget {
     Stored,
 }
 
+/// HER's choice of relabelled goals.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HerStrategy {
+    /// The final position (the paper's).
+    Final,
+    /// `her_k` positions reached at uniformly drawn steps.
+    Future,
+}
+
 /// Training (SPEC §7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -110,6 +120,14 @@ pub struct TrainConfig {
     /// "Timeout without causing discomfort to humans"); Algorithm 1 itself has no such
     /// condition.
     pub her_skip_danger: bool,
+    /// Which goals HER relabels a Timeout with: the final position (the paper's), or `her_k`
+    /// positions reached along the episode (see `experience`).
+    pub her_strategy: HerStrategy,
+    /// Relabelled goals per Timeout episode with the 'future' strategy.
+    pub her_k: usize,
+    /// End a curriculum stage early once a validation's success reaches this (e.g. 0.9);
+    /// `episodes` stays its budget. The last stage always runs its budget. None: off.
+    pub stage_success_gate: Option<f64>,
     /// Validate every this many episodes (and at the start and end of each stage).
     pub val_every: u64,
     pub val_episodes: u64,
@@ -140,6 +158,9 @@ impl Default for TrainConfig {
             td_target: TdTarget::Sampled,
             her: false,
             her_skip_danger: true,
+            her_strategy: HerStrategy::Final,
+            her_k: 4,
+            stage_success_gate: None,
             val_every: 1000,
             val_episodes: 100,
             test_episodes: 500,
@@ -283,6 +304,16 @@ impl RunConfig {
             return Err(format!(
                 "train.test_episodes = {}: at most 1000 (the test phase's case capacity)",
                 t.test_episodes
+            ));
+        }
+        if !(1..=64).contains(&t.her_k) {
+            return Err(format!("train.her_k = {}: must be 1 to 64", t.her_k));
+        }
+        if let Some(g) = t.stage_success_gate
+            && !(g > 0.0 && g <= 1.0)
+        {
+            return Err(format!(
+                "train.stage_success_gate = {g}: must be a success rate in (0, 1], or left out"
             ));
         }
         if t.curriculum.iter().any(|&h| h > 1000) {

@@ -14,6 +14,12 @@
 //! humans" (the paper's text): some human within d_c of the robot, boundary to boundary, in
 //! the final state. (The Timeout step's own event hides its dmin, as Timeout has priority.)
 //!
+//! HER ('future' strategy, `train.her_strategy = "future"`): k goals per Timeout episode,
+//! each the position `p_j` the robot reached at a uniformly drawn step `j ∈ 1..=T`; each
+//! gives a relabelled episode as above, cut at the first arrival within r of `p_j`, the
+//! discomfort test made in state j. Every transition of such an episode has a goal from its
+//! own future, as in Andrychowicz et al.'s 'future'.
+//!
 //! Monte-Carlo return (for imitation learning): `G_t = Σ_{t' ≥ t} γ̄^{t'−t} r_{t'}` with
 //! `γ̄ = γ^{dt·v_pref}`.
 
@@ -87,14 +93,24 @@ impl Trace {
     /// final state has a human within d_c. `success_reward` is the reward the reached step
     /// gets.
     pub fn relabel(&self, skip_danger_within: Option<f64>, success_reward: f64) -> Option<Trace> {
-        if self.outcome() != Some(Outcome::Timeout) {
+        self.relabel_at(self.steps(), skip_danger_within, success_reward)
+    }
+
+    /// [`Trace::relabel`] with the goal the robot's position at step `j` (`1..=T`) instead of
+    /// the final one (HER's 'future' strategy); the discomfort test is made in state j.
+    pub fn relabel_at(
+        &self,
+        j: usize,
+        skip_danger_within: Option<f64>,
+        success_reward: f64,
+    ) -> Option<Trace> {
+        if self.outcome() != Some(Outcome::Timeout) || j == 0 || j > self.steps() {
             return None;
         }
-        let t_end = self.steps();
         if let Some(d_c) = skip_danger_within {
-            let r = &self.robots[t_end];
+            let r = &self.robots[j];
             let uncomfortable = self
-                .humans_at(t_end)
+                .humans_at(j)
                 .iter()
                 .any(|h| norm(h.px - r.px, h.py - r.py) - h.radius - r.radius < d_c);
             if uncomfortable {
@@ -102,13 +118,13 @@ impl Trace {
             }
         }
         let first = self.robots[0];
-        let last = self.robots[t_end];
-        if norm(last.px - first.px, last.py - first.py) < first.radius {
+        let reached = self.robots[j];
+        if norm(reached.px - first.px, reached.py - first.py) < first.radius {
             return None;
         }
-        let goal = (last.px, last.py);
+        let goal = (reached.px, reached.py);
         // The first step whose end position is within r of g'.
-        let k = (0..t_end).find(|&t| {
+        let k = (0..j).find(|&t| {
             let p = &self.robots[t + 1];
             norm(p.px - goal.0, p.py - goal.1) < p.radius
         })?;

@@ -26,7 +26,9 @@ pub mod reproduce;
 pub mod run;
 pub mod trainer;
 
-pub use config::{Lookahead, MemoryInit, PolicyConfig, RunConfig, TdTarget, TrainConfig};
+pub use config::{
+    HerStrategy, Lookahead, MemoryInit, PolicyConfig, RunConfig, TdTarget, TrainConfig,
+};
 pub use encoder::{ByDistance, Encoder, OccupancyMaps, Rotate};
 pub use error::LearnError;
 pub use experience::Trace;

@@ -31,7 +31,7 @@ use herd_sim::{
     RobotPolicy, SummaryObserver, play_episode,
 };
 
-use crate::config::{MemoryInit, RunConfig, TdTarget};
+use crate::config::{HerStrategy, MemoryInit, RunConfig, TdTarget};
 use crate::error::{LearnError, write_atomic};
 use crate::experience::Trace;
 use crate::lease::Lease;
@@ -511,6 +511,8 @@ impl Trainer {
                 self.save_checkpoint()?;
             }
             let episodes = self.cfg.train.episodes;
+            // Whether the stage ended at a validation that opened its success gate.
+            let mut validated_end = false;
             let mut recent: std::collections::VecDeque<bool> = Default::default();
             while self.state.stage_episode < episodes {
                 if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
@@ -528,11 +530,16 @@ impl Trainer {
                 let e = self.state.stage_episode;
                 if e.is_multiple_of(self.cfg.train.val_every) {
                     let m = self.validate(humans)?;
+                    let gated = self.passes_gate(stage, e, &m);
                     report(Progress::Validation {
                         stage,
                         stage_episode: e,
                         metrics: m,
                     });
+                    if gated {
+                        validated_end = true;
+                        break;
+                    }
                 }
                 let epsilon = self.epsilon(e);
                 let t0 = Instant::now();
@@ -593,12 +600,14 @@ impl Trainer {
                     self.save_checkpoint()?;
                 }
             }
-            let m = self.validate(humans)?;
-            report(Progress::Validation {
-                stage,
-                stage_episode: episodes,
-                metrics: m,
-            });
+            if !validated_end {
+                let m = self.validate(humans)?;
+                report(Progress::Validation {
+                    stage,
+                    stage_episode: episodes,
+                    metrics: m,
+                });
+            }
             self.state.stage += 1;
             self.state.stage_episode = 0;
             self.stage_ready = false;
@@ -626,6 +635,16 @@ impl Trainer {
             test,
             wall_seconds: start.elapsed().as_secs_f64(),
         })
+    }
+
+    /// Whether a stage before the last ends at this validation (its success gate opened;
+    /// not at the stage's first validation, before it trained).
+    fn passes_gate(&self, stage: usize, e: u64, m: &Metrics) -> bool {
+        let last = stage + 1 == self.cfg.stages().len();
+        match self.cfg.train.stage_success_gate {
+            Some(g) => !last && e > 0 && m.success_rate >= g,
+            None => false,
+        }
     }
 
     /// Stops a run whose loss is no longer a number, before it is logged or checkpointed:
@@ -682,9 +701,10 @@ impl Trainer {
         if let Some(policy) = init {
             let imitation = t.il_epochs > 0;
             for k in 0..t.init_episodes {
-                let (trace, _) = rollout(env, policy, self.state.train_case)?;
+                let case = self.state.train_case;
+                let (trace, _) = rollout(env, policy, case)?;
                 self.state.train_case += 1;
-                self.store(&trace, imitation)?;
+                self.store(&trace, imitation, case)?;
                 if (k + 1) % 100 == 0 || k + 1 == t.init_episodes {
                     report(Progress::Init {
                         stage,
@@ -752,15 +772,17 @@ impl Trainer {
         epsilon: f64,
     ) -> Result<EpisodeSummary, LearnError> {
         let mut explorer = EpsilonGreedy::new(&mut self.policy, epsilon, self.explore_seed);
-        let (trace, summary) = rollout(env, &mut explorer, self.state.train_case)?;
+        let case = self.state.train_case;
+        let (trace, summary) = rollout(env, &mut explorer, case)?;
         self.state.train_case += 1;
-        self.store(&trace, false)?;
+        self.store(&trace, false, case)?;
         Ok(summary)
     }
 
     /// Puts an episode into memory by SPEC §7's rules. `imitation`: store MC returns as
     /// targets (for IL); otherwise TD targets at push time in CrowdNav's `stored` mode.
-    fn store(&mut self, trace: &Trace, imitation: bool) -> Result<(), LearnError> {
+    /// `case` (the training case played) seeds the 'future' strategy's draws.
+    fn store(&mut self, trace: &Trace, imitation: bool, case: u64) -> Result<(), LearnError> {
         match trace.outcome() {
             Some(Outcome::ReachGoal) | Some(Outcome::Collision) => self.push(trace, imitation),
             Some(Outcome::Timeout) if self.cfg.train.her => {
@@ -773,10 +795,23 @@ impl Trainer {
                 } else {
                     self.cfg.env.reward.success_reward
                 };
-                match trace.relabel(skip, success) {
-                    Some(relabelled) => self.push(&relabelled, imitation),
-                    None => Ok(()),
+                let relabelled: Vec<Trace> = match t.her_strategy {
+                    HerStrategy::Final => trace.relabel(skip, success).into_iter().collect(),
+                    HerStrategy::Future => {
+                        let mut rng =
+                            ChaCha8Rng::seed_from_u64(mix(mix(self.cfg.seed, 0x4e5), case));
+                        (0..t.her_k)
+                            .filter_map(|_| {
+                                let j = rng.random_range(1..=trace.steps());
+                                trace.relabel_at(j, skip, success)
+                            })
+                            .collect()
+                    }
+                };
+                for r in &relabelled {
+                    self.push(r, imitation)?;
                 }
+                Ok(())
             }
             _ => Ok(()),
         }

@@ -240,6 +240,76 @@ fn her_skips_degenerate_and_uncomfortable_timeouts_and_leaves_others_alone() {
 }
 
 #[test]
+fn her_future_relabels_with_a_position_reached_at_step_j_and_cuts_at_its_first_arrival() {
+    let tr = walking_trace(20, 3.0);
+    assert_eq!(
+        tr.relabel_at(20, Some(0.2), 1.0).map(|t| t.robots),
+        tr.relabel(Some(0.2), 1.0).map(|t| t.robots)
+    );
+    let her = tr.relabel_at(12, Some(0.2), 1.0).unwrap();
+    let g = (0.0, -4.0 + 0.125 * 12.0);
+    assert_eq!(her.goal, g);
+    // First end position within 0.3 of y = −2.5: 0.125·(k+1) > 1.2 → k = 9.
+    assert_eq!(her.steps(), 10);
+    assert_eq!((her.rewards[9], her.events[9]), (1.0, Event::ReachGoal));
+    assert!(her.robots.iter().all(|r| (r.gx, r.gy) == g));
+    // Step 0 (the start) and steps beyond the episode give nothing; so does a goal within r
+    // of the start.
+    assert!(tr.relabel_at(0, None, 1.0).is_none());
+    assert!(tr.relabel_at(21, None, 1.0).is_none());
+    assert!(tr.relabel_at(2, None, 1.0).is_none());
+}
+
+#[test]
+fn her_future_and_a_success_gated_curriculum_train_deterministically_and_resume() {
+    let cfg = tiny(&[
+        "train.her=true",
+        "train.her_strategy=\"future\"",
+        "train.her_k=3",
+        "train.init_episodes=30",
+        "train.il_epochs=20",
+        "train.memory_capacity=4000",
+        "train.curriculum=[1]",
+        "train.stage_success_gate=0.2",
+        "train.val_every=2",
+        "env.humans=2",
+    ]);
+    let a = tmpdir("future-a");
+    let b = tmpdir("future-b");
+    train(&cfg, &a, opts(false, None)).unwrap();
+    assert!(matches!(
+        train(&cfg, &b, opts(false, Some(5))),
+        Ok(TrainEnd::Stopped { .. })
+    ));
+    train(&cfg, &b, opts(true, None)).unwrap();
+    assert_same(&a, &b, "future + gate, killed at 5 and resumed");
+    // Stage 1 ends at the first validation after episode 0 with success ≥ 0.2, or at its
+    // budget; the 2-human stage always runs its 12 episodes.
+    let val = std::fs::read_to_string(a.join("val.csv")).unwrap();
+    let gate = val.lines().skip(1).find_map(|l| {
+        let f: Vec<&str> = l.split(',').collect();
+        let (stage, e, success): (u32, u64, f64) = (
+            f[1].parse().unwrap(),
+            f[2].parse().unwrap(),
+            f[3].parse().unwrap(),
+        );
+        (stage == 1 && e > 0 && success >= 0.2).then_some(e)
+    });
+    let train_csv = std::fs::read_to_string(a.join("train.csv")).unwrap();
+    let per_stage = |s: &str| {
+        train_csv
+            .lines()
+            .filter(|l| l.split(',').nth(1) == Some(s))
+            .count() as u64
+    };
+    // (IL from 30 demonstrations gives the 1-human robot 0.4 at episode 2: the gate opens.)
+    assert_eq!(per_stage("1"), gate.expect("the gate opens"), "{val}");
+    assert!(per_stage("1") < 12);
+    assert_eq!(per_stage("2"), 12);
+    let _ = (std::fs::remove_dir_all(&a), std::fs::remove_dir_all(&b));
+}
+
+#[test]
 fn imitation_targets_are_discounted_monte_carlo_returns() {
     let mut tr = walking_trace(4, 3.0);
     tr.rewards = vec![0.0, -0.1, 0.0, 1.0];
