@@ -349,6 +349,12 @@ fn every_recipe_in_configs_loads() {
     let cl = RunConfig::load(&dir.join("rl-her-cl.toml"), &[]).unwrap();
     assert_eq!(cl.stages(), vec![1, 5]);
     assert!(cl.train.her);
+    // Beyond the paper: the same method with 'future' HER and gated stages.
+    let future = RunConfig::load(&dir.join("beyond/rl-her-future-gated.toml"), &[]).unwrap();
+    assert_eq!(future.train.her_strategy, herd_learn::HerStrategy::Future);
+    assert_eq!(future.train.stage_success_gate, Some(0.9));
+    let steps = RunConfig::load(&dir.join("beyond/rl-her-gated-1235.toml"), &[]).unwrap();
+    assert_eq!(steps.stages(), vec![1, 2, 3, 5]);
 }
 
 #[test]
