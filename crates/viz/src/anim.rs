@@ -187,15 +187,8 @@ pub fn render_gif(
     })
 }
 
-/// Writes frame `frame` of the animation of `record` as a PNG (to inspect one frame, or
-/// for a paper figure).
-pub fn render_frame_png(
-    record: &EpisodeRecord,
-    frame: usize,
-    out: &Path,
-    opts: &RenderOptions,
-) -> Result<(), VizError> {
-    let lay = layout(record, out, opts)?;
+/// `Err` unless `record` has a frame `frame`.
+fn check_frame(record: &EpisodeRecord, frame: usize, out: &Path) -> Result<(), VizError> {
     if frame >= record.frames.len() {
         return Err(VizError::input(
             out,
@@ -205,6 +198,19 @@ pub fn render_frame_png(
             ),
         ));
     }
+    Ok(())
+}
+
+/// Writes frame `frame` of the animation of `record` as a PNG (to inspect one frame, or
+/// for a paper figure).
+pub fn render_frame_png(
+    record: &EpisodeRecord,
+    frame: usize,
+    out: &Path,
+    opts: &RenderOptions,
+) -> Result<(), VizError> {
+    let lay = layout(record, out, opts)?;
+    check_frame(record, frame, out)?;
     ensure_fonts();
     ensure_parent(out)?;
     let root = BitMapBackend::new(out, (opts.width, opts.height)).into_drawing_area();
@@ -225,15 +231,7 @@ pub fn render_frame_rgb(
 ) -> Result<Vec<u8>, VizError> {
     let here = Path::new("render");
     let lay = layout(record, here, opts)?;
-    if frame >= record.frames.len() {
-        return Err(VizError::input(
-            here,
-            format!(
-                "frame {frame} asked for, the record has {} frames",
-                record.frames.len()
-            ),
-        ));
-    }
+    check_frame(record, frame, here)?;
     ensure_fonts();
     let (w, h) = (opts.width, opts.height);
     let mut buf = vec![0u8; w as usize * h as usize * 3];
