@@ -59,3 +59,38 @@ def test_bad_configs_raise_with_the_field_named(tmp_path):
         herd.train(TINY, out=tmp_path / "c", on_progress=3)
     with pytest.raises(ValueError, match="resume"):
         herd.train(TINY, out=tmp_path / "d", resume=True)
+
+
+CTRL_C = """
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as an interactive Python has it
+import herd
+try:
+    herd.train({cfg!r}, out=sys.argv[1])
+    print("finished")
+except KeyboardInterrupt:
+    print("interrupted")
+"""
+
+
+def test_ctrl_c_stops_at_a_checkpoint_that_resume_continues_to_the_same_bytes(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cfg = {**TINY, "train": {**TINY["train"], "episodes": 400, "val_every": 1000}}
+    out = tmp_path / "cut"
+    child = subprocess.Popen([sys.executable, "-c", CTRL_C.format(cfg=cfg), out], stdout=subprocess.PIPE, text=True)
+    log = out / "train.csv"
+    deadline = time.time() + 120
+    while not (log.exists() and len(log.read_text().splitlines()) > 3):
+        assert time.time() < deadline and child.poll() is None, "the run never got going"
+        time.sleep(0.05)
+    child.send_signal(signal.SIGINT)
+    assert child.communicate(timeout=120)[0].strip() == "interrupted"
+    assert (out / "checkpoint" / "latest.json").exists() and not (out / "model.safetensors").exists()
+    herd.train(cfg, out=out, resume=True)
+    herd.train(cfg, out=tmp_path / "whole")
+    for name in ("model.safetensors", "train.csv"):
+        assert (out / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
