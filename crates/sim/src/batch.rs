@@ -161,6 +161,8 @@ pub struct Worlds {
     ended: Vec<Option<EpisodeSummary>>,
     rows: Vec<f32>,
     bounds: Bounds,
+    /// Actions of the discrete set (0 when continuous), counted once.
+    n_actions: usize,
 }
 
 /// Finite bounds of every observed value (see [`Worlds::bounds`]).
@@ -225,6 +227,10 @@ impl Worlds {
             ended: vec![None; n],
             rows: Vec::new(),
             bounds: bounds(cfg, layout),
+            n_actions: match command {
+                Command::Discrete(space) => space.build(1.0).len(),
+                Command::Continuous => 0,
+            },
         })
     }
 
@@ -296,10 +302,7 @@ impl Worlds {
     }
     /// The number of actions of the discrete action set (0 when continuous).
     pub fn n_actions(&self) -> usize {
-        match self.command {
-            Command::Discrete(space) => space.build(1.0).len(),
-            Command::Continuous => 0,
-        }
+        self.n_actions
     }
 
     /// Reseeds world `i` with `seed` (its next reset without a case plays its first case).
