@@ -4,7 +4,10 @@ use std::path::PathBuf;
 
 use clap::Args;
 use herd_sim::EpisodeRecord;
-use herd_viz::{CurveOptions, RenderOptions, label_runs, plot_learning_curves, render_gif};
+use herd_viz::{
+    CurveOptions, RenderOptions, group_by_seed, label_runs, plot_learning_curves, plot_seed_curves,
+    render_gif,
+};
 
 #[derive(Args, Debug)]
 pub struct PlotArgs {
@@ -22,6 +25,10 @@ pub struct PlotArgs {
     /// runs with a model).
     #[arg(long)]
     pub case: Option<u64>,
+    /// Draw the seeds of a recipe (folders named <recipe>-seed<K>, as `herd reproduce`
+    /// writes them) as one curve, their mean, shaded from the lowest to the highest seed.
+    #[arg(long)]
+    pub over_seeds: bool,
 }
 
 pub fn run_plot(args: PlotArgs) -> anyhow::Result<()> {
@@ -30,7 +37,12 @@ pub fn run_plot(args: PlotArgs) -> anyhow::Result<()> {
         window: args.window,
         ..CurveOptions::default()
     };
-    for p in plot_learning_curves(&runs, &args.out, &opts)? {
+    let written = if args.over_seeds {
+        plot_seed_curves(&group_by_seed(&runs), &args.out, &opts)?
+    } else {
+        plot_learning_curves(&runs, &args.out, &opts)?
+    };
+    for p in written {
         eprintln!("wrote {}", p.display());
     }
     if let Some(case) = args.case {

@@ -488,6 +488,13 @@ fn reproduce_runs_end_to_end_and_resumes_by_skipping_finished_runs() {
     assert!(out.join("figures/curves-with-demo.png").exists());
     assert!(out.join("figures/curves-without-demo.png").exists());
     assert!(out.join("figures/trajectories-case0.png").exists());
+    // Two seeds of each recipe: their mean and band, beside seed 0's curves.
+    let svg = std::fs::read_to_string(out.join("figures/curves-with-demo-over-seeds.svg")).unwrap();
+    assert!(svg.contains("rl-il-demo (2 seeds)"), "{svg:.300}");
+    assert!(
+        out.join("figures/curves-without-demo-over-seeds.png")
+            .exists()
+    );
     // Run again: every run is skipped, nothing retrained.
     let before = std::fs::read(out.join("rl-seed0/model.safetensors")).unwrap();
     let o = run(args(&[]));

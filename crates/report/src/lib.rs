@@ -4,7 +4,7 @@
 //! sweeps (`herd.sweep`) both write their reports here, so they cannot differ.
 //!
 //! Principal items: [`write_report`] (table and figures), [`table_figures`],
-//! [`trajectories_of_runs`], [`ReportError`]; [`generalisation`] tests trained robots in
+//! [`trajectories_of_runs`], [`finished_seeds`], [`ReportError`]; [`generalisation`] tests trained robots in
 //! worlds they were not trained in.
 //!
 //! `finished run folders → reproduce::table → <table>.md/json + figures/`.
@@ -19,7 +19,9 @@ use herd_learn::reproduce::{
     write_table,
 };
 use herd_sim::{CrowdEnv, Phase, SimError, run_episode};
-use herd_viz::{TrajectoryOptions, VizError, plot_learning_curves, plot_trajectories};
+use herd_viz::{
+    TrajectoryOptions, VizError, plot_learning_curves, plot_seed_curves, plot_trajectories,
+};
 
 /// What can go wrong while reporting; every message names the file.
 #[derive(Debug, thiserror::Error)]
@@ -46,7 +48,8 @@ pub fn write_report(opts: &ReproduceOptions) -> Result<(Vec<TableRow>, Vec<PathB
 /// The table's figures from its finished seed-0 runs (into `opts.out/figures`). Table I:
 /// learning curves with demonstrations (Fig. 2) and without (Figs. 3–4), trajectories of
 /// RL+IL and RL+HER+CL on test case 0 (Fig. 5). The comparison: every learner's curves and
-/// its trajectory on test case 0.
+/// its trajectory on test case 0. Once a recipe has a second finished seed, each curve
+/// figure also comes `-over-seeds`: every recipe's finished seeds as their mean and band.
 pub fn table_figures(opts: &ReproduceOptions) -> Result<Vec<PathBuf>, ReportError> {
     let dir = opts.out.join("figures");
     std::fs::create_dir_all(&dir).map_err(|err| ReportError::Io {
@@ -55,28 +58,35 @@ pub fn table_figures(opts: &ReproduceOptions) -> Result<Vec<PathBuf>, ReportErro
     })?;
     let finished = |names: &mut dyn Iterator<Item = &str>| seed0_runs(&opts.out, names);
     let mut written = Vec::new();
-    let mut curves = |runs: &[(String, PathBuf)], stem: &str| -> Result<(), ReportError> {
+    let mut curves = |names: &[&str], stem: &str| -> Result<(), ReportError> {
+        let runs = finished(&mut names.iter().copied())?;
         if !runs.is_empty() {
-            written.extend(plot_learning_curves(
-                runs,
-                &dir.join(stem),
-                &Default::default(),
-            )?);
+            let path = dir.join(stem);
+            written.extend(plot_learning_curves(&runs, &path, &Default::default())?);
+        }
+        let groups = finished_seeds(&opts.out, names, opts.seeds_to_table())?;
+        if groups.iter().any(|g| g.1.len() > 1) {
+            let path = dir.join(format!("{stem}-over-seeds"));
+            written.extend(plot_seed_curves(&groups, &path, &Default::default())?);
         }
         Ok(())
     };
     let pair = match opts.table {
         Table::Table1 => {
             for (stem, demo) in [("curves-with-demo", true), ("curves-without-demo", false)] {
-                let names = RECIPES.iter().filter(|r| r.demo == demo).map(|r| r.name);
-                curves(&finished(&mut names.into_iter())?, stem)?;
+                let names: Vec<&str> = RECIPES
+                    .iter()
+                    .filter(|r| r.demo == demo)
+                    .map(|r| r.name)
+                    .collect();
+                curves(&names, stem)?;
             }
             finished(&mut ["rl-il-demo", "rl-her-cl"].into_iter())?
         }
         Table::Crowdnav => {
-            let runs = finished(&mut CROWDNAV_RECIPES.iter().map(|r| r.name))?;
-            curves(&runs, "curves")?;
-            runs
+            let names: Vec<&str> = CROWDNAV_RECIPES.iter().map(|r| r.name).collect();
+            curves(&names, "curves")?;
+            finished(&mut names.into_iter())?
         }
     };
     if !pair.is_empty() {
@@ -102,6 +112,28 @@ pub fn seed0_runs(
         }
     }
     Ok(runs)
+}
+
+/// The finished runs of `names` in `out` over `seeds`, one group per recipe that has any.
+pub fn finished_seeds(
+    out: &Path,
+    names: &[&str],
+    seeds: std::ops::Range<u64>,
+) -> Result<Vec<(String, Vec<PathBuf>)>, ReportError> {
+    let mut groups = Vec::new();
+    for name in names {
+        let mut dirs = Vec::new();
+        for seed in seeds.clone() {
+            let d = run_dir(out, name, seed);
+            if read_test(&d)?.is_some() {
+                dirs.push(d);
+            }
+        }
+        if !dirs.is_empty() {
+            groups.push((name.to_string(), dirs));
+        }
+    }
+    Ok(groups)
 }
 
 /// Plays test case `case` with each run's final model and draws the episodes side by side.

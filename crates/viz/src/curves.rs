@@ -1,14 +1,18 @@
 //! Learning curves (the paper's Figures 2–4): success rate, collision rate, navigation time
-//! and discounted reward against training episodes, one 2×2 figure, several runs overlaid.
+//! and discounted reward against training episodes, one 2×2 figure, several runs overlaid —
+//! or several groups of runs (the seeds of a recipe), each as its mean and the band from its
+//! lowest to its highest run ([`crate::bands`]).
 
 use std::path::{Path, PathBuf};
 
 use herd_sim::Outcome;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::VizError;
+use crate::bands::{Spread, segments, spread, training_grid, validation_grid};
 use crate::data::{RunLogs, TrainRow, ValRow, load_run};
 use crate::error::OrMsg;
 use crate::style::{
@@ -139,9 +143,57 @@ struct Series {
     colour: RGBColor,
     train: Curves,
     val: Curves,
+    /// A group's bands: training (with its grid step) and validation.
+    bands: Option<(Spread, f64, Spread)>,
     has_val: bool,
-    /// Episodes where the curriculum stage changes.
+    /// Episodes where the curriculum stage changes (in any run of the group).
     stage_changes: Vec<f64>,
+}
+
+impl Series {
+    /// One run as it is, or a group of runs as its mean and band.
+    fn of_group(label: &str, colour: RGBColor, runs: &[RunLogs], opts: &CurveOptions) -> Series {
+        let train: Vec<Curves> = runs
+            .iter()
+            .map(|r| smooth_training(&r.train, opts.window))
+            .collect();
+        let val: Vec<Curves> = runs.iter().map(|r| validation_curves(&r.val)).collect();
+        let mut stage_changes: Vec<f64> = runs
+            .iter()
+            .flat_map(|r| {
+                r.train
+                    .windows(2)
+                    .filter(|w| w[0].stage != w[1].stage)
+                    .map(|w| w[1].episode as f64)
+            })
+            .collect();
+        stage_changes.sort_by(f64::total_cmp);
+        stage_changes.dedup();
+        let has_val = runs.iter().all(|r| !r.val.is_empty());
+        if let ([t], [v]) = (&train[..], &val[..]) {
+            return Series {
+                label: label.to_string(),
+                colour,
+                train: t.clone(),
+                val: v.clone(),
+                bands: None,
+                has_val,
+                stage_changes,
+            };
+        }
+        let (grid, step) = training_grid(&train, opts.max_points);
+        let t = spread(&train, &grid, step);
+        let v = spread(&val, &validation_grid(&val), 0.5);
+        Series {
+            label: format!("{label} ({} seeds)", runs.len()),
+            colour,
+            train: t.mean.clone(),
+            val: v.mean.clone(),
+            bands: Some((t, step, v)),
+            has_val,
+            stage_changes,
+        }
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -209,10 +261,29 @@ pub fn plot_learning_curves(
     out_stem: &Path,
     opts: &CurveOptions,
 ) -> Result<Vec<PathBuf>, VizError> {
+    let groups: Vec<(String, Vec<PathBuf>)> = runs
+        .iter()
+        .map(|(label, dir)| (label.clone(), vec![dir.clone()]))
+        .collect();
+    plot_seed_curves(&groups, out_stem, opts)
+}
+
+/// Like [`plot_learning_curves`], one series per group of runs (label, run folders): a
+/// group of one run is drawn as that run, a larger group as the mean of its runs with a
+/// shaded band from the lowest to the highest run (training) and a bar over the same range
+/// at each validation (see [`crate::bands`]).
+pub fn plot_seed_curves(
+    groups: &[(String, Vec<PathBuf>)],
+    out_stem: &Path,
+    opts: &CurveOptions,
+) -> Result<Vec<PathBuf>, VizError> {
     let png = with_ext(out_stem, "png");
     let svg = with_ext(out_stem, "svg");
-    if runs.is_empty() {
-        return Err(VizError::input(&png, "no training runs given"));
+    if groups.is_empty() || groups.iter().any(|g| g.1.is_empty()) {
+        return Err(VizError::input(
+            &png,
+            "no training runs given (or a group without runs)",
+        ));
     }
     if opts.width < 400 || opts.height < 300 {
         return Err(VizError::input(
@@ -223,27 +294,14 @@ pub fn plot_learning_curves(
             ),
         ));
     }
-    let logs: Vec<RunLogs> = runs
-        .iter()
-        .map(|(label, dir)| load_run(label, dir))
-        .collect::<Result<_, _>>()?;
-    let series: Vec<Series> = logs
-        .iter()
-        .enumerate()
-        .map(|(i, run)| Series {
-            label: run.label.clone(),
-            colour: run_colour(i),
-            train: smooth_training(&run.train, opts.window),
-            val: validation_curves(&run.val),
-            has_val: !run.val.is_empty(),
-            stage_changes: run
-                .train
-                .windows(2)
-                .filter(|w| w[0].stage != w[1].stage)
-                .map(|w| w[1].episode as f64)
-                .collect(),
-        })
-        .collect();
+    let mut series = Vec::new();
+    for (i, (label, dirs)) in groups.iter().enumerate() {
+        let logs: Vec<RunLogs> = dirs
+            .iter()
+            .map(|dir| load_run(label, dir))
+            .collect::<Result<_, _>>()?;
+        series.push(Series::of_group(label, run_colour(i), &logs, opts));
+    }
     ensure_fonts();
     ensure_parent(&png)?;
     {
@@ -323,6 +381,9 @@ fn draw_figure<DB: DrawingBackend>(
         "lines: training, moving average over {} episodes; markers: validation",
         opts.window.max(1)
     );
+    if series.iter().any(|s| s.bands.is_some()) {
+        subtitle.push_str("; over seeds: their mean, shaded from the lowest to the highest");
+    }
     if series.iter().any(|s| !s.stage_changes.is_empty()) {
         subtitle.push_str("; thin vertical lines: curriculum stage change");
     }
@@ -404,7 +465,11 @@ fn draw_panel<DB: DrawingBackend>(
 ) -> Result<(), String> {
     let (mut lo, mut hi) = q.base_range().unwrap_or((f64::INFINITY, f64::NEG_INFINITY));
     for s in series {
-        for &(_, y) in q.pick(&s.train).iter().chain(q.pick(&s.val)) {
+        let mut all: Vec<&Curves> = vec![&s.train, &s.val];
+        if let Some((t, _, v)) = &s.bands {
+            all.extend([&t.lo, &t.hi, &v.lo, &v.hi]);
+        }
+        for &(_, y) in all.into_iter().flat_map(|c| q.pick(c)) {
             lo = lo.min(y);
             hi = hi.max(y);
         }
@@ -443,6 +508,11 @@ fn draw_panel<DB: DrawingBackend>(
         .draw()
         .msg()?;
     for s in series {
+        if let Some(bands) = &s.bands {
+            draw_bands(&mut chart, s.colour, q, bands)?;
+        }
+    }
+    for s in series {
         for &x in &s.stage_changes {
             chart
                 .draw_series(std::iter::once(PathElement::new(
@@ -472,6 +542,34 @@ fn draw_panel<DB: DrawingBackend>(
                 )
                 .msg()?;
         }
+    }
+    Ok(())
+}
+
+/// A group's band: a shaded area under its training mean, a bar at each validation.
+fn draw_bands<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    colour: RGBColor,
+    q: Quantity,
+    (train, step, val): &(Spread, f64, Spread),
+) -> Result<(), String> {
+    for seg in segments(q.pick(&train.lo), q.pick(&train.hi), 1.5 * step) {
+        let mut outline: Vec<(f64, f64)> = seg.iter().map(|p| (p.0, p.1)).collect();
+        outline.extend(seg.iter().rev().map(|p| (p.0, p.2)));
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                outline,
+                colour.mix(0.18).filled(),
+            )))
+            .msg()?;
+    }
+    for (l, h) in q.pick(&val.lo).iter().zip(q.pick(&val.hi)) {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![*l, (h.0, h.1)],
+                colour.mix(0.7).stroke_width(2),
+            )))
+            .msg()?;
     }
     Ok(())
 }

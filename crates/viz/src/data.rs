@@ -252,3 +252,21 @@ pub fn label_runs(dirs: &[PathBuf]) -> Vec<(String, PathBuf)> {
         })
         .collect()
 }
+
+/// Groups labelled runs whose labels differ only in a trailing `-seed<K>` (as `herd
+/// reproduce` names its run folders) under the label without it, in order of first
+/// appearance; other runs stay groups of one (for [`crate::plot_seed_curves`]).
+pub fn group_by_seed(runs: &[(String, PathBuf)]) -> Vec<(String, Vec<PathBuf>)> {
+    let mut groups: Vec<(String, Vec<PathBuf>)> = Vec::new();
+    for (label, dir) in runs {
+        let base = match label.rsplit_once("-seed") {
+            Some((base, k)) if !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()) => base,
+            _ => label.as_str(),
+        };
+        match groups.iter_mut().find(|g| g.0 == base) {
+            Some(g) => g.1.push(dir.clone()),
+            None => groups.push((base.to_string(), vec![dir.clone()])),
+        }
+    }
+    groups
+}

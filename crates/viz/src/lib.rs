@@ -5,7 +5,9 @@
 //!   [`read_val_csv`], and [`write_train_csv`], [`write_val_csv`] for the trainer) and draws
 //!   success rate, collision rate, navigation time and discounted reward against training
 //!   episodes in one 2×2 figure, training curves smoothed by [`smooth_training`] and
-//!   validations ([`validation_curves`]) as markers, with [`CurveOptions`].
+//!   validations ([`validation_curves`]) as markers, with [`CurveOptions`];
+//!   [`plot_seed_curves`] draws groups of runs (a recipe's seeds) as their mean and the band
+//!   from the lowest to the highest ([`bands`]; [`group_by_seed`] forms the groups).
 //! - **Trajectories** (the paper's Figure 5): [`plot_trajectories`] draws one x–y panel per
 //!   [`herd_sim::EpisodeRecord`], the agents as circles of their true radius every
 //!   [`TrajectoryOptions::every`] seconds labelled with the time, their paths and the
@@ -24,6 +26,7 @@
 //! Text uses an embedded DejaVu Sans, so figures look the same on every machine.
 
 mod anim;
+pub mod bands;
 mod curves;
 pub mod data;
 mod error;
@@ -33,10 +36,13 @@ mod style;
 mod trajectory;
 
 pub use anim::{RenderOptions, RenderSummary, render_frame_png, render_frame_rgb, render_gif};
-pub use curves::{CurveOptions, Curves, plot_learning_curves, smooth_training, validation_curves};
+pub use curves::{
+    CurveOptions, Curves, plot_learning_curves, plot_seed_curves, smooth_training,
+    validation_curves,
+};
 pub use data::{
-    RunLogs, TRAIN_HEADER, TrainRow, VAL_HEADER, ValRow, label_runs, load_run, read_train_csv,
-    read_val_csv, write_train_csv, write_val_csv,
+    RunLogs, TRAIN_HEADER, TrainRow, VAL_HEADER, ValRow, group_by_seed, label_runs, load_run,
+    read_train_csv, read_val_csv, write_train_csv, write_val_csv,
 };
 pub use error::VizError;
 pub use gallery::{FailureGallery, RenderCase, gallery_entry};

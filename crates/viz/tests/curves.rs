@@ -5,8 +5,8 @@ mod common;
 use std::path::PathBuf;
 
 use herd_viz::{
-    CurveOptions, TRAIN_HEADER, VizError, label_runs, plot_learning_curves, write_train_csv,
-    write_val_csv,
+    CurveOptions, TRAIN_HEADER, VizError, group_by_seed, label_runs, plot_learning_curves,
+    plot_seed_curves, write_train_csv, write_val_csv,
 };
 
 fn png_size(path: &std::path::Path) -> (u32, u32) {
@@ -111,4 +111,70 @@ fn a_malformed_file_fails_the_figure_naming_file_and_line() {
     let err = plot_learning_curves(&[], &dir.join("fig"), &CurveOptions::default()).unwrap_err();
     assert!(matches!(err, VizError::Input { .. }));
     let _: Vec<PathBuf> = Vec::new();
+}
+
+#[test]
+fn seeds_of_a_recipe_plot_as_their_mean_and_band() {
+    let dir = common::scratch("curves_seeds");
+    let mut dirs = Vec::new();
+    for (name, seed) in [
+        ("rl-her-cl-seed0", 1),
+        ("rl-her-cl-seed1", 2),
+        ("rl-her-cl-seed2", 3),
+        ("rl-rs-seed0", 4),
+    ] {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        write_train_csv(&d.join("train.csv"), &common::train_rows(3000, seed)).unwrap();
+        write_val_csv(&d.join("val.csv"), &common::val_rows(3000, 250, seed)).unwrap();
+        dirs.push(d);
+    }
+    let groups = group_by_seed(&label_runs(&dirs));
+    assert_eq!(groups.len(), 2);
+    assert_eq!(groups[0], ("rl-her-cl".to_string(), dirs[..3].to_vec()));
+    assert_eq!(groups[1], ("rl-rs".to_string(), dirs[3..].to_vec()));
+    let out = plot_seed_curves(&groups, &dir.join("seeds"), &CurveOptions::default()).unwrap();
+    let svg = std::fs::read_to_string(&out[1]).unwrap();
+    for needle in [
+        "rl-her-cl (3 seeds)",
+        "rl-rs (val)",
+        "shaded from the lowest to the highest",
+    ] {
+        assert!(svg.contains(needle), "the SVG lacks {needle:?}");
+    }
+    assert!(
+        !svg.contains("rl-rs (1 seeds)"),
+        "a lone run is drawn as itself"
+    );
+    assert!(svg.contains("<polygon"), "the group's band is drawn");
+    // The same runs overlaid one by one have no band.
+    let out = plot_learning_curves(
+        &label_runs(&dirs),
+        &dir.join("runs"),
+        &CurveOptions::default(),
+    )
+    .unwrap();
+    let svg = std::fs::read_to_string(&out[1]).unwrap();
+    assert!(!svg.contains("<polygon") && !svg.contains("seeds)"));
+    // A group without runs is an error, not an empty figure.
+    let err = plot_seed_curves(
+        &[("none".into(), vec![])],
+        &dir.join("none"),
+        &CurveOptions::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(err, VizError::Input { .. }), "{err:?}");
+}
+
+#[test]
+fn only_a_trailing_seed_number_groups_runs() {
+    let runs = label_runs(&[
+        PathBuf::from("out/rl-seed1"),
+        PathBuf::from("out/rl-seedless"),
+        PathBuf::from("out/rl-seed"),
+        PathBuf::from("x/rl-seed12"),
+    ]);
+    let g = group_by_seed(&runs);
+    let names: Vec<(&str, usize)> = g.iter().map(|(l, d)| (l.as_str(), d.len())).collect();
+    assert_eq!(names, vec![("rl", 2), ("rl-seedless", 1), ("rl-seed", 1)]);
 }
