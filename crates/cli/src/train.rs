@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use herd_learn::{Progress, RunConfig, TrainEnd, TrainOptions, load_policy, train};
+use herd_learn::{Progress, RunConfig, TrainEnd, TrainOptions, load_policy_with, train};
 
 use crate::progress;
 use crate::world::{OutputArgs, WorldArgs, run_cases};
@@ -121,6 +121,10 @@ pub struct TestArgs {
     /// A finished run folder of `herd train` (its config.toml and model.safetensors).
     #[arg(long)]
     pub model: PathBuf,
+    /// Test with another value of an env.* or policy.* field of the run's config (repeatable;
+    /// e.g. policy.lookahead_reward=sparse, env.reward.discomfort_scale=paper).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
     #[command(flatten)]
     pub world: WorldArgs,
     #[command(flatten)]
@@ -128,7 +132,7 @@ pub struct TestArgs {
 }
 
 pub fn run_test(args: TestArgs) -> anyhow::Result<()> {
-    let (run, mut policy) = load_policy(&args.model)?;
+    let (run, mut policy) = load_policy_with(&args.model, &args.sets)?;
     policy.annotate = args.output.records_anything();
     let env = args.world.apply(run.env);
     env.validate()?;

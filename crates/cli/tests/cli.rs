@@ -183,6 +183,13 @@ fn simulate_per_episode_and_records() {
         first.steps.len() as u64,
         lines[0]["steps"].as_u64().unwrap()
     );
+    let danger = first
+        .steps
+        .iter()
+        .filter(|s| matches!(s.event, herd_sim::Event::Danger { .. }))
+        .count();
+    assert_eq!(lines[0]["danger_steps"].as_u64(), Some(danger as u64));
+    assert!(lines[0]["discounted_reward"].is_f64());
 }
 
 #[test]
@@ -261,6 +268,37 @@ fn train_then_test_and_simulate_a_sarl_model() {
     assert_eq!(v["success_rate"], t["success_rate"]);
     assert_eq!(v["steps"], t["steps"]);
     assert!(v.get("wall_seconds").is_some());
+    // --set changes the run's world or lookahead for the test only, as the world options do.
+    let test_json = |extra: &[&str]| {
+        let mut a = vec!["test", "--model", out.to_str().unwrap(), "--episodes", "20"];
+        a.extend_from_slice(extra);
+        a.push("--json");
+        let o = herd(&a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v.as_object_mut().unwrap().remove("wall_seconds");
+        v
+    };
+    let two = test_json(&["--set", "env.humans=2"]);
+    assert_eq!(two, test_json(&["--humans", "2"]));
+    let short = test_json(&["--set", "env.time_limit=10"]);
+    assert!(
+        short["steps"].as_u64() < v["steps"].as_u64(),
+        "{short} vs {v}"
+    );
+    let o = herd(&[
+        "test",
+        "--model",
+        out.to_str().unwrap(),
+        "--set",
+        "train.episodes=1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("train.episodes") && err.contains("env.* or policy.*"),
+        "{err}"
+    );
     let rec = tmp("sarl-records");
     let o = herd(&[
         "simulate",

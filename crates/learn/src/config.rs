@@ -27,12 +27,28 @@ pub enum Lookahead {
     QueryEnv,
 }
 
+/// Which reward the lookahead's `R(J_t, a)` is (SPEC §5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LookaheadReward {
+    /// The world's training reward: shaped when `env.reward.shaping` is on, so the
+    /// immediate reward and the value it is added to come from the same reward function
+    /// (default).
+    Training,
+    /// Always the sparse reward, as CrowdNav's value-based policies compute it whatever the
+    /// environment's reward (`compute_reward` in `multi_human_rl.py`): what a shaped-reward
+    /// agent built on CrowdNav would do had only the environment's reward been changed.
+    Sparse,
+}
+
 /// The value-based policy (SPEC §5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PolicyConfig {
     pub action_space: ActionSpace,
     pub lookahead: Lookahead,
+    /// The reward the lookahead scores each action with (training or sparse).
+    pub lookahead_reward: LookaheadReward,
     /// Discount γ per second at 1 m/s (the exponent is `dt·v_pref`).
     pub gamma: f64,
     /// Drop the value term when the predicted step ends the episode (CrowdNav and the paper's
@@ -45,8 +61,19 @@ impl Default for PolicyConfig {
         PolicyConfig {
             action_space: ActionSpace::Paper,
             lookahead: Lookahead::Cvm,
+            lookahead_reward: LookaheadReward::Training,
             gamma: herd_sim::GAMMA,
             mask_terminal: false,
+        }
+    }
+}
+
+impl PolicyConfig {
+    /// The reward configuration the lookahead scores with, given the world's.
+    pub fn lookahead_rewards(&self, world: &herd_sim::RewardConfig) -> herd_sim::RewardConfig {
+        herd_sim::RewardConfig {
+            shaping: world.shaping && self.lookahead_reward == LookaheadReward::Training,
+            ..world.clone()
         }
     }
 }

@@ -27,7 +27,8 @@ pub mod run;
 pub mod trainer;
 
 pub use config::{
-    HerStrategy, Lookahead, MemoryInit, PolicyConfig, RunConfig, TdTarget, TrainConfig,
+    HerStrategy, Lookahead, LookaheadReward, MemoryInit, PolicyConfig, RunConfig, TdTarget,
+    TrainConfig,
 };
 pub use encoder::{ByDistance, Encoder, OccupancyMaps, Rotate};
 pub use error::LearnError;
@@ -38,5 +39,5 @@ pub use model::{CadrlModel, ModelConfig, OmSarlConfig};
 pub use policy::{
     ConstantVelocity, EpsilonGreedy, LookaheadPolicy, Prediction, TrueStep, WorldModel,
 };
-pub use run::{load_policy, load_run};
+pub use run::{load_policy, load_policy_with, load_run, load_run_with};
 pub use trainer::{Progress, TestReport, TrainEnd, TrainOptions, evaluate, train};

@@ -24,7 +24,7 @@ use herd_sim::{
     RobotPolicy, StepAnnotation,
 };
 
-use crate::config::{Lookahead, PolicyConfig};
+use crate::config::{Lookahead, LookaheadReward, PolicyConfig};
 use crate::encoder::Encoder;
 use crate::error::LearnError;
 
@@ -77,6 +77,9 @@ impl WorldModel for ConstantVelocity {
 /// must be `env`'s own observation.
 pub struct TrueStep<'a> {
     pub env: &'a mut CrowdEnv,
+    /// Score with the sparse reward even where the world trains with the shaped one
+    /// ([`crate::config::LookaheadReward::Sparse`]).
+    pub sparse: bool,
 }
 
 impl WorldModel for TrueStep<'_> {
@@ -85,7 +88,11 @@ impl WorldModel for TrueStep<'_> {
         out.robot = obs.kinematics.propagate(&obs.robot, action, obs.time_step);
         out.humans.clear();
         out.humans.extend_from_slice(&peek.humans);
-        out.reward = peek.result.train_reward;
+        out.reward = if self.sparse {
+            peek.result.reward
+        } else {
+            peek.result.train_reward
+        };
         out.terminal = peek.result.done;
     }
 }
@@ -341,11 +348,14 @@ impl RobotPolicy for LookaheadPolicy {
         let action = match self.cfg.lookahead {
             Lookahead::Cvm => {
                 let mut world = ConstantVelocity {
-                    reward: env.config().reward.clone(),
+                    reward: self.cfg.lookahead_rewards(&env.config().reward),
                 };
                 self.decide(&obs, &mut world)
             }
-            Lookahead::QueryEnv => self.decide(&obs, &mut TrueStep { env }),
+            Lookahead::QueryEnv => {
+                let sparse = self.cfg.lookahead_reward == LookaheadReward::Sparse;
+                self.decide(&obs, &mut TrueStep { env, sparse })
+            }
         };
         self.obs = Some(obs);
         action

@@ -11,6 +11,28 @@ use crate::policy::LookaheadPolicy;
 
 /// The final network of a finished run folder: its `config.toml` and `model.safetensors`.
 pub fn load_run(dir: &Path) -> Result<(RunConfig, Box<dyn ValueNet>), LearnError> {
+    load_run_with(dir, &[])
+}
+
+/// [`load_run`] with `--set key=value` overrides of the run's `[env]` and `[policy]` (the
+/// world it is tested in and how it looks ahead). `[model]` and `[train]` fields are refused:
+/// the first would not fit the saved weights, the second does nothing at test time.
+pub fn load_run_with(
+    dir: &Path,
+    sets: &[String],
+) -> Result<(RunConfig, Box<dyn ValueNet>), LearnError> {
+    if let Some(bad) = sets
+        .iter()
+        .find(|s| !(s.starts_with("env.") || s.starts_with("policy.")))
+    {
+        return Err(LearnError::run(
+            dir,
+            format!(
+                "--set {bad}: a trained run can only be tested with other env.* or policy.* \
+                 fields (its model and training are fixed); retrain to change the rest"
+            ),
+        ));
+    }
     let config_path = dir.join("config.toml");
     if !config_path.exists() {
         return Err(LearnError::run(
@@ -18,7 +40,7 @@ pub fn load_run(dir: &Path) -> Result<(RunConfig, Box<dyn ValueNet>), LearnError
             "not a herd run folder (no config.toml); pass the --out folder of `herd train`",
         ));
     }
-    let cfg = RunConfig::load(&config_path, &[])?;
+    let cfg = RunConfig::load(&config_path, sets)?;
     let model_path = dir.join("model.safetensors");
     if !model_path.exists() {
         return Err(LearnError::run(
@@ -34,7 +56,15 @@ pub fn load_run(dir: &Path) -> Result<(RunConfig, Box<dyn ValueNet>), LearnError
 /// The trained robot of a finished run folder, with the run's configuration (its `[env]`
 /// is the world it was trained for).
 pub fn load_policy(dir: &Path) -> Result<(RunConfig, LookaheadPolicy), LearnError> {
-    let (cfg, net) = load_run(dir)?;
+    load_policy_with(dir, &[])
+}
+
+/// [`load_policy`] with `--set` overrides of `[env]` and `[policy]` ([`load_run_with`]).
+pub fn load_policy_with(
+    dir: &Path,
+    sets: &[String],
+) -> Result<(RunConfig, LookaheadPolicy), LearnError> {
+    let (cfg, net) = load_run_with(dir, sets)?;
     let encoder = cfg.model.encoder(cfg.env.kinematics);
     let policy = LookaheadPolicy::new(net, encoder, cfg.effective_policy()).named(cfg.model.kind());
     Ok((cfg, policy))

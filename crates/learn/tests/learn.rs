@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use herd_learn::config::Lookahead;
 use herd_learn::trainer::{Progress, epsilon_schedule, rollout};
 use herd_learn::{
-    ConstantVelocity, Encoder, LookaheadPolicy, PolicyConfig, Rotate, RunConfig, Trace, TrainEnd,
-    TrainOptions, train,
+    ConstantVelocity, Encoder, LookaheadPolicy, LookaheadReward, PolicyConfig, Rotate, RunConfig,
+    Trace, TrainEnd, TrainOptions, train,
 };
 use herd_nn::{Sarl, SarlConfig};
 use herd_sim::observe::{ROW, rotate_into};
@@ -123,6 +123,48 @@ fn query_env_lookahead_uses_the_true_step() {
         before,
         "peek must not move the world"
     );
+}
+
+/// RL+RS trains with the shaped reward; `policy.lookahead_reward = "sparse"` makes the
+/// lookahead score with the sparse one anyway (CrowdNav's policies, whatever the env's
+/// reward): in an empty world the two differ in each action's value by exactly the shaping
+/// term −α·‖p' − g‖ of the position the action leads to.
+#[test]
+fn a_sparse_lookahead_scores_a_shaped_world_with_the_sparse_reward() {
+    let mut cfg = EnvConfig {
+        humans: 0,
+        ..EnvConfig::default()
+    };
+    cfg.reward.shaping = true;
+    let model = Sarl::new(&SarlConfig::default(), 4);
+    for lookahead in [Lookahead::Cvm, Lookahead::QueryEnv] {
+        let values = |lookahead_reward| {
+            let mut env = CrowdEnv::new(cfg.clone());
+            env.reset(Phase::Test, 0).unwrap();
+            let pc = PolicyConfig {
+                lookahead,
+                lookahead_reward,
+                ..PolicyConfig::default()
+            };
+            let mut policy = sarl_policy(model.clone(), pc);
+            policy.annotate = true;
+            let robot = *env.robot();
+            policy.act(&mut env);
+            let values = policy.annotation().unwrap().action_values;
+            (robot, policy.actions(1.0).to_vec(), values)
+        };
+        let (robot, actions, shaped) = values(LookaheadReward::Training);
+        let (_, _, sparse) = values(LookaheadReward::Sparse);
+        for (k, a) in actions.iter().enumerate() {
+            let next = Kinematics::Holonomic.propagate(&robot, a, 0.25);
+            let want = -0.002 * (next.px - next.gx).hypot(next.py - next.gy);
+            let got = (shaped[k] - sparse[k]) as f64;
+            assert!(
+                (got - want).abs() < 1e-6,
+                "{lookahead:?}, action {k}: {got} vs {want}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -1,7 +1,9 @@
 //! `Policy`: a trained run's robot (`herd_learn::LookaheadPolicy`) for Python, acting on
 //! every world of a `Worlds` in one call with the GIL released, exactly as `herd test` acts.
 
-use herd_learn::{ConstantVelocity, Lookahead, LookaheadPolicy, RunConfig, TrueStep, load_policy};
+use herd_learn::{
+    ConstantVelocity, Lookahead, LookaheadPolicy, LookaheadReward, RunConfig, TrueStep, load_policy,
+};
 use herd_sim::{
     Autoreset, Command, Commands, FullState, Kinematics, ObsLayout, ObsOut, ObservableState,
     Observation, RobotPolicy, Worlds,
@@ -167,8 +169,8 @@ impl PyPolicy {
                 )));
             }
             let obs = joint_observation(&robot, &humans, time_step, kinematics, &self.run)?;
-            let reward = self.run.env.reward.clone();
             let mut policy = self.lock();
+            let reward = policy.config().lookahead_rewards(&self.run.env.reward);
             policy.annotate = false;
             let k = policy
                 .choose_on(&obs, &mut ConstantVelocity { reward })
@@ -189,10 +191,13 @@ fn decide(
     env.observe_into(obs);
     match policy.config().lookahead {
         Lookahead::Cvm => {
-            let reward = env.config().reward.clone();
+            let reward = policy.config().lookahead_rewards(&env.config().reward);
             policy.choose(obs, &mut ConstantVelocity { reward })
         }
-        Lookahead::QueryEnv => policy.choose(obs, &mut TrueStep { env }),
+        Lookahead::QueryEnv => {
+            let sparse = policy.config().lookahead_reward == LookaheadReward::Sparse;
+            policy.choose(obs, &mut TrueStep { env, sparse })
+        }
     }
 }
 

@@ -63,9 +63,13 @@ struct EpisodeLine<'a> {
     outcome: &'a str,
     steps: u64,
     time: f64,
+    danger_steps: u64,
+    discounted_reward: f64,
 }
 
-/// One JSON line per episode (`case`, `seed`, `outcome`, `steps`, `time`) into a file.
+/// One JSON line per episode (`case`, `seed`, `outcome`, `steps`, `time`, `danger_steps`,
+/// `discounted_reward`) into a file: what a per-case comparison or a bootstrap over the test
+/// cases needs.
 pub struct PerEpisodeLines {
     path: PathBuf,
     out: std::io::BufWriter<std::fs::File>,
@@ -93,6 +97,8 @@ impl EpisodeSink for PerEpisodeLines {
             outcome: s.outcome.as_str(),
             steps: s.steps,
             time: s.time,
+            danger_steps: s.danger_steps,
+            discounted_reward: s.discounted_reward,
         };
         let text = serde_json::to_string(&line).expect("a line always serialises");
         writeln!(self.out, "{text}")
