@@ -104,14 +104,12 @@ pub fn seed0_runs(
     out: &Path,
     names: &mut dyn Iterator<Item = &str>,
 ) -> Result<Vec<(String, PathBuf)>, ReportError> {
-    let mut runs = Vec::new();
-    for name in names {
-        let d = run_dir(out, name, 0);
-        if read_test(&d)?.is_some() {
-            runs.push((name.to_string(), d));
-        }
-    }
-    Ok(runs)
+    let names: Vec<&str> = names.collect();
+    let groups = finished_seeds(out, &names, 0..1)?;
+    Ok(groups
+        .into_iter()
+        .map(|(name, mut dirs)| (name, dirs.remove(0)))
+        .collect())
 }
 
 /// The finished runs of `names` in `out` over `seeds`, one group per recipe that has any.
