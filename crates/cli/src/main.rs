@@ -6,6 +6,7 @@ mod generalise;
 mod progress;
 mod reproduce;
 mod simulate;
+mod summarise;
 mod train;
 mod world;
 
@@ -48,6 +49,8 @@ enum Command {
     Plot(figures::PlotArgs),
     /// Animate an episode record as a GIF.
     Render(figures::RenderArgs),
+    /// Table finished run folders over seeds: a row each, then mean ± 95% interval.
+    Summarise(summarise::SummariseArgs),
 }
 
 fn main() -> ExitCode {
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
         Command::Generalise(args) => generalise::run(args),
         Command::Plot(args) => figures::run_plot(args),
         Command::Render(args) => figures::run_render(args),
+        Command::Summarise(args) => summarise::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

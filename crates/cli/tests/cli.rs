@@ -824,3 +824,62 @@ fn generalise_tests_models_and_orca_in_the_changed_worlds() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+fn repo(path: &str) -> String {
+    format!("{}/../../{path}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `results/beyond/beyond.md` was first written by a Python script; `herd summarise` took its
+/// place and must give the committed table byte for byte (means and Student-t intervals
+/// from `herd_learn::reproduce::stat`, episodes with thousands separators).
+#[test]
+fn summarise_reproduces_the_committed_beyond_table() {
+    let runs: Vec<String> = (0..3)
+        .map(|k| repo(&format!("results/beyond/rl-her-future-gated-seed{k}")))
+        .collect();
+    let mut args = vec!["summarise"];
+    args.extend(runs.iter().map(String::as_str));
+    let out = herd(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let want = std::fs::read_to_string(repo("results/beyond/beyond.md")).unwrap();
+    assert_eq!(String::from_utf8(out.stdout).unwrap(), want);
+
+    let file = tmp("beyond.md");
+    args.extend(["--out", file.to_str().unwrap()]);
+    assert!(herd(&args).status.success());
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), want);
+
+    let one = herd(&["summarise", &runs[1]]);
+    let text = String::from_utf8(one.stdout).unwrap();
+    assert_eq!(text.lines().count(), 3, "one run has no mean row:\n{text}");
+    assert!(
+        text.contains("| rl-her-future-gated-seed1 | 0.998 | 0.002 |"),
+        "{text}"
+    );
+}
+
+#[test]
+fn summarise_refuses_unfinished_and_corrupt_runs_with_one_line() {
+    let unfinished = tmp("unfinished-run");
+    std::fs::create_dir_all(&unfinished).unwrap();
+    let corrupt = tmp("corrupt-run");
+    std::fs::create_dir_all(&corrupt).unwrap();
+    std::fs::write(corrupt.join("test.json"), "{\"success_rate\":").unwrap();
+    for (dir, needle) in [
+        (&unfinished, "no test.json"),
+        (&corrupt, "corrupt test.json"),
+    ] {
+        let out = herd(&["summarise", dir.to_str().unwrap()]);
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(
+            err.contains(dir.to_str().unwrap()) && err.contains(needle),
+            "{err}"
+        );
+    }
+}

@@ -5,11 +5,12 @@
 //!
 //! Principal items: [`write_report`] (table and figures), [`table_figures`],
 //! [`trajectories_of_runs`], [`finished_seeds`], [`ReportError`]; [`generalisation`] tests trained robots in
-//! worlds they were not trained in.
+//! worlds they were not trained in; [`summary`] tables any finished run folders over seeds.
 //!
 //! `finished run folders → reproduce::table → <table>.md/json + figures/`.
 
 pub mod generalisation;
+pub mod summary;
 
 use std::path::{Path, PathBuf};
 
@@ -34,6 +35,9 @@ pub enum ReportError {
     Sim(#[from] SimError),
     #[error("{}: {err}", path.display())]
     Io { path: PathBuf, err: std::io::Error },
+    /// A run folder that cannot be reported on.
+    #[error("{}: {message}", path.display())]
+    Run { path: PathBuf, message: String },
 }
 
 /// The table of the finished runs in `opts.out` and its figures; returns the rows and the
