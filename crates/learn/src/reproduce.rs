@@ -314,7 +314,9 @@ pub struct TableRow {
     pub runs: Vec<String>,
 }
 
-/// Student's t quantile t_{0.975, df}.
+/// Student's t quantile t_{0.975, df}: tabled to 30 degrees of freedom, past that the
+/// Cornish–Fisher expansion in 1/df about the normal quantile z = 1.95996 (four terms,
+/// within 0.0001 of the exact quantile from 30 on).
 fn t975(df: usize) -> f64 {
     const T: [f64; 30] = [
         12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
@@ -322,10 +324,26 @@ fn t975(df: usize) -> f64 {
         2.052, 2.048, 2.045, 2.042,
     ];
     if df == 0 {
-        f64::NAN
-    } else {
-        T.get(df - 1).copied().unwrap_or(1.96)
+        return f64::NAN;
     }
+    if let Some(&t) = T.get(df - 1) {
+        return t;
+    }
+    let (z, v) = (1.959_963_984_540_054_f64, df as f64);
+    let terms = [
+        (z.powi(3) + z) / 4.0,
+        (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / 96.0,
+        (3.0 * z.powi(7) + 19.0 * z.powi(5) + 17.0 * z.powi(3) - 15.0 * z) / 384.0,
+        (79.0 * z.powi(9) + 776.0 * z.powi(7) + 1482.0 * z.powi(5)
+            - 1920.0 * z.powi(3)
+            - 945.0 * z)
+            / 92160.0,
+    ];
+    z + terms
+        .iter()
+        .enumerate()
+        .map(|(k, c)| c / v.powi(k as i32 + 1))
+        .sum::<f64>()
 }
 
 /// Mean and 95% half-width of the values present.
@@ -687,4 +705,32 @@ pub fn write_table(table: Table, out: &Path, rows: &[TableRow]) -> Result<(), Le
     write_atomic(&out.join(format!("{stem}.md")), md.as_bytes())?;
     let json = serde_json::to_string_pretty(rows).expect("serialisable");
     write_atomic(&out.join(format!("{stem}.json")), json.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{stat, t975};
+
+    /// Past its table's 30 degrees of freedom `t975` fell back to the normal quantile 1.96,
+    /// a step down from t(30) = 2.042 that made intervals over 31–120 values up to 4 %
+    /// too narrow. Exact quantiles: t(40) = 2.0211, t(60) = 2.0003, t(120) = 1.9799.
+    #[test]
+    fn t975_past_30_degrees_of_freedom_is_not_the_normal_quantile() {
+        for (df, exact) in [(31, 2.0395), (40, 2.0211), (60, 2.0003), (120, 1.9799)] {
+            assert!((t975(df) - exact).abs() < 1e-4, "t975({df}) = {}", t975(df));
+        }
+        assert!(t975(30) > t975(31) && t975(31) > t975(1000) && t975(1000) > 1.96);
+        assert!(t975(0).is_nan());
+    }
+
+    #[test]
+    fn stat_is_the_mean_and_the_student_t_half_width_of_the_values_present() {
+        let s = stat(&[Some(1.0), None, Some(2.0), Some(3.0)]);
+        assert_eq!((s.mean, s.n), (Some(2.0), 3));
+        let want = 4.303 / 3f64.sqrt();
+        assert!((s.ci95.unwrap() - want).abs() < 1e-12, "{s:?}");
+        let one = stat(&[Some(0.5)]);
+        assert_eq!((one.mean, one.ci95, one.n), (Some(0.5), None, 1));
+        assert_eq!(stat(&[None]).mean, None);
+    }
 }
