@@ -830,7 +830,7 @@ fn repo(path: &str) -> String {
 }
 
 /// `results/beyond/beyond.md` was first written by a Python script; `herd summarise` took its
-/// place and must give the committed table byte for byte (means and Student-t intervals
+/// place and must give the committed tables byte for byte (and `gated-1235.md`) (means and Student-t intervals
 /// from `herd_learn::reproduce::stat`, episodes with thousands separators).
 #[test]
 fn summarise_reproduces_the_committed_beyond_table() {
@@ -852,6 +852,14 @@ fn summarise_reproduces_the_committed_beyond_table() {
     args.extend(["--out", file.to_str().unwrap()]);
     assert!(herd(&args).status.success());
     assert_eq!(std::fs::read_to_string(&file).unwrap(), want);
+
+    let gated: Vec<String> = (0..3)
+        .map(|k| repo(&format!("results/beyond/rl-her-gated-1235-seed{k}")))
+        .collect();
+    let mut args = vec!["summarise"];
+    args.extend(gated.iter().map(String::as_str));
+    let want = std::fs::read_to_string(repo("results/beyond/gated-1235.md")).unwrap();
+    assert_eq!(String::from_utf8(herd(&args).stdout).unwrap(), want);
 
     let one = herd(&["summarise", &runs[1]]);
     let text = String::from_utf8(one.stdout).unwrap();

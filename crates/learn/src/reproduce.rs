@@ -576,7 +576,9 @@ fn orca_row(episodes: u64) -> Result<TableRow, LearnError> {
     })
 }
 
-fn cell(s: &Stat, digits: usize) -> String {
+/// A table cell: `mean ± half-width` to `digits` decimals, the mean alone with one value,
+/// `—` with none.
+pub fn cell(s: &Stat, digits: usize) -> String {
     match (s.mean, s.ci95) {
         (None, _) => "—".to_string(),
         (Some(m), None) => format!("{m:.digits$}"),

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use herd_learn::TestReport;
-use herd_learn::reproduce::{Stat, read_test, stat};
+use herd_learn::reproduce::{cell, read_test, stat};
 
 use crate::ReportError;
 
@@ -98,7 +98,7 @@ fn mean_row(runs: &[RunSummary]) -> String {
         .iter()
         .map(|(get, d)| {
             let values: Vec<Option<f64>> = runs.iter().map(|r| get(&r.test)).collect();
-            interval(&stat(&values), *d)
+            cell(&stat(&values), *d)
         })
         .collect();
     let n = runs.len() as f64;
@@ -111,14 +111,6 @@ fn mean_row(runs: &[RunSummary]) -> String {
         thousands(episodes),
         minutes(wall),
     )
-}
-
-fn interval(s: &Stat, d: usize) -> String {
-    match (s.mean, s.ci95) {
-        (Some(m), Some(h)) => format!("{m:.d$} ± {h:.d$}"),
-        (Some(m), None) => format!("{m:.d$}"),
-        _ => "—".into(),
-    }
 }
 
 fn minutes(seconds: f64) -> String {
