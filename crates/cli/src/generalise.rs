@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use herd_report::generalisation::{generalisation, markdown, write as write_table};
+use herd_viz::label_runs;
 
 #[derive(Args, Debug)]
 pub struct GeneraliseArgs {
@@ -25,18 +26,7 @@ pub fn run(args: GeneraliseArgs) -> anyhow::Result<()> {
             args.episodes
         );
     }
-    let runs: Vec<(String, PathBuf)> = args
-        .runs
-        .iter()
-        .map(|d| {
-            let label = d.file_name().map_or_else(
-                || d.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            );
-            (label, d.clone())
-        })
-        .collect();
-    write(&runs, &args.out, args.episodes)
+    write(&label_runs(&args.runs), &args.out, args.episodes)
 }
 
 /// Tests `runs` and ORCA, writes the table into `out` and prints it.

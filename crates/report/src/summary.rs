@@ -8,31 +8,33 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
-
 use herd_learn::TestReport;
 use herd_learn::reproduce::{cell, read_test, stat};
+use herd_viz::label_runs;
 
 use crate::ReportError;
 
 /// One finished run.
-#[derive(Debug, Serialize)]
+#[derive(Debug)]
 pub struct RunSummary {
     /// The run folder's name.
     pub name: String,
-    pub dir: PathBuf,
     pub test: TestReport,
     /// Rows of `train.csv`: RL episodes over every stage.
     pub rl_episodes: u64,
 }
 
-/// Reads the finished runs in `dirs`, in the order given. A folder without `test.json` is an
-/// error naming it (an unfinished run tabled as if finished would be a silent mix).
+/// Reads the finished runs in `dirs`, in the order given, labelled by folder name
+/// ([`label_runs`]). A folder without `test.json` is an error naming it (an unfinished run
+/// tabled as if finished would be a silent mix).
 pub fn read_runs(dirs: &[PathBuf]) -> Result<Vec<RunSummary>, ReportError> {
-    dirs.iter().map(|d| read_run(d)).collect()
+    label_runs(dirs)
+        .into_iter()
+        .map(|(name, dir)| read_run(name, &dir))
+        .collect()
 }
 
-fn read_run(dir: &Path) -> Result<RunSummary, ReportError> {
+fn read_run(name: String, dir: &Path) -> Result<RunSummary, ReportError> {
     let test = read_test(dir)?.ok_or_else(|| ReportError::Run {
         path: dir.to_path_buf(),
         message: "no test.json: not a finished run (resume it with `herd train CONFIG \
@@ -45,12 +47,8 @@ fn read_run(dir: &Path) -> Result<RunSummary, ReportError> {
         err,
     })?;
     let rows = text.lines().filter(|l| !l.is_empty()).count();
-    let name = dir
-        .file_name()
-        .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into());
     Ok(RunSummary {
         name,
-        dir: dir.to_path_buf(),
         test,
         rl_episodes: rows.saturating_sub(1) as u64,
     })
