@@ -64,7 +64,7 @@ def test_the_orca_robot_from_python_gives_crowdnavs_213_284_3():
         while True:
             _, _, terminated, truncated, info = env.step(orca.act(env))
             if terminated or truncated:
-                outcomes[info["episode"]["outcome"]] += 1
+                outcomes[info["herd"]["outcome"]] += 1
                 assert terminated == (info["event"] in ("ReachGoal", "Collision"))
                 assert truncated == (info["event"] == "Timeout")
                 break
@@ -80,7 +80,7 @@ def test_standing_still_is_truncated_at_the_time_limit_with_the_summary():
         if terminated or truncated:
             break
     assert (t, truncated, terminated, info["event"]) == (97, True, False, "Timeout")
-    ep = info["episode"]
+    ep = info["herd"]
     assert ep["outcome"] == "Timeout" and ep["steps"] == 97 and ep["case"] == 3 and ep["seed"] == 1003
 
 

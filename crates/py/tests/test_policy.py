@@ -34,7 +34,7 @@ def test_rl_her_cl_driven_from_python_gives_herd_tests_metrics():
         while True:
             _, _, term, trunc, info = env.step(policy.act(env))
             if term or trunc:
-                episodes.append(info["episode"])
+                episodes.append(info["herd"])
                 break
     got = herd.metrics(episodes)
     cli = json.loads((RUN / "test.json").read_text())  # what `herd train`/`herd test --json` wrote

@@ -69,8 +69,8 @@ def test_next_step_resets_on_the_step_after_the_end():
     envs = herd.CrowdNavVectorEnv(num_envs=2)
     envs.reset(options={"phase": "test", "case": 0})
     _, last, _, term, trunc, info = _run_until_an_end(envs)
-    assert info["_episode"].tolist() == (term | trunc).tolist()
-    assert info["episode"]["outcome"][0] == "Timeout" and info["episode"]["steps"][0] == 97
+    assert info["_herd"].tolist() == (term | trunc).tolist()
+    assert info["herd"]["outcome"][0] == "Timeout" and info["herd"]["steps"][0] == 97
     obs, rew, term2, trunc2, info2 = envs.step(np.zeros(2, dtype=np.int64))
     assert rew.tolist() == [0.0, 0.0] and not term2.any() and not trunc2.any()
     assert info2["event"].tolist() == ["Reset", "Reset"]
@@ -125,3 +125,29 @@ def test_bad_vector_inputs_raise():
         envs.reset(seed=[1, 2, 3])
     with pytest.raises(ValueError, match="reset_mask"):
         envs.reset(options={"reset_mask": [1, 0]})
+
+
+def _check_masks(info: dict, n: int) -> None:
+    for key, value in info.items():
+        if key.startswith("_"):
+            continue
+        mask = info.get("_" + key)
+        assert mask is not None, f"info[{key!r}] has no mask info['_{key}']"
+        assert mask.dtype == np.bool_ and mask.shape == (n,), key
+        if isinstance(value, dict):
+            _check_masks(value, n)
+
+
+def test_every_info_key_has_gymnasiums_mask():
+    for mode in ("next_step", "same_step"):
+        envs = herd.CrowdNavVectorEnv(num_envs=3, autoreset_mode=mode)
+        _, info = envs.reset(options={"phase": "test", "case": 0})
+        _check_masks(info, 3)
+        assert info["_phase"].all() and info["_case"].all()
+        _, _, _, _, info = envs.step(np.zeros(3, dtype=np.int64))
+        _check_masks(info, 3)
+        assert info["_event"].all() and info["_min_dist"].all()
+        t, _, _, term, trunc, info = _run_until_an_end(envs)
+        _check_masks(info, 3)
+        assert info["_herd"].tolist() == (term | trunc).tolist()
+        assert info["herd"]["_steps"].tolist() == (term | trunc).tolist()

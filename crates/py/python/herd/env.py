@@ -10,9 +10,10 @@ One world of the Rust core (``herd._herd.Worlds``): each ``step`` is one call in
 - ``terminated`` on ReachGoal or Collision, ``truncated`` on Timeout (the world's own time
   limit: no ``TimeLimit`` wrapper is needed). ``info`` has ``event`` (``"Nothing"``,
   ``"Danger"``, ``"ReachGoal"``, ``"Collision"``, ``"Timeout"``) and ``min_dist`` (the
-  smallest boundary distance to a human during the step, m), and at the end ``episode``:
-  the episode's summary (outcome, steps, time, discounted reward, Danger steps, path length),
-  what ``herd.metrics`` aggregates into ``herd test``'s numbers.
+  smallest boundary distance to a human during the step, m), and at the end ``herd``: the
+  episode's summary (outcome, steps, time, discounted reward, Danger steps, path length),
+  what ``herd.metrics`` aggregates into ``herd test``'s numbers. ``info["episode"]`` is left
+  to Gymnasium's ``RecordEpisodeStatistics`` (and SB3's and CleanRL's loggers), whose key it is.
 - ``render_mode="rgb_array"``: ``render()`` returns the world now as ``(H, W, 3)`` uint8,
   drawn by herd's own renderer (no matplotlib, no ffmpeg).
 """
@@ -95,7 +96,7 @@ class CrowdNavEnv(_spaces.WorldsBacked, gym.Env):
         obs, reward, terminated, truncated, event, dmin = self._w.step_single(action)
         info: dict[str, Any] = {"event": EVENTS[event], "min_dist": dmin}
         if terminated or truncated:
-            info["episode"] = self._w.summary(0)
+            info["herd"] = self._w.summary(0)
         return self._obs(obs), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:

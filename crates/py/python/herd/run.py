@@ -74,5 +74,5 @@ def test(
 
 
 def metrics(episodes: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
-    """``herd test``'s metrics of episode summaries (the envs' ``info["episode"]``)."""
+    """``herd test``'s metrics of episode summaries (the envs' ``info["herd"]``)."""
     return json.loads(_herd.metrics(json.dumps([dict(e) for e in episodes])))

@@ -48,7 +48,7 @@ class CrowdNavSB3VecEnv(VecEnv):
         self._lengths += 1
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(dones):
-            ep = {k: v[i] for k, v in info["episode"].items() if not k.startswith("_")}
+            ep = {k: v[i] for k, v in info["herd"].items() if not k.startswith("_")}
             infos[i] = {
                 "terminal_observation": info["final_obs"][i],
                 "TimeLimit.truncated": bool(trunc[i]),

@@ -13,7 +13,9 @@ declared in ``metadata["autoreset_mode"]``):
 - ``DISABLED``: an ended world must be reset with ``reset(options={"reset_mask": mask})``.
 
 ``info`` per step: ``event`` (names), ``min_dist`` (m), and for the worlds whose episode
-ended, ``episode`` (the summaries, as arrays, mask ``_episode``).
+ended, ``herd`` (the summaries, as arrays, mask ``_herd``); every key has Gymnasium's
+``_key`` mask of the worlds it holds values for. ``info["episode"]`` is left to
+``gymnasium.wrappers.vector.RecordEpisodeStatistics``, whose key it is.
 """
 
 from __future__ import annotations
@@ -101,7 +103,7 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
             self._w.reset(int(i), phase, None if case is None else case + int(i))
         episodes = [self._w.episode(i) for i in range(self.num_envs)]
         info = {"phase": np.array([p for p, _ in episodes]), "case": np.array([c for _, c in episodes])}
-        return self._obs(self._w.observe()), info
+        return self._obs(self._w.observe()), self._masked(info)
 
     def step(self, actions: Any):
         if self._discrete:
@@ -115,10 +117,10 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
             except (TypeError, ValueError):
                 raise TypeError(f"actions: expected ({self.num_envs}, 2) floats in [-1, 1]") from None
         obs, reward, terminated, truncated, event, dmin, final_obs = self._w.step(actions)
-        info: dict[str, Any] = {"event": _EVENTS[event], "min_dist": dmin}
+        info: dict[str, Any] = self._masked({"event": _EVENTS[event], "min_dist": dmin})
         ended = terminated | truncated
         if ended.any():
-            info["episode"], info["_episode"] = self._summaries(ended), ended
+            info["herd"], info["_herd"] = self._summaries(ended), ended
             if final_obs is not None:
                 fin = self._obs(final_obs)
                 objs = np.full(self.num_envs, None, dtype=object)
@@ -126,6 +128,12 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
                     objs[i] = {k: v[i] for k, v in fin.items()} if isinstance(fin, dict) else fin[i]
                 info["final_obs"], info["_final_obs"] = objs, ended
         return self._obs(obs), reward, terminated, truncated, info
+
+    def _masked(self, info: dict[str, Any]) -> dict[str, Any]:
+        """``info`` with Gymnasium's mask ``_key`` (every world) beside each of its keys."""
+        for k in list(info):
+            info["_" + k] = np.ones(self.num_envs, dtype=bool)
+        return info
 
     def _summaries(self, ended: np.ndarray) -> dict[str, np.ndarray]:
         out = self._w.ended_summaries()
