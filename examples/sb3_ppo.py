@@ -33,7 +33,7 @@ def evaluate(model: PPO, episodes: int, options: dict) -> dict:
             action, _ = model.predict(obs, deterministic=True)
             obs, _, term, trunc, info = env.step(int(action))
             if term or trunc:
-                summaries.append(info["episode"])
+                summaries.append(info["herd"])
                 break
     return herd.metrics(summaries)
 
