@@ -129,8 +129,8 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
-    /// Checks every number for range and finiteness; `Err` names the field and what is
-    /// allowed.
+    /// Checks every number for range and finiteness, and that the crowd fits the scenario
+    /// ([`crate::scenario::check_fits`]); `Err` names the field and what is allowed.
     pub fn validate(&self) -> Result<(), SimError> {
         let positive = [
             ("env.time_step", self.time_step),
@@ -181,6 +181,7 @@ impl EnvConfig {
                 "0 to 1000",
             ));
         }
-        Ok(())
+        // Last: it draws scenes from the numbers checked above.
+        crate::scenario::check_fits(self)
     }
 }

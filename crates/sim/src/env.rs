@@ -88,7 +88,7 @@ impl CrowdEnv {
     }
 
     /// Starts case `case` of `phase` (its seed is `phase.seed(case)`). Fails only when the
-    /// humans cannot all be placed (see [`crate::scenario::MAX_DRAWS`]).
+    /// humans cannot all be placed (see [`crate::scenario::MAX_ATTEMPTS`]).
     pub fn reset(&mut self, phase: Phase, case: u64) -> Result<(), SimError> {
         let seed = phase.seed(case);
         self.phase = phase;

@@ -86,13 +86,81 @@ pub struct Scene {
     pub humans: Vec<FullState>,
 }
 
-/// Redraws allowed per human before giving up. CrowdNav has no limit and hangs when the humans
-/// cannot all fit; herd stops with an error instead (the stream drawn before the limit is
-/// CrowdNav's, so results are unchanged wherever CrowdNav terminates within it).
-pub const MAX_DRAWS: u32 = 100_000;
+/// Draws allowed per human within one attempt at a scene. CrowdNav redraws without limit
+/// (and hangs where no spot is left); herd follows CrowdNav's stream for up to this many
+/// draws, which covers every case of the paper's worlds (the most any of the first 1000 test
+/// cases with 20 humans in the 4 m circle needs is about 9·10⁶), so results are CrowdNav's
+/// wherever CrowdNav terminates within it.
+pub const MAX_DRAWS: u32 = 10_000_000;
 
-/// Draws the scene of seed `seed` exactly as CrowdNav's `reset` does.
+/// Attempts at a scene before giving up. Where a human finds no spot within
+/// [`MAX_DRAWS`] (the humans placed before it left none: CrowdNav would hang), the placement
+/// starts again from the first human, the RNG stream going on; a crowd that fits (see
+/// [`check_fits`]) is placed within a few.
+pub const MAX_ATTEMPTS: u32 = 20;
+
+/// Draws the scene of seed `seed` exactly as CrowdNav's `reset` does (see [`MAX_DRAWS`] and
+/// [`MAX_ATTEMPTS`] for what herd does where CrowdNav would hang).
 pub fn generate(cfg: &EnvConfig, seed: u64) -> Result<Scene, SimError> {
+    place(cfg, seed, MAX_DRAWS, MAX_ATTEMPTS).map_err(|placed| {
+        SimError::invalid(
+            "env.humans",
+            cfg.humans,
+            &format!(
+                "small enough to place every human: in {MAX_ATTEMPTS} attempts of \
+                 {MAX_DRAWS} draws each, human {placed} found no free spot (seed {seed}); \
+                 lower env.humans or enlarge env.circle_radius / env.square_width"
+            ),
+        )
+    })
+}
+
+/// Test seeds a crowd is placed at by [`check_fits`] (the first test cases).
+const PROBE_CASES: u64 = 8;
+/// Draws per human of [`check_fits`]' attempts: a hundredth of [`MAX_DRAWS`], so that a crowd
+/// that does not fit is refused in about a second.
+const PROBE_DRAWS: u32 = MAX_DRAWS / 100;
+
+/// Refuses, when the world is configured, a crowd that the sampler cannot place: the first
+/// [`PROBE_CASES`] test cases must each be placed within [`MAX_ATTEMPTS`] attempts of
+/// [`PROBE_DRAWS`] draws per human. The error names the largest number of humans that does
+/// fit. (A crowd that passes is placed in every case at run time, with 100 times the draws.)
+pub fn check_fits(cfg: &EnvConfig) -> Result<(), SimError> {
+    let fits = |humans: usize| {
+        let c = EnvConfig {
+            humans,
+            ..cfg.clone()
+        };
+        (0..PROBE_CASES).all(|k| place(&c, Phase::Test.seed(k), PROBE_DRAWS, MAX_ATTEMPTS).is_ok())
+    };
+    if fits(cfg.humans) {
+        return Ok(());
+    }
+    // The largest count that fits, by bisection (0 humans always fit).
+    let (mut lo, mut hi) = (0, cfg.humans);
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if fits(mid) { lo = mid } else { hi = mid }
+    }
+    let (field, extent) = match cfg.scenario {
+        ScenarioKind::Circle => ("env.circle_radius", cfg.circle_radius),
+        ScenarioKind::Square => ("env.square_width", cfg.square_width),
+    };
+    Err(SimError::invalid(
+        "env.humans",
+        cfg.humans,
+        &format!(
+            "at most {lo} to fit this world: {} humans cannot all be placed apart from each \
+             other, the robot and their goals ({field} = {extent}); lower env.humans or \
+             enlarge {field}",
+            cfg.humans
+        ),
+    ))
+}
+
+/// Places the robot and `cfg.humans` humans from seed `seed`: attempts of at most `draws`
+/// draws per human, `attempts` of them; `Err` gives how many humans the last attempt placed.
+fn place(cfg: &EnvConfig, seed: u64, draws: u32, attempts: u32) -> Result<Scene, usize> {
     let mut rng = Mt19937::new(seed as u32);
     let r = cfg.circle_radius;
     let robot = FullState {
@@ -106,6 +174,23 @@ pub fn generate(cfg: &EnvConfig, seed: u64) -> Result<Scene, SimError> {
         v_pref: cfg.robot_v_pref,
         theta: std::f64::consts::FRAC_PI_2,
     };
+    let mut placed = 0;
+    for _ in 0..attempts {
+        match place_humans(cfg, &mut rng, &robot, draws) {
+            Ok(humans) => return Ok(Scene { robot, humans }),
+            Err(n) => placed = n,
+        }
+    }
+    Err(placed)
+}
+
+/// One attempt: each human in turn, as CrowdNav draws them; `Err` gives how many were placed.
+fn place_humans(
+    cfg: &EnvConfig,
+    rng: &mut Mt19937,
+    robot: &FullState,
+    draws: u32,
+) -> Result<Vec<FullState>, usize> {
     let mut humans: Vec<FullState> = Vec::with_capacity(cfg.humans);
     for _ in 0..cfg.humans {
         let (mut radius, mut v_pref) = (cfg.human_radius, cfg.human_v_pref);
@@ -113,83 +198,86 @@ pub fn generate(cfg: &EnvConfig, seed: u64) -> Result<Scene, SimError> {
             v_pref = rng.uniform(0.5, 1.5);
             radius = rng.uniform(0.3, 0.5);
         }
+        let spot = Spot {
+            robot,
+            humans: &humans,
+            radius,
+            v_pref,
+            draws,
+        };
         let human = match cfg.scenario {
-            ScenarioKind::Circle => circle_human(cfg, &mut rng, &robot, &humans, radius, v_pref),
-            ScenarioKind::Square => square_human(cfg, &mut rng, &robot, &humans, radius, v_pref),
+            ScenarioKind::Circle => circle_human(cfg, rng, &spot),
+            ScenarioKind::Square => square_human(cfg, rng, &spot),
         };
-        let Some(human) = human else {
-            return Err(SimError::invalid(
-                "env.humans",
-                cfg.humans,
-                &format!(
-                    "small enough to place every human: human {} found no free spot in \
-                     {MAX_DRAWS} draws (seed {seed}); lower env.humans or enlarge \
-                     env.circle_radius / env.square_width",
-                    humans.len()
-                ),
-            ));
-        };
-        humans.push(human);
+        match human {
+            Some((px, py, gx, gy)) => humans.push(human_state(px, py, gx, gy, radius, v_pref)),
+            None => return Err(humans.len()),
+        }
     }
-    Ok(Scene { robot, humans })
+    Ok(humans)
 }
 
-fn circle_human(
-    cfg: &EnvConfig,
-    rng: &mut Mt19937,
-    robot: &FullState,
-    humans: &[FullState],
+/// What a new human is drawn against: the agents placed so far, its radius (m) and
+/// preferred speed (m/s, the scale of the circle's noise), and the draws it may take.
+struct Spot<'a> {
+    robot: &'a FullState,
+    humans: &'a [FullState],
     radius: f64,
     v_pref: f64,
-) -> Option<FullState> {
+    draws: u32,
+}
+
+impl Spot<'_> {
+    fn agents(&self) -> impl Iterator<Item = &FullState> {
+        std::iter::once(self.robot).chain(self.humans)
+    }
+}
+
+/// A start `(px, py)` and goal `(−px, −py)` on the circle, or `None` after `spot.draws` draws.
+fn circle_human(cfg: &EnvConfig, rng: &mut Mt19937, spot: &Spot) -> Option<(f64, f64, f64, f64)> {
     let d_c = cfg.reward.discomfort_dist;
-    for _ in 0..MAX_DRAWS {
+    for _ in 0..spot.draws {
         let angle = rng.random() * std::f64::consts::PI * 2.0;
-        let px_noise = (rng.random() - 0.5) * v_pref;
-        let py_noise = (rng.random() - 0.5) * v_pref;
+        let px_noise = (rng.random() - 0.5) * spot.v_pref;
+        let py_noise = (rng.random() - 0.5) * spot.v_pref;
         let px = cfg.circle_radius * angle.cos() + px_noise;
         let py = cfg.circle_radius * angle.sin() + py_noise;
-        let collide = std::iter::once(robot).chain(humans).any(|a| {
-            let min_dist = radius + a.radius + d_c;
+        let collide = spot.agents().any(|a| {
+            let min_dist = spot.radius + a.radius + d_c;
             norm(px - a.px, py - a.py) < min_dist || norm(px - a.gx, py - a.gy) < min_dist
         });
         if !collide {
-            return Some(human_state(px, py, -px, -py, radius, v_pref));
+            return Some((px, py, -px, -py));
         }
     }
     None
 }
 
-fn square_human(
-    cfg: &EnvConfig,
-    rng: &mut Mt19937,
-    robot: &FullState,
-    humans: &[FullState],
-    radius: f64,
-    v_pref: f64,
-) -> Option<FullState> {
+/// A start in one x-half of the square and a goal in the other, or `None` after `spot.draws`
+/// draws of either.
+fn square_human(cfg: &EnvConfig, rng: &mut Mt19937, spot: &Spot) -> Option<(f64, f64, f64, f64)> {
     let d_c = cfg.reward.discomfort_dist;
     let w = cfg.square_width;
     let sign = if rng.random() > 0.5 { -1.0 } else { 1.0 };
-    let start = (0..MAX_DRAWS).find_map(|_| {
+    let start = (0..spot.draws).find_map(|_| {
         let px = rng.random() * w * 0.5 * sign;
         let py = (rng.random() - 0.5) * w;
-        let collide = std::iter::once(robot)
-            .chain(humans)
-            .any(|a| norm(px - a.px, py - a.py) < radius + a.radius + d_c);
+        let collide = spot
+            .agents()
+            .any(|a| norm(px - a.px, py - a.py) < spot.radius + a.radius + d_c);
         (!collide).then_some((px, py))
     });
     let (px, py) = start?;
-    let goal = (0..MAX_DRAWS).find_map(|_| {
+    let goal = (0..spot.draws).find_map(|_| {
         let gx = rng.random() * w * 0.5 * -sign;
         let gy = (rng.random() - 0.5) * w;
-        let collide = std::iter::once(robot)
-            .chain(humans)
-            .any(|a| norm(gx - a.gx, gy - a.gy) < radius + a.radius + d_c);
+        let collide = spot
+            .agents()
+            .any(|a| norm(gx - a.gx, gy - a.gy) < spot.radius + a.radius + d_c);
         (!collide).then_some((gx, gy))
     });
     let (gx, gy) = goal?;
-    Some(human_state(px, py, gx, gy, radius, v_pref))
+    Some((px, py, gx, gy))
 }
 
 fn human_state(px: f64, py: f64, gx: f64, gy: f64, radius: f64, v_pref: f64) -> FullState {
