@@ -109,12 +109,14 @@ fn apply_avx2(fun: Fun, z: &[f32], out: &mut [f32]) {
     apply(fun, z, out)
 }
 
-/// Runs `apply` compiled for the GEMM's [`crate::kernel::active_path`] (so `force_path`
-/// also picks these loops; every path gives the same bits).
+/// Runs `apply` compiled for the GEMM's [`crate::kernel::active_path`] (so
+/// [`crate::kernel::on_path`] also picks these loops; every path gives the same bits).
 #[inline]
 fn dispatch(fun: Fun, z: &[f32], out: &mut [f32]) {
-    use crate::kernel::{KernelPath, active_path};
-    match active_path() {
+    use crate::kernel::{KernelPath, active_path, count_call};
+    let path = active_path();
+    count_call(path);
+    match path {
         // SAFETY: `active_path` only returns paths the CPU supports.
         #[cfg(target_arch = "x86_64")]
         KernelPath::Avx512 => unsafe { apply_avx512(fun, z, out) },
@@ -188,7 +190,7 @@ mod tests {
     /// bits, whatever the length and alignment.
     #[test]
     fn slices_match_scalar_bits_on_every_path() {
-        use crate::kernel::{KernelPath, force_path, supported};
+        use crate::kernel::{KernelPath, on_path, supported};
         let mut z: Vec<f32> = (0..203).map(|i| (i as f32 - 101.0) * 0.173).collect();
         z.extend([0.0, -0.0, 1e-5, -3e-4, 1e30, -1e30, f32::INFINITY, f32::NAN]);
         let want = |f: fn(f32) -> f32, z: &[f32]| -> Vec<u32> {
@@ -203,12 +205,11 @@ mod tests {
             for start in 0..3 {
                 let z = &z[start..];
                 let (mut s, mut t) = (vec![0.0; z.len()], vec![0.0; z.len()]);
-                // Process-wide: tests running meanwhile may see it (or reset it), which
-                // changes no bit since every path gives the same ones.
-                force_path(Some(path));
-                sigmoid_slice(z, &mut s);
-                tanh_slice(z, &mut t);
-                force_path(None);
+                let ((), calls) = on_path(path, || {
+                    sigmoid_slice(z, &mut s);
+                    tanh_slice(z, &mut t);
+                });
+                assert_eq!(calls, 2, "{path:?} was not the path the slices ran on");
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&s), want(sigmoid_det, z), "{path:?}");
                 assert_eq!(bits(&t), want(tanh_det, z), "{path:?}");

@@ -23,7 +23,7 @@
 //! the matrices of the SARL network are small enough to live in L1/L2.
 
 /// Which GEMM implementation runs. Chosen at run time by CPU feature detection
-/// (cached by `std`), unless overridden with [`force_path`].
+/// (cached by `std`), unless a thread overrides it with [`on_path`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum KernelPath {
     /// AVX-512F, 16-lane vectors, 6 rows × 4 vectors register block.
@@ -34,27 +34,60 @@ pub enum KernelPath {
     Scalar,
 }
 
-static FORCED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+impl KernelPath {
+    fn index(self) -> usize {
+        match self {
+            KernelPath::Avx512 => 0,
+            KernelPath::Avx2Fma => 1,
+            KernelPath::Scalar => 2,
+        }
+    }
+}
 
-/// Forces every later GEMM (process-wide) onto `path`, or back to automatic selection
-/// with `None`. All paths give bit-identical results, so this only changes speed; it
-/// exists to test that claim on one machine.
+thread_local! {
+    /// The path [`on_path`] forces on this thread, if any.
+    static FORCED: std::cell::Cell<Option<KernelPath>> = const { std::cell::Cell::new(None) };
+    /// Kernel calls (GEMMs and activation loops) this thread ran, per path ([`KernelPath::index`]).
+    static CALLS: std::cell::Cell<[u64; 3]> = const { std::cell::Cell::new([0; 3]) };
+}
+
+/// Counts one kernel call on `path` (this thread).
+pub(crate) fn count_call(path: KernelPath) {
+    CALLS.with(|c| {
+        let mut n = c.get();
+        n[path.index()] += 1;
+        c.set(n);
+    });
+}
+
+/// Kernel calls (GEMMs and activation loops) that ran on `path` in this thread so far.
+pub fn calls_on(path: KernelPath) -> u64 {
+    CALLS.with(|c| c.get()[path.index()])
+}
+
+/// Runs `f` with every GEMM and activation loop it calls on this thread on `path`, and
+/// returns its result and how many kernel calls ran on `path` meanwhile (so a test can tell
+/// that it exercised the path). All paths give bit-identical results, so this only changes
+/// speed; it exists to test that claim on one machine. It affects this thread only (tests
+/// running in parallel keep their own paths) and is undone when `f` returns or unwinds.
 ///
 /// # Panics
 /// If the CPU does not support `path`.
-pub fn force_path(path: Option<KernelPath>) {
-    let code = match path {
-        None => 0,
-        Some(p) => {
-            assert!(supported(p), "kernel path {p:?} not supported by this CPU");
-            match p {
-                KernelPath::Avx512 => 1,
-                KernelPath::Avx2Fma => 2,
-                KernelPath::Scalar => 3,
-            }
+pub fn on_path<R>(path: KernelPath, f: impl FnOnce() -> R) -> (R, u64) {
+    assert!(
+        supported(path),
+        "kernel path {path:?} not supported by this CPU"
+    );
+    struct Restore(Option<KernelPath>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            FORCED.with(|c| c.set(self.0));
         }
-    };
-    FORCED.store(code, std::sync::atomic::Ordering::Relaxed);
+    }
+    let _restore = Restore(FORCED.with(|c| c.replace(Some(path))));
+    let before = calls_on(path);
+    let out = f();
+    (out, calls_on(path) - before)
 }
 
 /// Whether the running CPU can execute `path`.
@@ -73,14 +106,10 @@ pub fn supported(path: KernelPath) -> bool {
     }
 }
 
-/// The path GEMMs use now: the forced one, else the fastest the CPU supports.
+/// The path GEMMs use now on this thread: the one [`on_path`] forces, else the fastest the
+/// CPU supports.
 pub fn active_path() -> KernelPath {
-    match FORCED.load(std::sync::atomic::Ordering::Relaxed) {
-        1 => KernelPath::Avx512,
-        2 => KernelPath::Avx2Fma,
-        3 => KernelPath::Scalar,
-        _ => detected_path(),
-    }
+    FORCED.with(|c| c.get()).unwrap_or_else(detected_path)
 }
 
 /// The fastest path supported by the running CPU.
@@ -199,6 +228,7 @@ impl Gemm {
         if let Some((m, ldm)) = mask {
             assert!((g.m - 1) * ldm + g.n <= m.len(), "gemm: mask too short");
         }
+        count_call(path);
         let bias_ptr = bias.map_or(std::ptr::null(), |s| s.as_ptr());
         let (mask_ptr, ldm) = mask.map_or((std::ptr::null(), 0), |(m, l)| (m.as_ptr(), l));
         match path {
@@ -538,6 +568,25 @@ simd_gemm!(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bug: `force_path` was one process-wide switch, so a test on another thread could
+    /// reset it (or set another path) mid-run, and a "same bits on every path" test then
+    /// compared one path with itself and passed without testing anything.
+    #[test]
+    fn a_forced_path_holds_on_its_own_thread_only() {
+        let detected = detected_path();
+        let ((), calls) = on_path(KernelPath::Scalar, || {
+            let other = std::thread::spawn(active_path).join().unwrap();
+            assert_eq!(other, detected, "another thread saw this thread's path");
+            assert_eq!(active_path(), KernelPath::Scalar);
+            let g = Gemm::nn(2, 16, 3, 3, 16, 16);
+            let mut c = vec![0.0; 32];
+            g.run(&[1.0; 6], &[1.0; 48], &mut c, None);
+            assert_eq!(c[0], 3.0);
+        });
+        assert_eq!(calls, 1, "the GEMM did not run on the forced path");
+        assert_eq!(active_path(), detected, "on_path did not restore the path");
+    }
 
     fn lcg(seed: &mut u64) -> f32 {
         *seed = seed

@@ -3,6 +3,10 @@
 use herd_nn::{Grads, NnError, Sarl, SarlConfig, Sgd, Workspace};
 use std::collections::HashMap;
 
+#[path = "common/mod.rs"]
+mod common;
+use common::assert_batch_independent;
+
 // ---------------------------------------------------------------- reference (f64)
 
 type Params = HashMap<String, Vec<f64>>;
@@ -559,25 +563,27 @@ fn config_serde_round_trip() {
 /// AVX2+FMA, scalar), i.e. on machines with and without AVX-512.
 #[test]
 fn all_kernel_paths_bit_identical_end_to_end() {
-    use herd_nn::kernel::{KernelPath, force_path, supported};
+    use herd_nn::kernel::{KernelPath, on_path, supported};
     let run = |path: KernelPath| {
-        force_path(Some(path));
-        let mut m = Sarl::new(&SarlConfig::default(), 71);
-        let mut opt = Sgd::new(0.001, 0.9);
-        let mut ws = Workspace::new();
-        let x = batch(20, 5, 72);
-        let y = targets(20, 73);
-        for _ in 0..2 {
-            m.train_step(&x, 20, 5, &y, &mut opt, &mut ws);
-        }
-        let xs = batch(9, 3, 74);
-        let mut out = vec![0.0; 9];
-        m.forward(&xs, 9, 3, &mut ws, &mut out);
-        force_path(None);
-        (
-            m.to_bytes(),
-            out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-        )
+        let (out, calls) = on_path(path, || {
+            let mut m = Sarl::new(&SarlConfig::default(), 71);
+            let mut opt = Sgd::new(0.001, 0.9);
+            let mut ws = Workspace::new();
+            let x = batch(20, 5, 72);
+            let y = targets(20, 73);
+            for _ in 0..2 {
+                m.train_step(&x, 20, 5, &y, &mut opt, &mut ws);
+            }
+            let xs = batch(9, 3, 74);
+            let mut out = vec![0.0; 9];
+            m.forward(&xs, 9, 3, &mut ws, &mut out);
+            (
+                m.to_bytes(),
+                out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            )
+        });
+        assert!(calls > 0, "{path:?}: no kernel ran on it");
+        out
     };
     let reference = run(KernelPath::Scalar);
     for p in [KernelPath::Avx2Fma, KernelPath::Avx512] {
@@ -591,35 +597,6 @@ fn all_kernel_paths_bit_identical_end_to_end() {
 /// batch is: the trainer relies on it to evaluate each replay slot's target once and reuse it.
 #[test]
 fn forward_of_a_sample_does_not_depend_on_its_batch() {
-    use herd_nn::kernel::{KernelPath, force_path, supported};
     let m = Sarl::new(&SarlConfig::default(), 81);
-    let (b, n) = (100, 5);
-    let x = batch(b, n, 82);
-    let row = n * 13;
-    let mut ws = Workspace::new();
-    for path in [KernelPath::Scalar, KernelPath::Avx2Fma, KernelPath::Avx512] {
-        if !supported(path) {
-            continue;
-        }
-        force_path(Some(path));
-        let mut full = vec![0.0; b];
-        m.forward(&x, b, n, &mut ws, &mut full);
-        for (size, stride) in [(1, 1), (2, 37), (3, 11), (7, 13), (16, 3), (33, 3), (99, 1)] {
-            let picks: Vec<usize> = (0..size).map(|k| (5 + k * stride) % b).collect();
-            let sub: Vec<f32> = picks
-                .iter()
-                .flat_map(|&i| x[i * row..(i + 1) * row].iter().copied())
-                .collect();
-            let mut out = vec![0.0; size];
-            m.forward(&sub, size, n, &mut ws, &mut out);
-            for (k, &i) in picks.iter().enumerate() {
-                assert_eq!(
-                    out[k].to_bits(),
-                    full[i].to_bits(),
-                    "{path:?}: sample {i} in a batch of {size}"
-                );
-            }
-        }
-    }
-    force_path(None);
+    assert_batch_independent(&m, &batch(100, 5, 82), 100, 5);
 }

@@ -185,35 +185,36 @@ pub fn err_text<T: std::fmt::Debug>(r: Result<T, herd_nn::NnError>) -> String {
 /// every kernel path the CPU has.
 pub fn assert_batch_independent(net: &dyn herd_nn::ValueNet, x: &[f32], b: usize, n: usize) {
     use herd_nn::Workspace;
-    use herd_nn::kernel::{KernelPath, force_path, supported};
+    use herd_nn::kernel::{KernelPath, on_path, supported};
     let row = n * net.row_dim();
     let mut ws = Workspace::new();
     for path in [KernelPath::Scalar, KernelPath::Avx2Fma, KernelPath::Avx512] {
         if !supported(path) {
             continue;
         }
-        force_path(Some(path));
-        let mut full = vec![0.0; b];
-        net.forward(x, b, n, &mut ws, &mut full);
-        for (size, stride) in [(1, 1), (2, 37), (3, 11), (7, 13), (16, 3), (33, 3), (99, 1)] {
-            let size = size.min(b);
-            let picks: Vec<usize> = (0..size).map(|k| (5 + k * stride) % b).collect();
-            let sub: Vec<f32> = picks
-                .iter()
-                .flat_map(|&i| x[i * row..(i + 1) * row].iter().copied())
-                .collect();
-            let mut out = vec![0.0; size];
-            net.forward(&sub, size, n, &mut ws, &mut out);
-            for (k, &i) in picks.iter().enumerate() {
-                assert_eq!(
-                    out[k].to_bits(),
-                    full[i].to_bits(),
-                    "{path:?}: sample {i} in a batch of {size}"
-                );
+        let ((), calls) = on_path(path, || {
+            let mut full = vec![0.0; b];
+            net.forward(x, b, n, &mut ws, &mut full);
+            for (size, stride) in [(1, 1), (2, 37), (3, 11), (7, 13), (16, 3), (33, 3), (99, 1)] {
+                let size = size.min(b);
+                let picks: Vec<usize> = (0..size).map(|k| (5 + k * stride) % b).collect();
+                let sub: Vec<f32> = picks
+                    .iter()
+                    .flat_map(|&i| x[i * row..(i + 1) * row].iter().copied())
+                    .collect();
+                let mut out = vec![0.0; size];
+                net.forward(&sub, size, n, &mut ws, &mut out);
+                for (k, &i) in picks.iter().enumerate() {
+                    assert_eq!(
+                        out[k].to_bits(),
+                        full[i].to_bits(),
+                        "{path:?}: sample {i} in a batch of {size}"
+                    );
+                }
             }
-        }
+        });
+        assert!(calls > 0, "{path:?}: no kernel ran on it");
     }
-    force_path(None);
 }
 
 /// Saves `m` and its optimiser after a train step on a 13-value batch of 8 × 5 into `dir`,
