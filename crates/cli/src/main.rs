@@ -58,7 +58,11 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Orca { scene } => orca(&scene),
         Command::Simulate(args) => simulate::run(args),
-        Command::Train(args) => train::run_train(args),
+        // Finished (0) or stopped by Ctrl-C / SIGTERM after a checkpoint (130).
+        Command::Train(args) => match train::run_train(args) {
+            Ok(code) => return code,
+            Err(e) => Err(e),
+        },
         Command::Test(args) => train::run_test(args),
         Command::Reproduce(args) => reproduce::run(args),
         Command::Generalise(args) => generalise::run(args),

@@ -1,6 +1,15 @@
-//! A progress bar on a terminal; nothing when stderr is not one (CI, pipes).
+//! Progress: a bar on a terminal; plain lines when stderr is not one (nohup, CI, Ray, a pipe),
+//! so that a long run is never silent for long.
 
+use std::time::{Duration, Instant};
+
+use herd_learn::Progress;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// Whether stderr is a terminal (bars) or not (lines).
+pub fn on_terminal() -> bool {
+    std::io::IsTerminal::is_terminal(&std::io::stderr())
+}
 
 /// A bar of `len` steps with a message, hidden when stderr is not a terminal.
 pub fn bar(len: u64, what: &str) -> ProgressBar {
@@ -12,8 +21,77 @@ pub fn bar(len: u64, what: &str) -> ProgressBar {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     pb.set_prefix(what.to_string());
-    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+    if !on_terminal() {
         pb.set_draw_target(ProgressDrawTarget::hidden());
     }
     pb
+}
+
+/// A validation's line (on a terminal above the bar, elsewhere on its own).
+pub fn line(p: &Progress) -> String {
+    match p {
+        Progress::Validation {
+            stage,
+            stage_episode,
+            metrics,
+        } => format!(
+            "val stage {} episode {stage_episode}: success {:.2} collision {:.2} time {}",
+            stage + 1,
+            metrics.success_rate,
+            metrics.collision_rate,
+            metrics
+                .nav_time
+                .map_or("—".to_string(), |t| format!("{t:.2} s"))
+        ),
+        Progress::Init { stage, done, total } => {
+            format!("train: stage {} memory {done}/{total}", stage + 1)
+        }
+        Progress::Imitation { stage, epoch, loss } => {
+            format!(
+                "train: stage {} IL epoch {} loss {loss:.5}",
+                stage + 1,
+                epoch + 1
+            )
+        }
+        Progress::Episode {
+            stage,
+            stage_episode,
+            episodes,
+            epsilon,
+            recent_success,
+            ..
+        } => format!(
+            "train: stage {} episode {}/{episodes} ε {epsilon:.3} success(100) {recent_success:.2}",
+            stage + 1,
+            stage_episode + 1
+        ),
+        Progress::Testing => "train: testing".to_string(),
+    }
+}
+
+/// Plain progress lines for a log: every validation and the final test, and the latest
+/// event at least every `every` (when one comes; `every` = 0: every event).
+pub struct Lines {
+    every: Duration,
+    last: Option<Instant>,
+}
+
+impl Lines {
+    pub fn new(every: Duration) -> Lines {
+        Lines { every, last: None }
+    }
+
+    /// The line to print for `p`, if one is due; `total`: RL episodes of the whole run.
+    pub fn line(&mut self, p: &Progress, total: u64) -> Option<String> {
+        let always = matches!(p, Progress::Validation { .. } | Progress::Testing);
+        let due = self.last.is_none_or(|t| t.elapsed() >= self.every);
+        if !(always || due) {
+            return None;
+        }
+        self.last = Some(Instant::now());
+        Some(match p {
+            Progress::Episode { done, .. } => format!("{} ({done}/{total} in all)", line(p)),
+            _ => line(p),
+        })
+    }
 }

@@ -1,6 +1,15 @@
 //! `herd train` and `herd test`.
+//!
+//! Ctrl-C (SIGINT) or SIGTERM stops a training run at the end of the RL episode in progress,
+//! after a checkpoint: `--resume` continues it with the same bytes as a run that never
+//! stopped, and the exit status of a run stopped so is 130. A second Ctrl-C quits at once
+//! (losing the work since the last checkpoint). When stderr is not a terminal, progress is
+//! plain lines ([`progress::Lines`]) instead of a bar.
 
 use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 
 use anyhow::Context;
 use clap::Args;
@@ -25,6 +34,31 @@ pub struct TrainArgs {
     /// Override a configuration field: --set train.episodes=200 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// When stderr is not a terminal (nohup, CI, a pipe): a progress line at least every
+    /// SECONDS (at the next event; 0: every event), and one per validation.
+    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
+    pub progress_every: f64,
+}
+
+/// The exit status of a run stopped by Ctrl-C or SIGTERM (after its checkpoint).
+pub const STOPPED: u8 = 130;
+
+/// Set by the first Ctrl-C / SIGTERM; the trainer stops at the end of the episode.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Ctrl-C and SIGTERM set [`STOP`]; a second one exits at once.
+fn catch_interrupts() -> anyhow::Result<()> {
+    ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            eprintln!("interrupted again: quitting without a checkpoint");
+            std::process::exit(STOPPED.into());
+        }
+        eprintln!(
+            "interrupted: stopping after this episode with a checkpoint (Ctrl-C again quits \
+             at once)"
+        );
+    })
+    .context("cannot install the Ctrl-C handler")
 }
 
 /// The resolved configuration of a `herd train` call.
@@ -36,7 +70,8 @@ pub fn resolve(args: &TrainArgs) -> anyhow::Result<RunConfig> {
     Ok(cfg)
 }
 
-pub fn run_train(args: TrainArgs) -> anyhow::Result<()> {
+/// Trains (or resumes) a run: exit status 0 when finished, [`STOPPED`] when interrupted.
+pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let cfg = resolve(&args)?;
     let out = args.out.clone().unwrap_or_else(|| {
         let stem = args
@@ -46,10 +81,65 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<()> {
             .unwrap_or_else(|| "run".into());
         PathBuf::from("runs").join(stem)
     });
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let stages = cfg.stages();
-    let bar = progress::bar(cfg.train.episodes * stages.len() as u64, "train");
-    let mut on_progress = |p: &Progress| match p {
+    // A resume creates nothing: a folder without a run is refused as it is.
+    if !args.resume {
+        std::fs::create_dir_all(&out)
+            .with_context(|| format!("cannot create {}", out.display()))?;
+    }
+    let every = Duration::try_from_secs_f64(args.progress_every)
+        .context("--progress-every: a number of seconds ≥ 0")?;
+    let total = cfg.train.episodes * cfg.stages().len() as u64;
+    let bar = progress::bar(total, "train");
+    let mut lines = progress::Lines::new(every);
+    let mut on_progress = |p: &Progress| {
+        if progress::on_terminal() {
+            show_on_bar(&bar, p);
+        } else if let Some(line) = lines.line(p, total) {
+            eprintln!("{line}");
+        }
+    };
+    catch_interrupts()?;
+    let end = train(
+        &cfg,
+        &out,
+        TrainOptions {
+            resume: args.resume,
+            progress: Some(&mut on_progress),
+            stop: Some(&STOP),
+        },
+    )?;
+    bar.finish_and_clear();
+    match end {
+        TrainEnd::Finished { test, wall_seconds } => {
+            println!(
+                "{}: test success {:.3} collision {:.3} timeout {:.3} time {} reward {:.4} ({:.0} s)",
+                out.display(),
+                test.success_rate,
+                test.collision_rate,
+                test.timeout_rate,
+                test.nav_time
+                    .map_or("—".to_string(), |t| format!("{t:.2} s")),
+                test.discounted_reward,
+                wall_seconds
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        TrainEnd::Stopped { episodes } => {
+            eprintln!(
+                "{}: stopped after {episodes} RL episodes, with a checkpoint; continue with \
+                 `herd train {} --out {} --resume` (and the same --set and --quick)",
+                out.display(),
+                args.config.display(),
+                out.display()
+            );
+            Ok(ExitCode::from(STOPPED))
+        }
+    }
+}
+
+/// Shows a training event on the terminal's progress bar.
+fn show_on_bar(bar: &indicatif::ProgressBar, p: &Progress) {
+    match p {
         Progress::Init { stage, done, total } => {
             bar.set_message(format!("stage {} memory {done}/{total}", stage + 1));
         }
@@ -62,58 +152,20 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<()> {
         }
         Progress::Episode {
             stage,
+            done,
             epsilon,
             recent_success,
             ..
         } => {
-            bar.inc(1);
+            bar.set_position(*done);
             bar.set_message(format!(
                 "stage {} ε {epsilon:.3} success(100) {recent_success:.2}",
                 stage + 1
             ));
         }
-        Progress::Validation {
-            stage,
-            stage_episode,
-            metrics,
-        } => {
-            bar.println(format!(
-                "val stage {} episode {stage_episode}: success {:.2} collision {:.2} time {}",
-                stage + 1,
-                metrics.success_rate,
-                metrics.collision_rate,
-                metrics
-                    .nav_time
-                    .map_or("—".to_string(), |t| format!("{t:.2} s"))
-            ));
-        }
+        Progress::Validation { .. } => bar.println(progress::line(p)),
         Progress::Testing => bar.set_message("testing".to_string()),
-    };
-    let end = train(
-        &cfg,
-        &out,
-        TrainOptions {
-            resume: args.resume,
-            stop_after: None,
-            progress: Some(&mut on_progress),
-            stop: None,
-        },
-    )?;
-    bar.finish_and_clear();
-    if let TrainEnd::Finished { test, wall_seconds } = end {
-        println!(
-            "{}: test success {:.3} collision {:.3} timeout {:.3} time {} reward {:.4} ({:.0} s)",
-            out.display(),
-            test.success_rate,
-            test.collision_rate,
-            test.timeout_rate,
-            test.nav_time
-                .map_or("—".to_string(), |t| format!("{t:.2} s")),
-            test.discounted_reward,
-            wall_seconds
-        );
     }
-    Ok(())
 }
 
 #[derive(Args, Debug)]

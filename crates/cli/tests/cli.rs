@@ -239,6 +239,10 @@ fn train_then_test_and_simulate_a_sarl_model() {
     let _ = std::fs::remove_dir_all(&out);
     let o = train_cmd("rl-her-cl.toml", &out, &[]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // stderr is a pipe: every validation is a line of its own (even with the default
+    // --progress-every of 30 s).
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("val stage 2 episode 16: success"), "{err}");
     for f in [
         "config.toml",
         "train.csv",
@@ -890,4 +894,193 @@ fn summarise_refuses_unfinished_and_corrupt_runs_with_one_line() {
             "{err}"
         );
     }
+}
+
+/// Copies folder `from` into a fresh `to`.
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    let _ = std::fs::remove_dir_all(to);
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let dest = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &dest);
+        } else {
+            std::fs::copy(e.path(), dest).unwrap();
+        }
+    }
+}
+
+/// Flips the lowest bit of the first value of a safetensors file (a weight a little off).
+fn flip_bit(path: &std::path::Path) {
+    let mut bytes = std::fs::read(path).unwrap();
+    let at = 8 + u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    bytes[at] ^= 1;
+    std::fs::write(path, bytes).unwrap();
+}
+
+fn stderr_of(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Ctrl-C used to kill `herd train` and lose every episode since the last checkpoint; now it
+/// writes a checkpoint at the episode it stopped at, exits with 130 and says how to resume,
+/// and `--resume` ends with the bytes of a run that never stopped. From the stopped folder,
+/// a resume with rows missing in train.csv, or with a flipped bit in the checkpoint, is
+/// refused with exit 2 naming the file; so is testing a finished model with a flipped bit.
+#[test]
+fn ctrl_c_writes_a_checkpoint_at_the_episode_it_stopped_and_resume_ends_the_same() {
+    let (whole, parts) = (tmp("int-whole"), tmp("int-parts"));
+    for d in [&whole, &parts] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+    let extra = ["--set", "train.episodes=30"];
+    let o = train_cmd("rl-il-demo.toml", &whole, &extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    let child = train_cmd("rl-il-demo.toml", &parts, &extra)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let log = parts.join("train.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&log).map_or(0, |s| s.lines().count()) <= 8 {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no RL episodes after 2 minutes"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("stopped after") && err.contains("--resume"),
+        "{err}"
+    );
+    // The checkpoint is at the last episode logged, not an older one.
+    let rows = std::fs::read_to_string(&log).unwrap().lines().count() as u64 - 1;
+    let pointer: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(parts.join("checkpoint/latest.json")).unwrap())
+            .unwrap();
+    assert_eq!(pointer["state"]["global_episode"], rows, "{pointer}");
+    assert!((8..30).contains(&rows), "{rows}");
+    // Rows missing before the checkpoint: refused, nothing resumed.
+    let missing = tmp("int-missing");
+    copy_dir(&parts, &missing);
+    let text = std::fs::read_to_string(missing.join("train.csv")).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.remove(2);
+    std::fs::write(missing.join("train.csv"), lines.join("\n") + "\n").unwrap();
+    let o = train_cmd("rl-il-demo.toml", &missing, &extra)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("train.csv: line 3:") && err.contains("Restore the file"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    // A flipped bit in the checkpoint: refused, naming the file.
+    let flipped = tmp("int-flipped");
+    copy_dir(&parts, &flipped);
+    let name = pointer["name"].as_str().unwrap();
+    let model = flipped
+        .join("checkpoint")
+        .join(name)
+        .join("model.safetensors");
+    flip_bit(&model);
+    let o = train_cmd("rl-il-demo.toml", &flipped, &extra)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("{}: SHA-256", model.display())),
+        "{err}"
+    );
+    let o = train_cmd("rl-il-demo.toml", &parts, &extra)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    for f in ["model.safetensors", "train.csv", "val.csv", "il.csv"] {
+        assert_eq!(
+            std::fs::read(whole.join(f)).unwrap(),
+            std::fs::read(parts.join(f)).unwrap(),
+            "{f} differs after Ctrl-C and resume"
+        );
+    }
+    // A finished model with a flipped bit is refused by `herd test`.
+    flip_bit(&parts.join("model.safetensors"));
+    let o = herd(&[
+        "test",
+        "--model",
+        parts.to_str().unwrap(),
+        "--episodes",
+        "2",
+    ]);
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("model.safetensors: SHA-256"), "{err}");
+    for d in [whole, parts, missing, flipped] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// `--resume` of a folder that was never trained used to create it (and checkpoint/lock in
+/// it) before refusing; now it is refused with exit 2 and nothing is created.
+#[test]
+fn resume_of_a_folder_never_trained_creates_nothing() {
+    let out = tmp("never-trained");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = train_cmd("rl.toml", &out, &["--resume"]).output().unwrap();
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no run to resume"), "{err}");
+    assert!(!out.exists());
+    // An empty folder stays empty.
+    std::fs::create_dir_all(&out).unwrap();
+    let o = train_cmd("rl.toml", &out, &["--resume"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// With stderr not a terminal (nohup, CI, Ray) training used to print nothing until the end;
+/// now it prints plain progress lines (stage, episode, ε, recent success) at least every
+/// `--progress-every` seconds, and every validation.
+#[test]
+fn training_prints_progress_lines_when_stderr_is_not_a_terminal() {
+    let out = tmp("progress-lines");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = train_cmd("rl-her-cl.toml", &out, &["--progress-every", "0"])
+        .output()
+        .unwrap();
+    let err = stderr_of(&o);
+    assert!(o.status.success(), "{err}");
+    let episodes: Vec<&str> = err.lines().filter(|l| l.contains(" episode ")).collect();
+    assert!(
+        err.contains("train: stage 1 episode 1/16 ε 0.500 success(100) ")
+            && err.contains("train: stage 2 episode 16/16 ε ")
+            && err.contains("(32/32 in all)"),
+        "{err}"
+    );
+    for v in [
+        "val stage 1 episode 0:",
+        "val stage 1 episode 16:",
+        "val stage 2 episode 8:",
+    ] {
+        assert!(err.contains(v), "{v} missing: {err}");
+    }
+    assert!(episodes.len() >= 32, "{err}");
+    let _ = std::fs::remove_dir_all(&out);
 }

@@ -14,11 +14,13 @@
 //! `RunConfig → train → (rollout: CrowdEnv + SarlPolicy → Trace → ReplayMemory →
 //! Sarl::train_step) → model.safetensors + test.json`.
 
+pub mod checkpoint;
 pub mod config;
 pub mod encoder;
 pub mod error;
 pub mod experience;
 pub mod lease;
+pub mod logs;
 pub mod memory;
 pub mod model;
 pub mod policy;

@@ -487,7 +487,6 @@ pub fn reproduce(
                 &dir,
                 TrainOptions {
                     resume,
-                    stop_after: None,
                     progress: Some(&mut forward),
                     stop: None,
                 },

@@ -49,6 +49,7 @@ pub fn load_run_with(
              `herd train CONFIG --out DIR --resume`)",
         ));
     }
+    crate::checkpoint::verify_model(dir)?;
     let net = cfg.model.load(&model_path)?;
     Ok((cfg, net))
 }

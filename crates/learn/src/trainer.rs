@@ -11,10 +11,13 @@
 //!    model every `target_update_every` episodes.
 //!
 //! Then the final model is tested on the test cases. Every run folder holds `config.toml`
-//! (resolved), `train.csv`, `val.csv`, `il.csv`, `timing.csv`, `checkpoint/`,
-//! `model.safetensors` and `test.json`. Checkpoints are written atomically (new folder, then
-//! the pointer file is replaced), and every random stream is derived from
-//! `(seed, stage, episode)`, so a resumed run gives the same bytes as one that never stopped.
+//! (resolved), `train.csv`, `val.csv`, `il.csv`, `timing.csv` ([`crate::logs`]),
+//! `checkpoint/` ([`crate::checkpoint`]), `model.safetensors` (with its SHA-256 in
+//! `model.safetensors.sha256`) and `test.json`. Checkpoints are written atomically (new folder,
+//! then the pointer file is replaced) with a digest of every file, and every random stream is
+//! derived from `(seed, stage, episode)`, so a resumed run gives the same bytes as one that
+//! never stopped. On resume the digests are checked and the logs are checked against the
+//! checkpoint and cut back to it ([`crate::logs`]).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -31,19 +34,15 @@ use herd_sim::{
     RobotPolicy, SummaryObserver, play_episode,
 };
 
+use crate::checkpoint::{CheckpointState, Pointer, write_model_digest};
 use crate::config::{HerStrategy, MemoryInit, RunConfig, TdTarget};
 use crate::error::{LearnError, write_atomic};
 use crate::experience::Trace;
 use crate::lease::Lease;
+pub use crate::logs::{IL_HEADER, TIMING_HEADER, TRAIN_HEADER, VAL_HEADER};
+use crate::logs::{Logs, Position};
 use crate::memory::ReplayMemory;
 use crate::policy::{EpsilonGreedy, LookaheadPolicy};
-
-/// Headers of the run folder's CSV files.
-pub const TRAIN_HEADER: &str =
-    "episode,stage,stage_episode,humans,epsilon,outcome,steps,time,discounted_reward,loss";
-pub const VAL_HEADER: &str = "episode,stage,stage_episode,success_rate,collision_rate,timeout_rate,nav_time,danger_per_episode,discounted_reward";
-pub const IL_HEADER: &str = "stage,epoch,loss";
-pub const TIMING_HEADER: &str = "episode,act_seconds,train_seconds";
 
 /// What the trainer reports as it goes (for progress bars).
 #[derive(Clone, Debug)]
@@ -56,7 +55,11 @@ pub enum Progress {
     Episode {
         stage: usize,
         stage_episode: u64,
+        /// RL episodes of a stage.
         episodes: u64,
+        /// RL episodes done in all stages, this one included (also over earlier sittings of
+        /// a resumed run).
+        done: u64,
         epsilon: f64,
         outcome: Outcome,
         recent_success: f64,
@@ -75,12 +78,12 @@ pub enum Progress {
 pub struct TrainOptions<'a> {
     /// Continue the run in the folder from its last checkpoint.
     pub resume: bool,
-    /// Stop (as if killed) once this many RL episodes are done in total: for tests of resume.
-    pub stop_after: Option<u64>,
+    /// Called with every [`Progress`] event (it may set `stop`).
     pub progress: Option<&'a mut dyn FnMut(&Progress)>,
-    /// Set from elsewhere (a Ctrl-C handler) to stop cleanly: the run writes a checkpoint
-    /// at the end of the RL episode in progress and returns [`TrainEnd::Stopped`];
-    /// `resume` continues it with the same bytes as a run that never stopped.
+    /// Set from elsewhere (a Ctrl-C handler, the progress callback) to stop cleanly: the run
+    /// writes a checkpoint at the end of the RL episode in progress and returns
+    /// [`TrainEnd::Stopped`]; `resume` continues it with the same bytes as a run that never
+    /// stopped. Before RL (memory, IL) it is seen at the stage's first RL episode.
     pub stop: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
@@ -89,24 +92,8 @@ pub struct TrainOptions<'a> {
 pub enum TrainEnd {
     /// Trained and tested; `test.json` holds the metrics.
     Finished { test: Metrics, wall_seconds: f64 },
-    /// Stopped by `stop_after` or `stop`.
+    /// Stopped by `stop`, with a checkpoint after `episodes` RL episodes in all stages.
     Stopped { episodes: u64 },
-}
-
-/// Where in the schedule a checkpoint stands.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-struct CheckpointState {
-    /// Stage index (0-based).
-    stage: usize,
-    /// Next RL episode of that stage (its memory is initialised and IL is done).
-    stage_episode: u64,
-    /// RL episodes done in all stages.
-    global_episode: u64,
-    /// Next training case (seed 2000 + case).
-    train_case: u64,
-    /// Wall time (s) spent on the run up to this checkpoint, over all sittings.
-    #[serde(default)]
-    train_seconds: f64,
 }
 
 /// The `test.json` of a run.
@@ -126,9 +113,24 @@ pub struct TestReport {
 ///
 /// The run holds the folder's [`Lease`] throughout: a second `train` of the same folder,
 /// in this process or another, on this host or another, is refused while it runs.
+/// `resume` in a folder that holds no run is refused before anything is created.
 pub fn train(cfg: &RunConfig, dir: &Path, opts: TrainOptions) -> Result<TrainEnd, LearnError> {
+    if opts.resume {
+        no_run_to_resume(dir)?;
+    }
     let _lease = Lease::acquire(dir)?;
-    Trainer::open(cfg, dir, opts.resume)?.run(opts.stop_after, opts.stop, opts.progress)
+    Trainer::open(cfg, dir, opts.resume)?.run(opts.stop, opts.progress)
+}
+
+/// The error of `--resume` in a folder without a run (checked before the folder is touched).
+fn no_run_to_resume(dir: &Path) -> Result<(), LearnError> {
+    if dir.join("config.toml").exists() {
+        return Ok(());
+    }
+    Err(LearnError::run(
+        dir,
+        "no run to resume here (config.toml is missing); start it without --resume",
+    ))
 }
 
 struct Trainer {
@@ -142,8 +144,9 @@ struct Trainer {
     memory: ReplayMemory,
     /// `V̂(J')` per memory slot under the current target network (see [`TargetCache`]).
     cache: TargetCache,
-    /// Off only in a test that checks the cache against evaluating every batch afresh.
-    reuse_targets: bool,
+    /// The checkpoint folder this sitting resumed from, until its first SGD step (a
+    /// non-finite loss there is the checkpoint's, not the learning rate's).
+    resumed_from: Option<PathBuf>,
     state: CheckpointState,
     /// Whether `memory`/`opt` are live for `state.stage` (false: the stage must be initialised).
     stage_ready: bool,
@@ -166,9 +169,28 @@ struct Trainer {
 struct TargetCache {
     values: Vec<f32>,
     fresh: Vec<bool>,
+    /// Tests only: forget everything before each batch (every batch evaluated afresh).
+    #[cfg(test)]
+    per_batch: bool,
 }
 
 impl TargetCache {
+    /// Tests only: a cache that keeps values for one batch, the reference the cache is
+    /// checked against.
+    #[cfg(test)]
+    fn per_batch() -> TargetCache {
+        TargetCache {
+            per_batch: true,
+            ..TargetCache::default()
+        }
+    }
+    /// Called before each batch (does nothing outside tests).
+    fn start_batch(&mut self) {
+        #[cfg(test)]
+        if self.per_batch {
+            self.forget_all();
+        }
+    }
     fn get(&self, slot: usize) -> Option<f32> {
         (self.fresh.get(slot) == Some(&true)).then(|| self.values[slot])
     }
@@ -190,110 +212,13 @@ impl TargetCache {
     }
 }
 
-struct Logs {
-    train: std::io::BufWriter<std::fs::File>,
-    val: std::io::BufWriter<std::fs::File>,
-    il: std::io::BufWriter<std::fs::File>,
-    timing: std::io::BufWriter<std::fs::File>,
-}
-
-fn open_append(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::File>, LearnError> {
-    let exists = path.exists();
-    let f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .map_err(|e| LearnError::io(path, e))?;
-    let mut w = std::io::BufWriter::new(f);
-    if !exists {
-        writeln!(w, "{header}").map_err(|e| LearnError::io(path, e))?;
-    }
-    Ok(w)
-}
-
-impl Logs {
-    fn open(dir: &Path) -> Result<Logs, LearnError> {
-        Ok(Logs {
-            train: open_append(&dir.join("train.csv"), TRAIN_HEADER)?,
-            val: open_append(&dir.join("val.csv"), VAL_HEADER)?,
-            il: open_append(&dir.join("il.csv"), IL_HEADER)?,
-            timing: open_append(&dir.join("timing.csv"), TIMING_HEADER)?,
-        })
-    }
-
-    fn flush(&mut self, dir: &Path) -> Result<(), LearnError> {
-        for w in [
-            &mut self.train,
-            &mut self.val,
-            &mut self.il,
-            &mut self.timing,
-        ] {
-            w.flush().map_err(|e| LearnError::io(dir, e))?;
-        }
-        Ok(())
-    }
-}
-
-/// Keeps the rows of a log that come before a checkpoint; `pos` maps a row's fields to its
-/// position in the schedule (`None` keeps the row).
-fn truncate_log(
-    path: &Path,
-    header: &str,
-    keep: impl Fn(&[&str]) -> Result<bool, String>,
-) -> Result<(), LearnError> {
-    if !path.exists() {
-        return Ok(());
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| LearnError::io(path, e))?;
-    let mut out = String::new();
-    let mut lines = text.lines();
-    match lines.next() {
-        Some(h) if h == header => {}
-        Some(h) => {
-            return Err(LearnError::run(
-                path,
-                format!("unexpected header `{h}` (expected `{header}`): not a herd run log"),
-            ));
-        }
-        None => {}
-    }
-    out.push_str(header);
-    out.push('\n');
-    for (i, line) in lines.enumerate() {
-        let fields: Vec<&str> = line.split(',').collect();
-        match keep(&fields) {
-            Ok(true) => {
-                out.push_str(line);
-                out.push('\n');
-            }
-            Ok(false) => {}
-            Err(m) => {
-                return Err(LearnError::run(path, format!("line {}: {m}", i + 2)));
-            }
-        }
-    }
-    write_atomic(path, out.as_bytes())
-}
-
-fn field<T: std::str::FromStr>(fields: &[&str], i: usize, name: &str) -> Result<T, String> {
-    fields
-        .get(i)
-        .and_then(|s| s.parse().ok())
-        .ok_or_else(|| format!("column `{name}` is missing or not a number"))
-}
-
 impl Trainer {
     fn open(cfg: &RunConfig, dir: &Path, resume: bool) -> Result<Trainer, LearnError> {
         let config_path = dir.join("config.toml");
         let resolved = cfg.to_toml();
         let checkpoint = dir.join("checkpoint").join("latest.json");
         if resume {
-            if !config_path.exists() {
-                return Err(LearnError::run(
-                    dir,
-                    "no run to resume here (config.toml is missing); start it without --resume",
-                ));
-            }
+            no_run_to_resume(dir)?;
             // Compared as configurations, not as text: a folder written before a field was
             // added (the model's `kind`) still resumes.
             let old = RunConfig::load(&config_path, &[])?;
@@ -335,7 +260,7 @@ impl Trainer {
             opt: Sgd::new(cfg.train.rl_learning_rate as f32, cfg.train.momentum as f32),
             memory: ReplayMemory::new(cfg.train.memory_capacity, humans, row_dim),
             cache: TargetCache::default(),
-            reuse_targets: true,
+            resumed_from: None,
             state: CheckpointState {
                 stage: 0,
                 stage_episode: 0,
@@ -360,35 +285,16 @@ impl Trainer {
         Ok(trainer)
     }
 
-    /// Drops log rows at or after the checkpoint position (all rows for `None`).
+    /// Checks the logs against the checkpoint position and cuts them back to it (all rows
+    /// for `None`), then opens them for appending ([`crate::logs::repair`]).
     fn truncate_logs(&mut self, at: Option<&CheckpointState>) -> Result<(), LearnError> {
         self.logs.flush(&self.dir)?;
-        // Logs number stages from 1, checkpoints from 0.
-        let before = |stage: usize, phase: u8, ep: u64| match at {
-            None => false,
-            Some(c) => (stage, phase, ep) < (c.stage + 1, 1, c.stage_episode),
-        };
-        truncate_log(&self.dir.join("train.csv"), TRAIN_HEADER, |f| {
-            Ok(before(
-                field(f, 1, "stage")?,
-                1,
-                field(f, 2, "stage_episode")?,
-            ))
-        })?;
-        truncate_log(&self.dir.join("val.csv"), VAL_HEADER, |f| {
-            Ok(before(
-                field(f, 1, "stage")?,
-                1,
-                field(f, 2, "stage_episode")?,
-            ))
-        })?;
-        truncate_log(&self.dir.join("il.csv"), IL_HEADER, |f| {
-            Ok(before(field(f, 0, "stage")?, 0, field(f, 1, "epoch")?))
-        })?;
-        let global = at.map_or(0, |c| c.global_episode);
-        truncate_log(&self.dir.join("timing.csv"), TIMING_HEADER, |f| {
-            Ok(field::<u64>(f, 0, "episode")? < global)
-        })?;
+        let at = at.map(|c| Position {
+            stage: c.stage,
+            stage_episode: c.stage_episode,
+            global_episode: c.global_episode,
+        });
+        crate::logs::repair(&self.dir, at.as_ref(), &self.cfg.train)?;
         self.logs = Logs::open(&self.dir)?;
         Ok(())
     }
@@ -399,7 +305,7 @@ impl Trainer {
     }
 
     fn save_checkpoint(&mut self) -> Result<(), LearnError> {
-        self.logs.flush(&self.dir)?;
+        self.logs.sync(&self.dir)?;
         let mut state = self.state.clone();
         state.train_seconds = self.run_seconds();
         let ck = self.dir.join("checkpoint");
@@ -415,8 +321,7 @@ impl Trainer {
         self.target.save(&d.join("target.safetensors"))?;
         net.save_optimizer(&self.opt, &d.join("optimizer.safetensors"))?;
         self.memory.save(&d.join("memory.safetensors"))?;
-        let state = serde_json::json!({ "name": name, "state": state });
-        write_atomic(&ck.join("latest.json"), state.to_string().as_bytes())?;
+        Pointer::write(&ck, &name, state)?;
         // Older checkpoints are no longer needed once the pointer names the new one.
         if let Ok(entries) = std::fs::read_dir(&ck) {
             for e in entries.flatten() {
@@ -430,20 +335,8 @@ impl Trainer {
     }
 
     fn load_checkpoint(&mut self, pointer: &Path) -> Result<(), LearnError> {
-        let text = std::fs::read_to_string(pointer).map_err(|e| LearnError::io(pointer, e))?;
-        #[derive(Deserialize)]
-        struct Pointer {
-            name: String,
-            state: CheckpointState,
-        }
-        let p: Pointer = serde_json::from_str(&text).map_err(|e| {
-            LearnError::run(
-                pointer,
-                format!(
-                    "corrupt checkpoint pointer ({e}); delete the checkpoint folder to restart"
-                ),
-            )
-        })?;
+        let p = Pointer::read(pointer)?;
+        p.verify(pointer)?;
         let d = pointer.with_file_name(&p.name);
         if p.state.stage >= self.cfg.stages().len() {
             return Err(LearnError::run(
@@ -472,6 +365,7 @@ impl Trainer {
         self.state = p.state;
         self.started = Instant::now();
         self.stage_ready = true;
+        self.resumed_from = Some(d);
         let state = self.state.clone();
         self.truncate_logs(Some(&state))
     }
@@ -490,7 +384,6 @@ impl Trainer {
 
     fn run(
         mut self,
-        stop_after: Option<u64>,
         stop: Option<&std::sync::atomic::AtomicBool>,
         mut progress: Option<&mut dyn FnMut(&Progress)>,
     ) -> Result<TrainEnd, LearnError> {
@@ -517,12 +410,6 @@ impl Trainer {
             while self.state.stage_episode < episodes {
                 if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
                     self.save_checkpoint()?;
-                    return Ok(TrainEnd::Stopped {
-                        episodes: self.state.global_episode,
-                    });
-                }
-                if stop_after.is_some_and(|n| self.state.global_episode >= n) {
-                    self.logs.flush(&self.dir)?;
                     return Ok(TrainEnd::Stopped {
                         episodes: self.state.global_episode,
                     });
@@ -587,6 +474,7 @@ impl Trainer {
                     stage,
                     stage_episode: e,
                     episodes,
+                    done: self.state.global_episode,
                     epsilon,
                     outcome,
                     recent_success: recent.iter().filter(|&&s| s).count() as f64
@@ -616,6 +504,7 @@ impl Trainer {
         self.policy
             .net()
             .save(&self.dir.join("model.safetensors"))?;
+        write_model_digest(&self.dir)?;
         report(Progress::Testing);
         let t = Instant::now();
         let test = evaluate(
@@ -669,6 +558,25 @@ impl Trainer {
                 self.state.stage + 1
             ),
         ))
+    }
+
+    /// The error of a non-finite loss at the first SGD step after resuming from checkpoint
+    /// folder `d`: the loss of that step is computed before any update, so the learning rate
+    /// cannot have caused it; the checkpoint's network or memory did.
+    fn bad_checkpoint(&self, d: &Path, loss: f64, at: u64) -> LearnError {
+        LearnError::run(
+            d,
+            format!(
+                "the first RL loss after resuming from this checkpoint is {loss} (stage {}, \
+                 episode {at}), before any step with the learning rate: the checkpoint's \
+                 network or memory holds unusable values (saved as the run diverged, or \
+                 changed since), and a smaller learning rate will not help. Restore the \
+                 checkpoint from a backup, or delete {} and resume to start the run over, or \
+                 train into a new --out folder",
+                self.state.stage + 1,
+                self.dir.join("checkpoint").display()
+            ),
+        )
     }
 
     /// ε for RL episode `e` of a stage: linear from start to end over the decay episodes.
@@ -891,9 +799,7 @@ impl Trainer {
                 *i = rng.random_range(0..len);
                 x.extend_from_slice(self.memory.state(*i));
             }
-            if !self.reuse_targets {
-                self.cache.forget_all();
-            }
+            self.cache.start_batch();
             if sampled {
                 // V̂(J') only for the slots not evaluated since the last target copy.
                 next.clear();
@@ -924,10 +830,16 @@ impl Trainer {
                 }
             }
             let opt = &mut self.opt;
-            total += self
+            let loss = self
                 .policy
                 .net_mut()
                 .train_step(&x, b, n, &y, opt, &mut self.ws) as f64;
+            if let Some(d) = self.resumed_from.take()
+                && !loss.is_finite()
+            {
+                return Err(self.bad_checkpoint(&d, loss, e));
+            }
+            total += loss;
         }
         Ok(Some(total / batches.max(1) as f64))
     }
@@ -1030,8 +942,10 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("herd-cache-{}-{tag}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let mut t = Trainer::open(&tiny(), &dir, false).unwrap();
-        t.reuse_targets = reuse_targets;
-        t.run(None, None, None).unwrap();
+        if !reuse_targets {
+            t.cache = TargetCache::per_batch();
+        }
+        t.run(None, None).unwrap();
         let bytes = std::fs::read(dir.join("model.safetensors")).unwrap();
         let _ = std::fs::remove_dir_all(&dir);
         bytes

@@ -2,6 +2,7 @@
 //! determinism of whole runs (also across a kill and resume).
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use herd_learn::config::Lookahead;
 use herd_learn::trainer::{Progress, epsilon_schedule, rollout};
@@ -318,12 +319,9 @@ fn her_future_and_a_success_gated_curriculum_train_deterministically_and_resume(
     ]);
     let a = tmpdir("future-a");
     let b = tmpdir("future-b");
-    train(&cfg, &a, opts(false, None)).unwrap();
-    assert!(matches!(
-        train(&cfg, &b, opts(false, Some(5))),
-        Ok(TrainEnd::Stopped { .. })
-    ));
-    train(&cfg, &b, opts(true, None)).unwrap();
+    train(&cfg, &a, opts(false)).unwrap();
+    killed_at(&cfg, &b, false, 5);
+    train(&cfg, &b, opts(true)).unwrap();
     assert_same(&a, &b, "future + gate, killed at 5 and resumed");
     // Stage 1 ends at the first validation after episode 0 with success ≥ 0.2, or at its
     // budget; the 2-human stage always runs its 12 episodes.
@@ -502,13 +500,47 @@ fn assert_same(a: &Path, b: &Path, what: &str) {
     }
 }
 
-fn opts(resume: bool, stop_after: Option<u64>) -> TrainOptions<'static> {
+fn opts(resume: bool) -> TrainOptions<'static> {
     TrainOptions {
         resume,
-        stop_after,
         progress: None,
         stop: None,
     }
+}
+
+/// Trains until `n` RL episodes are done in all stages, then stops as Ctrl-C does: the
+/// progress callback sets `stop`, and the run ends with a checkpoint at episode `n`.
+fn stopped_at(cfg: &RunConfig, dir: &Path, resume: bool, n: u64) -> TrainEnd {
+    let stop = AtomicBool::new(false);
+    let mut at_n = |p: &Progress| {
+        if matches!(p, Progress::Episode { done, .. } if *done >= n) {
+            stop.store(true, Ordering::Relaxed);
+        }
+    };
+    let o = TrainOptions {
+        resume,
+        progress: Some(&mut at_n),
+        stop: Some(&stop),
+    };
+    train(cfg, dir, o).unwrap()
+}
+
+/// Trains until `n` RL episodes are done in all stages, then dies there as a killed process
+/// does: the progress callback panics, so no checkpoint is written at `n` and the logs keep
+/// the rows since the last one (flushed as the trainer unwinds; its lease dies with it).
+fn killed_at(cfg: &RunConfig, dir: &Path, resume: bool, n: u64) {
+    let mut at_n = |p: &Progress| {
+        if matches!(p, Progress::Episode { done, .. } if *done >= n) {
+            panic!("killed at episode {n} (a simulated kill)");
+        }
+    };
+    let o = TrainOptions {
+        resume,
+        progress: Some(&mut at_n),
+        stop: None,
+    };
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| train(cfg, dir, o)));
+    assert!(run.is_err(), "the run ended before episode {n}");
 }
 
 #[test]
@@ -520,15 +552,15 @@ fn two_runs_with_the_same_seed_are_byte_identical() {
     ]);
     let (a, b) = (tmpdir("same-a"), tmpdir("same-b"));
     assert!(matches!(
-        train(&cfg, &a, opts(false, None)).unwrap(),
+        train(&cfg, &a, opts(false)).unwrap(),
         TrainEnd::Finished { .. }
     ));
-    train(&cfg, &b, opts(false, None)).unwrap();
+    train(&cfg, &b, opts(false)).unwrap();
     assert_same(&a, &b, "same seed");
     // A different seed gives a different model.
     let other = RunConfig { seed: 1, ..cfg };
     let c = tmpdir("same-c");
-    train(&other, &c, opts(false, None)).unwrap();
+    train(&other, &c, opts(false)).unwrap();
     assert_ne!(
         std::fs::read(a.join("model.safetensors")).unwrap(),
         std::fs::read(c.join("model.safetensors")).unwrap()
@@ -558,14 +590,20 @@ fn a_run_stopped_and_resumed_ends_like_one_that_never_stopped() {
     ] {
         let cfg = tiny(&sets);
         let whole = tmpdir(&format!("whole-{name}"));
-        train(&cfg, &whole, opts(false, None)).unwrap();
+        train(&cfg, &whole, opts(false)).unwrap();
         let parts = tmpdir(&format!("parts-{name}"));
-        // Stop mid-stage (after 6 episodes: last checkpoint at 4), then again later (in
-        // stage 2 for the curriculum).
-        let end = train(&cfg, &parts, opts(false, Some(6))).unwrap();
-        assert!(matches!(end, TrainEnd::Stopped { episodes: 6 }));
-        train(&cfg, &parts, opts(true, Some(second_stop))).unwrap();
-        train(&cfg, &parts, opts(true, None)).unwrap();
+        // Killed mid-stage (after 6 episodes: last checkpoint at 4), then stopped as by
+        // Ctrl-C later (in stage 2 for the curriculum), with a checkpoint there.
+        killed_at(&cfg, &parts, false, 6);
+        let end = stopped_at(&cfg, &parts, true, second_stop);
+        assert!(
+            matches!(end, TrainEnd::Stopped { episodes } if episodes == second_stop),
+            "{end:?}"
+        );
+        let pointer = std::fs::read_to_string(parts.join("checkpoint/latest.json")).unwrap();
+        let pointer: serde_json::Value = serde_json::from_str(&pointer).unwrap();
+        assert_eq!(pointer["state"]["global_episode"], second_stop, "{pointer}");
+        train(&cfg, &parts, opts(true)).unwrap();
         assert_same(&whole, &parts, name);
         std::fs::remove_dir_all(whole).unwrap();
         std::fs::remove_dir_all(parts).unwrap();
@@ -576,16 +614,14 @@ fn a_run_stopped_and_resumed_ends_like_one_that_never_stopped() {
 fn a_run_folder_is_never_silently_reused() {
     let cfg = tiny(&["train.memory_init=\"none\""]);
     let d = tmpdir("reuse");
-    train(&cfg, &d, opts(false, Some(2))).unwrap();
-    let e = train(&cfg, &d, opts(false, None)).unwrap_err().to_string();
+    stopped_at(&cfg, &d, false, 2);
+    let e = train(&cfg, &d, opts(false)).unwrap_err().to_string();
     assert!(e.contains("--resume"), "{e}");
     let changed = RunConfig {
         seed: 9,
         ..cfg.clone()
     };
-    let e = train(&changed, &d, opts(true, None))
-        .unwrap_err()
-        .to_string();
+    let e = train(&changed, &d, opts(true)).unwrap_err().to_string();
     assert!(e.contains("different configuration"), "{e}");
     // A corrupt checkpoint is an error that names it, not a silent restart.
     let ck = std::fs::read_dir(d.join("checkpoint"))
@@ -595,7 +631,7 @@ fn a_run_folder_is_never_silently_reused() {
         .unwrap()
         .path();
     std::fs::write(ck.join("memory.safetensors"), b"junk").unwrap();
-    let e = train(&cfg, &d, opts(true, None)).unwrap_err().to_string();
+    let e = train(&cfg, &d, opts(true)).unwrap_err().to_string();
     assert!(e.contains("memory.safetensors"), "{e}");
     std::fs::remove_dir_all(d).unwrap();
 }
@@ -741,9 +777,9 @@ fn every_network_kind_trains_deterministically_and_resumes_bit_exactly() {
             tmpdir(&format!("kind-a-{kind}")),
             tmpdir(&format!("kind-b-{kind}")),
         );
-        train(&cfg, &a, opts(false, None)).unwrap();
-        train(&cfg, &b, opts(false, Some(6))).unwrap();
-        train(&cfg, &b, opts(true, None)).unwrap();
+        train(&cfg, &a, opts(false)).unwrap();
+        killed_at(&cfg, &b, false, 6);
+        train(&cfg, &b, opts(true)).unwrap();
         assert_same(&a, &b, kind);
         let config = std::fs::read_to_string(a.join("config.toml")).unwrap();
         assert!(config.contains(&format!("kind = \"{kind}\"")), "{config}");
@@ -788,23 +824,26 @@ fn a_second_trainer_of_a_live_run_folder_is_refused() {
     std::thread::scope(|s| {
         s.spawn(|| {
             let mut first = true;
+            let stop = AtomicBool::new(false);
             let mut hold = |p: &Progress| {
                 if first && matches!(p, Progress::Episode { .. }) {
                     first = false;
                     entered.wait();
                     wait.wait();
                 }
+                if matches!(p, Progress::Episode { done: 3, .. }) {
+                    stop.store(true, Ordering::Relaxed);
+                }
             };
             let o = TrainOptions {
                 resume: false,
-                stop_after: Some(3),
                 progress: Some(&mut hold),
-                stop: None,
+                stop: Some(&stop),
             };
             train(&cfg, &dir, o).unwrap();
         });
         entered.wait();
-        let err = train(&cfg, &dir, opts(true, None)).unwrap_err().to_string();
+        let err = train(&cfg, &dir, opts(true)).unwrap_err().to_string();
         wait.wait();
         assert!(
             err.contains("is being trained by another process") && err.contains("pid"),
@@ -812,8 +851,252 @@ fn a_second_trainer_of_a_live_run_folder_is_refused() {
         );
     });
     assert!(matches!(
-        train(&cfg, &dir, opts(true, None)),
+        train(&cfg, &dir, opts(true)),
         Ok(TrainEnd::Finished { .. })
     ));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Copies run folder `from` into a fresh `to`.
+fn copy_dir(from: &Path, to: &Path) {
+    let _ = std::fs::remove_dir_all(to);
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let dest = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &dest);
+        } else {
+            std::fs::copy(e.path(), dest).unwrap();
+        }
+    }
+}
+
+/// The folder of the checkpoint `latest.json` names.
+fn checkpoint_of(dir: &Path) -> PathBuf {
+    let p: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("checkpoint/latest.json")).unwrap())
+            .unwrap();
+    dir.join("checkpoint").join(p["name"].as_str().unwrap())
+}
+
+/// Where the tensor data of a safetensors file begins.
+fn data_start(bytes: &[u8]) -> usize {
+    8 + u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize
+}
+
+/// Flips the lowest bit of the first value of a safetensors file: for an f32 weight, a
+/// finite number a little off.
+fn flip_bit(path: &Path) {
+    let mut bytes = std::fs::read(path).unwrap();
+    let at = data_start(&bytes);
+    bytes[at] ^= 1;
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// A kill while a row was being written leaves a half-written last line (here `5,1,`, after
+/// the checkpoint at episode 4). Resume used to stop on it ("column `stage_episode` is
+/// missing") or, cut elsewhere, to append after it; now it is cut with the rows after the
+/// checkpoint and the run ends with the bytes of one that never stopped.
+#[test]
+fn a_half_written_last_log_line_is_cut_on_resume_and_the_run_ends_like_one_never_stopped() {
+    let cfg = tiny(&[]);
+    let (whole, parts) = (tmpdir("half-whole"), tmpdir("half-parts"));
+    train(&cfg, &whole, opts(false)).unwrap();
+    killed_at(&cfg, &parts, false, 6);
+    for f in ["train.csv", "timing.csv"] {
+        let text = std::fs::read_to_string(parts.join(f)).unwrap();
+        let last = text.trim_end().rfind('\n').unwrap() + 1;
+        assert!(text[last..].starts_with("5,"), "{text}");
+        let cut = last + text[last..].match_indices(',').nth(1).unwrap().0 + 1;
+        std::fs::write(parts.join(f), &text[..cut]).unwrap();
+    }
+    train(&cfg, &parts, opts(true)).unwrap();
+    assert_same(&whole, &parts, "half-written last lines");
+    let timing = std::fs::read_to_string(parts.join("timing.csv")).unwrap();
+    for (k, line) in timing.lines().skip(1).enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        assert!(f.len() == 3 && f[0] == k.to_string(), "{timing}");
+    }
+    assert_eq!(timing.lines().count(), 1 + 12);
+    let _ = (
+        std::fs::remove_dir_all(&whole),
+        std::fs::remove_dir_all(&parts),
+    );
+}
+
+/// Rows missing before the checkpoint cannot be rebuilt from it. Resume used to go on and
+/// leave a log that `herd plot` refuses and `herd summarise` miscounts; now it is refused,
+/// naming the file, the line and the fix, and nothing in the folder is changed.
+#[test]
+fn a_resume_refuses_logs_with_rows_missing_before_the_checkpoint() {
+    let cfg = tiny(&[]);
+    let base = tmpdir("missing");
+    killed_at(&cfg, &base, false, 6);
+    let drop_line = |text: &str, k: usize| -> String {
+        let mut lines: Vec<&str> = text.lines().collect();
+        lines.remove(k);
+        lines.iter().map(|l| format!("{l}\n")).collect()
+    };
+    type Edit<'a> = Box<dyn Fn(&str) -> String + 'a>;
+    let cases: [(&str, &str, Edit); 4] = [
+        ("train.csv", "line 3", Box::new(|t| drop_line(t, 2))),
+        (
+            "train.csv",
+            "line 4",
+            Box::new(|t| t.lines().take(3).map(|l| format!("{l}\n")).collect()),
+        ),
+        ("val.csv", "line 2", Box::new(|t| drop_line(t, 1))),
+        (
+            "timing.csv",
+            "line 4",
+            Box::new(|t| {
+                let start = t.match_indices('\n').nth(2).unwrap().0 + 1;
+                format!("{}2,0.", &t[..start])
+            }),
+        ),
+    ];
+    for (i, (file, line, edit)) in cases.iter().enumerate() {
+        let d = tmpdir(&format!("missing-{i}"));
+        copy_dir(&base, &d);
+        let text = std::fs::read_to_string(d.join(file)).unwrap();
+        let edited = edit(&text);
+        std::fs::write(d.join(file), &edited).unwrap();
+        let e = train(&cfg, &d, opts(true)).unwrap_err().to_string();
+        assert!(
+            e.contains(file) && e.contains(&format!("{line}:")) && e.contains("Restore the file"),
+            "{file}: {e}"
+        );
+        assert!(e.contains("new --out"), "{e}");
+        assert_eq!(std::fs::read_to_string(d.join(file)).unwrap(), edited);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// Every file of a checkpoint carries its SHA-256 in `latest.json`. A flipped bit (here a
+/// weight a little off, still finite) used to resume and train on silently; now the resume
+/// is refused naming the file and the fix. A pointer without digests (an older run folder)
+/// still resumes, to the same bytes.
+#[test]
+fn a_flipped_bit_in_a_checkpoint_is_refused_on_resume_naming_the_file() {
+    let cfg = tiny(&[]);
+    let (whole, base) = (tmpdir("flip-whole"), tmpdir("flip-base"));
+    train(&cfg, &whole, opts(false)).unwrap();
+    killed_at(&cfg, &base, false, 6);
+    for file in [
+        "model.safetensors",
+        "target.safetensors",
+        "optimizer.safetensors",
+        "memory.safetensors",
+    ] {
+        let d = tmpdir(&format!("flip-{file}"));
+        copy_dir(&base, &d);
+        let path = checkpoint_of(&d).join(file);
+        flip_bit(&path);
+        if file == "model.safetensors" {
+            let bytes = std::fs::read(&path).unwrap();
+            let at = data_start(&bytes);
+            assert!(f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()).is_finite());
+        }
+        let e = train(&cfg, &d, opts(true)).unwrap_err().to_string();
+        assert!(
+            e.contains(&path.display().to_string()) && e.contains("SHA-256"),
+            "{file}: {e}"
+        );
+        assert!(e.contains("restore") && e.contains("new --out"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    let old = tmpdir("flip-old");
+    copy_dir(&base, &old);
+    let pointer = old.join("checkpoint/latest.json");
+    let mut p: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&pointer).unwrap()).unwrap();
+    assert!(p.as_object_mut().unwrap().remove("sha256").is_some());
+    std::fs::write(&pointer, p.to_string()).unwrap();
+    train(&cfg, &old, opts(true)).unwrap();
+    assert_same(&whole, &old, "a pointer without digests");
+    for d in [whole, base, old] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// A finished run records its model's SHA-256 in `model.safetensors.sha256` (`sha256sum`'s
+/// format); loading checks it, and a run folder without one (written before) still loads.
+#[test]
+fn a_flipped_bit_in_a_finished_model_is_refused_on_load() {
+    let d = tmpdir("final-digest");
+    train(&tiny(&[]), &d, opts(false)).unwrap();
+    let model = std::fs::read(d.join("model.safetensors")).unwrap();
+    let sidecar = d.join("model.safetensors.sha256");
+    assert_eq!(
+        std::fs::read_to_string(&sidecar).unwrap(),
+        format!(
+            "{}  model.safetensors\n",
+            herd_learn::checkpoint::sha256_hex(&model)
+        )
+    );
+    herd_learn::load_policy(&d).unwrap();
+    flip_bit(&d.join("model.safetensors"));
+    let e = herd_learn::load_policy(&d).err().unwrap().to_string();
+    assert!(
+        e.contains("model.safetensors:") && e.contains("SHA-256") && e.contains("restore"),
+        "{e}"
+    );
+    std::fs::remove_file(&sidecar).unwrap();
+    herd_learn::load_policy(&d).unwrap();
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A checkpoint whose network overflows (every weight 1e30, finite, its digest updated as if
+/// it had been saved so, e.g. at the step a run diverged) gives a NaN loss at the first SGD
+/// step after the resume, before the learning rate has done anything. The message used to
+/// blame `train.rl_learning_rate`; now it names the checkpoint and says what to do.
+#[test]
+fn a_nan_at_the_first_step_after_a_resume_blames_the_checkpoint_not_the_learning_rate() {
+    let cfg = tiny(&[]);
+    let d = tmpdir("bad-checkpoint");
+    killed_at(&cfg, &d, false, 6);
+    let ck = checkpoint_of(&d);
+    let path = ck.join("model.safetensors");
+    let mut bytes = std::fs::read(&path).unwrap();
+    let at = data_start(&bytes);
+    let huge = 1e30f32.to_le_bytes();
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..at]).unwrap();
+    for (name, t) in header.as_object().unwrap() {
+        if name == "__metadata__" || t["dtype"] != "F32" {
+            continue;
+        }
+        let (from, to) = (
+            t["data_offsets"][0].as_u64().unwrap() as usize,
+            t["data_offsets"][1].as_u64().unwrap() as usize,
+        );
+        for v in bytes[at + from..at + to].chunks_mut(4) {
+            v.copy_from_slice(&huge);
+        }
+    }
+    std::fs::write(&path, &bytes).unwrap();
+    let pointer = d.join("checkpoint/latest.json");
+    let mut p: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&pointer).unwrap()).unwrap();
+    p["sha256"]["model.safetensors"] = herd_learn::checkpoint::sha256_hex(&bytes).into();
+    std::fs::write(&pointer, p.to_string()).unwrap();
+    let e = train(&cfg, &d, opts(true)).unwrap_err().to_string();
+    assert!(
+        e.contains(&ck.display().to_string())
+            && e.contains("first RL loss after resuming")
+            && e.contains("delete"),
+        "{e}"
+    );
+    assert!(!e.contains("rl_learning_rate ="), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `resume` of a folder that holds no run used to create `checkpoint/lock` in it before
+/// refusing; now it is refused before anything is created.
+#[test]
+fn resume_of_a_folder_never_trained_creates_nothing() {
+    let d = tmpdir("never-trained");
+    let e = train(&tiny(&[]), &d, opts(true)).unwrap_err().to_string();
+    assert!(e.contains("no run to resume"), "{e}");
+    assert!(!d.exists());
 }

@@ -36,6 +36,7 @@ fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDi
             epsilon,
             outcome,
             recent_success,
+            ..
         } => {
             d.set_item("event", "episode")?;
             d.set_item("stage", stage + 1)?;
@@ -114,7 +115,6 @@ pub fn train(
                 dir,
                 TrainOptions {
                     resume,
-                    stop_after: None,
                     progress: Some(&mut report),
                     stop: Some(&stop),
                 },
