@@ -97,12 +97,19 @@ fn apply(fun: Fun, z: &[f32], out: &mut [f32]) {
 
 /// The same loop compiled for wider vectors (more lanes, the same IEEE operations per
 /// element: LLVM never fuses a multiply and an add on its own).
+///
+/// # Safety
+/// The CPU must support AVX-512F (a `target_feature` function is unsafe to call).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn apply_avx512(fun: Fun, z: &[f32], out: &mut [f32]) {
     apply(fun, z, out)
 }
 
+/// The same loop compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2 (a `target_feature` function is unsafe to call).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn apply_avx2(fun: Fun, z: &[f32], out: &mut [f32]) {

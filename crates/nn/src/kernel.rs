@@ -334,6 +334,13 @@ macro_rules! simd_gemm {
             const MR: usize = $mr;
 
             /// Register-blocked micro-kernel: `R` rows × `V` vectors of C.
+            ///
+            /// # Safety
+            /// The CPU must support the target feature; `a` must be readable at
+            /// `i·rsa + p·csa` for `i < R`, `p < k`; `b` at `p·ldb + j` for `p < k`,
+            /// `j < V·LANES`; `c` readable and writable at `i·ldc + j` for `i < R`,
+            /// `j < V·LANES`; `bias` null or readable at `j < V·LANES`; `mask` null or
+            /// readable at `i·ldm + j` for the same `i`, `j`.
             #[target_feature(enable = $feat)]
             #[allow(clippy::too_many_arguments)]
             unsafe fn micro<const R: usize, const V: usize>(
@@ -412,6 +419,10 @@ macro_rules! simd_gemm {
                 }
             }
 
+            /// `R` rows of C, `v` vectors wide (`1 ≤ v ≤ NVMAX`), by one micro-kernel.
+            ///
+            /// # Safety
+            /// As [`micro`] with `k = g.k` and the strides of `g`, for `v` vectors.
             #[target_feature(enable = $feat)]
             #[allow(clippy::too_many_arguments)]
             unsafe fn rows<const R: usize>(

@@ -14,6 +14,8 @@
 //! what makes it bit-exact. The degenerate inputs RVO2 leaves unguarded (0/0 in the collision
 //! branch) are resolved deterministically; see [`agent_line`].
 
+#![forbid(unsafe_code)]
+
 mod agent;
 mod lp;
 mod obstacle;

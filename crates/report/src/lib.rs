@@ -9,6 +9,8 @@
 //!
 //! `finished run folders → reproduce::table → <table>.md/json + figures/`.
 
+#![forbid(unsafe_code)]
+
 pub mod generalisation;
 pub mod summary;
 

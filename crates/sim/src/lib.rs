@@ -10,16 +10,22 @@
 //! - A [`RobotPolicy`] picks the robot's action each step ([`OrcaPolicy`], [`LinearPolicy`],
 //!   [`RandomPolicy`] here; SARL in the learning crate); [`observe::rotate`] gives it the
 //!   13-value robot-centric rows.
-//! - [`play_episode`] is the one episode loop; [`EpisodeObserver`]s watch it
-//!   ([`SummaryObserver`] → [`EpisodeSummary`], [`Recorder`] → [`EpisodeRecord`]);
-//!   [`run_episode`] plays one case with both; [`evaluate`] plays a range of cases into
-//!   [`EpisodeSink`]s and aggregates the [`Metrics`] (SPEC §8).
+//! - [`play_episode`] is the loop that plays an episode under a [`RobotPolicy`];
+//!   [`EpisodeObserver`]s watch it ([`SummaryObserver`] → [`EpisodeSummary`], [`Recorder`] →
+//!   [`EpisodeRecord`]); [`run_episode`] plays one case with both; [`evaluate`] plays a range
+//!   of cases into [`EpisodeSink`]s and aggregates the [`Metrics`] (SPEC §8).
+//! - [`Worlds`] (`batch`) is the other loop: N worlds stepped one step at a time by commands
+//!   from outside (the Python envs), with the same observers, autoreset and observation
+//!   layouts ([`ObsLayout`]).
+//! - [`scene::SceneFile`] runs RVO2 scenes (agents and obstacles) for `herd orca`.
 //! - [`Kinematics::propagate`] moves the robot, for the world and every lookahead alike;
 //!   [`ActionSpace`] builds the discrete action sets of each kinematics; [`Observation`] is
 //!   what a policy decides from.
 //!
 //! `Phase + case → scenario::generate → CrowdEnv ⇄ RobotPolicy (play_episode) →
 //! EpisodeObserver → EpisodeSummary / EpisodeRecord → Metrics`.
+
+#![forbid(unsafe_code)]
 
 pub mod actions;
 pub mod batch;

@@ -25,6 +25,8 @@
 //! Every failure is a [`VizError`] naming the file concerned (and, for CSV files, the line).
 //! Text uses an embedded DejaVu Sans, so figures look the same on every machine.
 
+#![forbid(unsafe_code)]
+
 mod anim;
 pub mod bands;
 mod curves;
