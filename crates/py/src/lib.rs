@@ -11,7 +11,9 @@
 //!
 //! Errors: every failure is a `ValueError` (bad values, configs, run folders) or `TypeError`
 //! (wrong kinds of argument, from PyO3's extraction) carrying the CLI's message; a panic, which
-//! would be a bug, is caught and raised as `RuntimeError`, never as `PanicException`.
+//! would be a bug, is caught and raised as `RuntimeError`, never as `PanicException`. One
+//! `Worlds` or `Policy` called from a second thread while the first is inside it (its GIL
+//! released) raises `RuntimeError` saying it is not thread-safe and what to use instead.
 
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;

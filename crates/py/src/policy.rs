@@ -9,23 +9,34 @@ use herd_sim::{
     Observation, RobotPolicy, Worlds,
 };
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 use crate::worlds::PyWorlds;
 use crate::{guard, value_error};
 
 /// A trained robot: its value network, encoder, action set and lookahead.
-#[pyclass(module = "herd._herd", name = "Policy")]
+#[pyclass(module = "herd._herd", name = "Policy", frozen)]
 pub struct PyPolicy {
     run: RunConfig,
-    /// Behind a mutex because a Python object may be shared between threads (the network
-    /// is `Send`, not `Sync`).
+    /// Behind a mutex taken with `try_lock` because a Python object may be shared between
+    /// threads (the network is `Send`, not `Sync`) and decisions release the GIL: a second
+    /// thread gets [`NOT_THREAD_SAFE`] rather than waiting with the GIL held (a deadlock).
     policy: Mutex<LookaheadPolicy>,
     dir: String,
+    action_space: &'static str,
+    lookahead: &'static str,
+    num_params: usize,
 }
+
+/// What a second thread calling a busy policy is told.
+const NOT_THREAD_SAFE: &str = "herd.Policy is not thread-safe: it is deciding in another \
+    thread (its decisions release the GIL). Use one policy per thread \
+    (pickle.loads(pickle.dumps(policy)) makes a copy), or decide for every world of one \
+    herd.CrowdNavVectorEnv in one call";
 
 /// The indices chosen, and (when annotating) the action values and attention weights.
 type Decisions<'py> = (
@@ -36,15 +47,25 @@ type Decisions<'py> = (
 
 #[pymethods]
 impl PyPolicy {
-    /// The final policy of a finished run folder of `herd train` (any network kind).
+    /// The final policy of a finished run folder of `herd train` (any network kind);
+    /// `origin` is the run folder to report as `run_dir` when `run_dir` is a copy of it (an
+    /// unpickled policy is loaded from a temporary copy).
     #[staticmethod]
-    fn load(run_dir: &str) -> PyResult<Self> {
+    #[pyo3(signature = (run_dir, origin=None))]
+    fn load(run_dir: &str, origin: Option<&str>) -> PyResult<Self> {
         guard(|| {
             let (run, policy) = load_policy(std::path::Path::new(run_dir)).map_err(value_error)?;
+            let lookahead = match policy.config().lookahead {
+                Lookahead::Cvm => "cvm",
+                Lookahead::QueryEnv => "query_env",
+            };
             Ok(PyPolicy {
+                action_space: policy.config().action_space.as_str(),
+                lookahead,
+                num_params: policy.net().num_params(),
                 run,
                 policy: Mutex::new(policy),
-                dir: run_dir.to_string(),
+                dir: origin.unwrap_or(run_dir).to_string(),
             })
         })
     }
@@ -55,18 +76,21 @@ impl PyPolicy {
     }
     #[getter]
     fn action_space(&self) -> &'static str {
-        self.lock().config().action_space.as_str()
+        self.action_space
     }
     #[getter]
     fn lookahead(&self) -> &'static str {
-        match self.lock().config().lookahead {
-            Lookahead::Cvm => "cvm",
-            Lookahead::QueryEnv => "query_env",
-        }
+        self.lookahead
     }
     #[getter]
     fn num_params(&self) -> usize {
-        self.lock().net().num_params()
+        self.num_params
+    }
+    /// The network's checkpoint (`model.safetensors`) as bytes: with `config_toml`, all
+    /// that `load` needs to rebuild this policy (how it pickles).
+    fn model_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let bytes = self.lock()?.net().to_bytes();
+        Ok(PyBytes::new(py, &bytes))
     }
     #[getter]
     fn run_dir(&self) -> &str {
@@ -86,7 +110,7 @@ impl PyPolicy {
     /// The network's tensors by name, in PyTorch layout.
     fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        let policy = self.lock();
+        let policy = self.lock()?;
         let net = policy.net();
         for name in net.tensor_names() {
             if let Some((shape, data)) = net.tensor(&name) {
@@ -103,14 +127,16 @@ impl PyPolicy {
     /// without attention).
     #[pyo3(signature = (worlds, annotate=false))]
     fn act_worlds<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
-        mut worlds: PyRefMut<'py, PyWorlds>,
+        worlds: PyRef<'py, PyWorlds>,
         annotate: bool,
     ) -> PyResult<Decisions<'py>> {
         guard(|| {
-            let space = self.lock().config().action_space;
-            if worlds.inner.command() != Command::Discrete(space) {
+            let mut locked = self.lock()?;
+            let mut worlds = worlds.lock()?;
+            let space = locked.config().action_space;
+            if worlds.command() != Command::Discrete(space) {
                 return Err(value_error(format!(
                     "the policy picks from the \"{}\" action set; make the env with \
                      action_space=\"{}\" (and discrete actions)",
@@ -118,15 +144,14 @@ impl PyPolicy {
                     space.as_str()
                 )));
             }
-            let n = worlds.inner.len();
-            let (n_actions, humans) = (worlds.inner.n_actions(), worlds.inner.config().humans);
+            let n = worlds.len();
+            let (n_actions, humans) = (worlds.n_actions(), worlds.config().humans);
             let mut idx = vec![0i64; n];
             let mut values = vec![f32::NAN; if annotate { n * n_actions } else { 0 }];
             let mut attention = vec![f32::NAN; if annotate { n * humans } else { 0 }];
-            let mut guard = self.lock();
-            let policy = &mut *guard;
+            let policy = &mut *locked;
             policy.annotate = annotate;
-            let inner = &mut worlds.inner;
+            let inner = &mut *worlds;
             py.detach(|| {
                 let mut obs = Observation::empty(0.25, Kinematics::Holonomic);
                 for i in 0..n {
@@ -154,14 +179,15 @@ impl PyPolicy {
     /// (the env's dict observation), predicting humans at constant velocity.
     #[pyo3(signature = (robot, humans, time_step=0.25, kinematics=None))]
     fn act_joint(
-        &mut self,
+        &self,
         robot: PyReadonlyArray1<'_, f64>,
         humans: PyReadonlyArray2<'_, f64>,
         time_step: f64,
         kinematics: Option<&str>,
     ) -> PyResult<i64> {
         guard(|| {
-            if self.lock().config().lookahead == Lookahead::QueryEnv {
+            let mut policy = self.lock()?;
+            if policy.config().lookahead == Lookahead::QueryEnv {
                 return Err(value_error(format!(
                     "this {} policy looks ahead with the true simulator (lookahead = \
                      \"query_env\"): pass the env itself to act(), not an observation",
@@ -169,7 +195,6 @@ impl PyPolicy {
                 )));
             }
             let obs = joint_observation(&robot, &humans, time_step, kinematics, &self.run)?;
-            let mut policy = self.lock();
             let reward = policy.config().lookahead_rewards(&self.run.env.reward);
             policy.annotate = false;
             let k = policy
@@ -211,7 +236,8 @@ pub fn rust_policy_rate(
     steps: usize,
 ) -> PyResult<f64> {
     guard(|| {
-        let space = policy.lock().config().action_space;
+        let mut p = policy.lock()?;
+        let space = p.config().action_space;
         let mut w = Worlds::new(
             &policy.run.env,
             num_envs,
@@ -220,7 +246,6 @@ pub fn rust_policy_rate(
             Autoreset::NextStep,
         )
         .map_err(value_error)?;
-        let mut p = policy.lock();
         let p = &mut *p;
         p.annotate = false;
         py.detach(|| {
@@ -245,10 +270,15 @@ pub fn rust_policy_rate(
 }
 
 impl PyPolicy {
-    fn lock(&self) -> MutexGuard<'_, LookaheadPolicy> {
-        // A panic while deciding is caught by `guard` and leaves the policy as it was
-        // between decisions, so a poisoned lock is still usable.
-        self.policy.lock().unwrap_or_else(|e| e.into_inner())
+    /// The policy, or [`NOT_THREAD_SAFE`] while another thread is deciding with it. A panic
+    /// while deciding is caught by `guard` and leaves the policy as it was between
+    /// decisions, so a poisoned lock is still usable.
+    fn lock(&self) -> PyResult<MutexGuard<'_, LookaheadPolicy>> {
+        match self.policy.try_lock() {
+            Ok(p) => Ok(p),
+            Err(TryLockError::Poisoned(e)) => Ok(e.into_inner()),
+            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(NOT_THREAD_SAFE)),
+        }
     }
 }
 

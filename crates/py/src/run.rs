@@ -54,10 +54,10 @@ fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDi
             d.set_item("event", "validation")?;
             d.set_item("stage", stage + 1)?;
             d.set_item("episode", stage_episode)?;
-            d.set_item(
-                "metrics",
-                serde_json::to_string(metrics).expect("serialisable"),
-            )?;
+            // A dict (as `herd test` returns), built from the same JSON `--json` prints.
+            let text = serde_json::to_string(metrics).expect("serialisable");
+            let metrics = py.import("json")?.call_method1("loads", (text,))?;
+            d.set_item("metrics", metrics)?;
         }
         Progress::Testing => d.set_item("event", "testing")?,
     }

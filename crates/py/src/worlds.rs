@@ -15,17 +15,35 @@ use numpy::{
     PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadwriteArray2,
     PyReadwriteArray3, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyTypeError;
+use std::sync::{Mutex, MutexGuard, TryLockError};
+
+use pyo3::exceptions::{PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::{guard, value_error};
 
 /// N crowd worlds with one configuration (see `herd_sim::batch`).
-#[pyclass(module = "herd._herd", name = "Worlds")]
+///
+/// The worlds sit behind a mutex taken with `try_lock`: their steps release the GIL, so
+/// another thread may call in meanwhile, and it gets [`NOT_THREAD_SAFE`] instead of waiting
+/// (waiting while holding the GIL would deadlock the step, which needs it to return). What
+/// never changes is kept outside it, so reading it never fails.
+#[pyclass(module = "herd._herd", name = "Worlds", frozen)]
 pub struct PyWorlds {
-    pub(crate) inner: Worlds,
+    inner: Mutex<Worlds>,
+    num_envs: usize,
+    humans: usize,
+    n_actions: usize,
+    kinematics: &'static str,
+    config_json: String,
+    bounds: (Vec<f64>, Vec<f64>),
 }
+
+/// What a second thread calling into busy worlds is told.
+const NOT_THREAD_SAFE: &str = "herd envs are not thread-safe: this env is in use by \
+    another thread (its steps release the GIL). Use one env per thread, or one \
+    herd.CrowdNavVectorEnv (gymnasium.make_vec) that steps all its worlds in one call";
 
 /// Fresh observation arrays for `n` worlds of `w`'s layout.
 struct ObsArrays<'py> {
@@ -171,49 +189,48 @@ impl PyWorlds {
             let mut inner =
                 Worlds::new(&cfg, num_envs, layout, command, autoreset).map_err(value_error)?;
             inner.set_recording(record);
-            Ok(PyWorlds { inner })
+            Ok(PyWorlds::from(inner))
         })
     }
 
     #[getter]
     fn num_envs(&self) -> usize {
-        self.inner.len()
+        self.num_envs
     }
     #[getter]
     fn humans(&self) -> usize {
-        self.inner.config().humans
+        self.humans
     }
     #[getter]
     fn n_actions(&self) -> usize {
-        self.inner.n_actions()
+        self.n_actions
     }
     #[getter]
     fn kinematics(&self) -> &'static str {
-        self.inner.config().kinematics.as_str()
+        self.kinematics
     }
     /// The resolved `[env]` configuration as JSON.
     #[getter]
     fn config_json(&self) -> String {
-        serde_json::to_string(self.inner.config()).expect("serialisable")
+        self.config_json.clone()
     }
     /// `(lo, hi)`: finite bounds per value of a row (rows) or of the robot then a human (dict).
     #[getter]
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        let Bounds { lo, hi, .. } = self.inner.bounds().clone();
-        (lo, hi)
+        self.bounds.clone()
     }
 
     /// Reseeds world `i`: its next reset without a case plays its first training case.
-    fn seed(&mut self, i: usize, seed: u64) -> PyResult<()> {
+    fn seed(&self, i: usize, seed: u64) -> PyResult<()> {
         self.check_index(i)?;
-        self.inner.seed(i, seed);
+        self.lock()?.seed(i, seed);
         Ok(())
     }
 
     /// Resets world `i` to `case` of `phase` ("train", "val", "test"), or, with neither, to
     /// its next training case.
     #[pyo3(signature = (i, phase=None, case=None))]
-    fn reset(&mut self, i: usize, phase: Option<&str>, case: Option<u64>) -> PyResult<()> {
+    fn reset(&self, i: usize, phase: Option<&str>, case: Option<u64>) -> PyResult<()> {
         guard(|| {
             self.check_index(i)?;
             let pc = match (phase, case) {
@@ -228,18 +245,19 @@ impl PyWorlds {
                     )));
                 }
             };
-            self.inner.reset(i, pc).map_err(value_error)
+            self.lock()?.reset(i, pc).map_err(value_error)
         })
     }
 
     /// The observations of all worlds now.
-    fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn observe<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         guard(|| {
-            let arrays = ObsArrays::new(py, &self.inner);
+            let mut w = self.lock()?;
+            let arrays = ObsArrays::new(py, &w);
             {
                 let mut b = arrays.borrow();
                 let mut out = b.out()?;
-                let inner = &mut self.inner;
+                let inner = &mut *w;
                 py.detach(|| {
                     for i in 0..inner.len() {
                         inner.observe(i, &mut out);
@@ -255,16 +273,17 @@ impl PyWorlds {
     /// `final_obs` being the last observations of the episodes that ended (SAME_STEP only,
     /// else None).
     fn step<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         guard(|| {
-            let obs = ObsArrays::new(py, &self.inner);
-            let same_step = self.inner.autoreset() == Autoreset::SameStep;
-            let fin = same_step.then(|| ObsArrays::new(py, &self.inner));
-            self.step_into(py, actions, &obs, fin.as_ref())?;
-            let o = self.inner.out();
+            let mut w = self.lock()?;
+            let obs = ObsArrays::new(py, &w);
+            let same_step = w.autoreset() == Autoreset::SameStep;
+            let fin = same_step.then(|| ObsArrays::new(py, &w));
+            step_into(py, &mut w, actions, &obs, fin.as_ref())?;
+            let o = w.out();
             let items: Vec<Bound<'py, PyAny>> = vec![
                 obs.into_py(py)?,
                 PyArray1::from_slice(py, &o.reward).into_any(),
@@ -285,13 +304,14 @@ impl PyWorlds {
     /// or a float32 array `(2,)` (continuous). Returns `(obs, reward, terminated,
     /// truncated, event, dmin)` with scalars.
     fn step_single<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         guard(|| {
-            let obs = ObsArrays::new(py, &self.inner);
-            match self.inner.command() {
+            let mut w = self.lock()?;
+            let obs = ObsArrays::new(py, &w);
+            match w.command() {
                 Command::Discrete(space) => {
                     let k: i64 = action.extract().map_err(|_| {
                         PyTypeError::new_err(format!(
@@ -300,15 +320,15 @@ impl PyWorlds {
                             type_name(action)
                         ))
                     })?;
-                    write_step(py, &mut self.inner, Commands::Discrete(&[k]), &obs, None)?;
+                    write_step(py, &mut w, Commands::Discrete(&[k]), &obs, None)?;
                 }
                 Command::Continuous => {
                     let a = continuous_commands(action, 1)?;
                     let a = a.as_slice().map_err(value_error)?;
-                    write_step(py, &mut self.inner, Commands::Continuous(a), &obs, None)?;
+                    write_step(py, &mut w, Commands::Continuous(a), &obs, None)?;
                 }
             }
-            let o = self.inner.out();
+            let o = w.out();
             let (r, t, u, e, d) = (
                 o.reward[0],
                 o.terminated[0],
@@ -343,10 +363,8 @@ impl PyWorlds {
     /// the one in progress.
     fn summary<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
         self.check_index(i)?;
-        let s = self
-            .inner
-            .ended_summary(i)
-            .unwrap_or_else(|| self.inner.summary(i));
+        let w = self.lock()?;
+        let s = w.ended_summary(i).unwrap_or_else(|| w.summary(i));
         summary_dict(py, s)
     }
 
@@ -354,12 +372,13 @@ impl PyWorlds {
     /// (zeros, and outcome code 0, where none ended): `{key: array}` with `outcome` as codes
     /// into `("", "ReachGoal", "Collision", "Timeout")`.
     fn ended_summaries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.inner.len();
+        let w = self.lock()?;
+        let n = w.len();
         let mut ints: [Vec<u64>; 4] = std::array::from_fn(|_| vec![0; n]); // case, seed, steps, danger_steps
         let mut floats: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; n]); // time, reward, dmin sum, path
         let mut outcome = vec![0u8; n];
         for i in 0..n {
-            if let Some(s) = self.inner.ended_summary(i) {
+            if let Some(s) = w.ended_summary(i) {
                 for (v, x) in ints
                     .iter_mut()
                     .zip([s.case, s.seed, s.steps, s.danger_steps])
@@ -405,14 +424,15 @@ impl PyWorlds {
     /// `(phase, case)` of world `i`'s current episode.
     fn episode(&self, i: usize) -> PyResult<(String, u64)> {
         self.check_index(i)?;
-        let env = self.inner.env(i);
+        let w = self.lock()?;
+        let env = w.env(i);
         Ok((env.phase().to_string(), env.case()))
     }
 
     /// Whether world `i`'s episode has ended and waits for a reset.
     fn is_ended(&self, i: usize) -> PyResult<bool> {
         self.check_index(i)?;
-        Ok(self.inner.is_ended(i))
+        Ok(self.lock()?.is_ended(i))
     }
 
     /// World `i` now, drawn by herd's renderer: `(height, width, 3)` uint8.
@@ -425,7 +445,8 @@ impl PyWorlds {
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         guard(|| {
             self.check_index(i)?;
-            let rec = self.inner.record(i).ok_or_else(|| {
+            let w = self.lock()?;
+            let rec = w.record(i).ok_or_else(|| {
                 value_error(
                     "render: make the env with render_mode=\"rgb_array\" and reset it first",
                 )
@@ -433,13 +454,7 @@ impl PyWorlds {
             let opts = herd_viz::RenderOptions {
                 width,
                 height,
-                extent: Some(
-                    self.inner
-                        .config()
-                        .circle_radius
-                        .max(self.inner.config().square_width / 2.0)
-                        + 2.0,
-                ),
+                extent: Some(w.config().circle_radius.max(w.config().square_width / 2.0) + 2.0),
                 ..Default::default()
             };
             let last = rec.frames.len() - 1;
@@ -455,7 +470,7 @@ impl PyWorlds {
     /// float32 (velocity / v_pref; for a unicycle robot, the speed and turn it can follow).
     #[pyo3(signature = (safety_space=0.0))]
     fn orca_commands<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         safety_space: f64,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
@@ -465,12 +480,13 @@ impl PyWorlds {
                     "safety_space = {safety_space}: must be a finite number ≥ 0 (m)"
                 )));
             }
-            let n = self.inner.len();
+            let mut w = self.lock()?;
+            let n = w.len();
             let out = PyArray2::<f32>::zeros(py, [n, 2], false);
             {
                 let mut rw = out.readwrite();
                 let s = rw.as_slice_mut().map_err(value_error)?;
-                let inner = &mut self.inner;
+                let inner = &mut *w;
                 py.detach(|| {
                     let mut orca = herd_sim::OrcaPolicy::new(safety_space);
                     for i in 0..n {
@@ -501,40 +517,65 @@ fn orca_command(orca: &mut herd_sim::OrcaPolicy, env: &mut herd_sim::CrowdEnv) -
 
 impl PyWorlds {
     fn check_index(&self, i: usize) -> PyResult<()> {
-        if i >= self.inner.len() {
+        if i >= self.num_envs {
             return Err(value_error(format!(
                 "world index {i}: the env has {} worlds",
-                self.inner.len()
+                self.num_envs
             )));
         }
         Ok(())
     }
 
-    fn step_into(
-        &mut self,
-        py: Python<'_>,
-        actions: &Bound<'_, PyAny>,
-        obs: &ObsArrays<'_>,
-        fin: Option<&ObsArrays<'_>>,
-    ) -> PyResult<()> {
-        let n = self.inner.len();
-        let inner = &mut self.inner;
-        match inner.command() {
-            Command::Discrete(_) => {
-                let a: PyReadonlyArray1<i64> = actions.extract().map_err(|_| {
-                    PyTypeError::new_err(format!(
-                        "actions: expected an int64 array of shape ({n},) (indices into the action set)"
-                    ))
-                })?;
-                let a = a.as_slice().map_err(value_error)?;
-                check_len(a.len(), n, "actions")?;
-                write_step(py, inner, Commands::Discrete(a), obs, fin)
-            }
-            Command::Continuous => {
-                let a = continuous_commands(actions, n)?;
-                let a = a.as_slice().map_err(value_error)?;
-                write_step(py, inner, Commands::Continuous(a), obs, fin)
-            }
+    /// The worlds, or [`NOT_THREAD_SAFE`] while another thread is inside a call on them (a
+    /// panic caught by `guard` leaves them between two calls, so a poisoned lock is usable).
+    pub(crate) fn lock(&self) -> PyResult<MutexGuard<'_, Worlds>> {
+        match self.inner.try_lock() {
+            Ok(w) => Ok(w),
+            Err(TryLockError::Poisoned(e)) => Ok(e.into_inner()),
+            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(NOT_THREAD_SAFE)),
+        }
+    }
+}
+
+impl From<Worlds> for PyWorlds {
+    fn from(w: Worlds) -> Self {
+        let Bounds { lo, hi, .. } = w.bounds().clone();
+        PyWorlds {
+            num_envs: w.len(),
+            humans: w.config().humans,
+            n_actions: w.n_actions(),
+            kinematics: w.config().kinematics.as_str(),
+            config_json: serde_json::to_string(w.config()).expect("serialisable"),
+            bounds: (lo, hi),
+            inner: Mutex::new(w),
+        }
+    }
+}
+
+/// Steps `inner` with `actions` (int64 `(n,)` or float32 `(n, 2)`) into `obs` and `fin`.
+fn step_into(
+    py: Python<'_>,
+    inner: &mut Worlds,
+    actions: &Bound<'_, PyAny>,
+    obs: &ObsArrays<'_>,
+    fin: Option<&ObsArrays<'_>>,
+) -> PyResult<()> {
+    let n = inner.len();
+    match inner.command() {
+        Command::Discrete(_) => {
+            let a: PyReadonlyArray1<i64> = actions.extract().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "actions: expected an int64 array of shape ({n},) (indices into the action set)"
+                ))
+            })?;
+            let a = a.as_slice().map_err(value_error)?;
+            check_len(a.len(), n, "actions")?;
+            write_step(py, inner, Commands::Discrete(a), obs, fin)
+        }
+        Command::Continuous => {
+            let a = continuous_commands(actions, n)?;
+            let a = a.as_slice().map_err(value_error)?;
+            write_step(py, inner, Commands::Continuous(a), obs, fin)
         }
     }
 }
@@ -558,7 +599,8 @@ fn continuous_commands<'py>(
     };
     let a: numpy::PyReadonlyArrayDyn<f32> = actions.extract().map_err(|_| {
         PyTypeError::new_err(format!(
-            "action: expected a float32 array of shape {wanted} (commands in [-1, 1]), not {}",
+            "action: expected a float32 array of shape {wanted} (commands in [-1, 1]; \
+             values outside are clipped to it), not {}",
             type_name(actions)
         ))
     })?;

@@ -184,3 +184,35 @@ def test_an_ended_episode_must_be_reset():
             break
     with pytest.raises(ValueError, match="reset"):
         env.step(0)
+
+
+@pytest.mark.parametrize("kinematics", ["holonomic", "unicycle"])
+def test_continuous_actions_outside_the_box_are_clipped_to_it_as_documented(kinematics):
+    outside = gym.make("herd/CrowdNav-v0", continuous=True, kinematics=kinematics).unwrapped
+    inside = gym.make("herd/CrowdNav-v0", continuous=True, kinematics=kinematics).unwrapped
+    outside.reset(options={"phase": "test", "case": 5})
+    inside.reset(options={"phase": "test", "case": 5})
+    pairs = [([5, 5], [1, 1]), ([-3, 0.2], [-1, 0.2]), ([0.3, -9], [0.3, -1]), ([0.5, 0.5], [0.5, 0.5])]
+    for out, ins in pairs:
+        a = outside.step(np.array(out, dtype=np.float32))
+        b = inside.step(np.array(ins, dtype=np.float32))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
+    for doc in (herd.CrowdNavEnv.__doc__, herd.CrowdNavVectorEnv.__doc__):
+        assert "clipped" in doc
+    with pytest.raises(TypeError, match="clipped"):
+        outside.step("fast")
+    with pytest.raises(TypeError, match="clipped"):
+        herd.CrowdNavVectorEnv(num_envs=2, continuous=True).step("fast")
+
+
+def test_an_env_does_not_pickle_and_says_to_make_one_per_process():
+    import copy
+    import pickle
+
+    envs = [gym.make("herd/CrowdNav-v0"), herd.CrowdNavEnv(obs="dict"), herd.CrowdNavVectorEnv(num_envs=2)]
+    for env in envs:
+        for ship in (pickle.dumps, copy.deepcopy):
+            with pytest.raises(TypeError, match="one env per process") as e:
+                ship(env)
+            assert "gymnasium.make" in str(e.value)

@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import json
+import pathlib
+import pickle
+import re
+import shutil
+import subprocess
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -98,3 +104,64 @@ def test_policy_errors_name_the_fix(tmp_path):
         herd.test(RUN, episodes=-1)
     with pytest.raises(ValueError, match="cases"):
         herd.test(RUN, episodes=10, first_case=995)
+
+
+def _decisions(policy, opts, steps=8):
+    envs = herd.CrowdNavVectorEnv(num_envs=4, **opts)
+    envs.reset(options={"phase": "test", "case": 40})
+    out = []
+    for _ in range(steps):
+        a = policy.act(envs, annotate=True)
+        out.append((a.tolist(), policy.action_values.tolist()))
+        envs.step(a)
+    return out
+
+
+def test_a_policy_pickles_by_its_run_and_weights_and_acts_the_same(tmp_path):
+    for kind, run in KINDS.items():
+        # Loaded from a copy that is gone by the time it is unpickled: the weights travel.
+        copy = tmp_path / kind
+        copy.mkdir()
+        for name in ("config.toml", "model.safetensors"):
+            shutil.copy(run / name, copy / name)
+        policy = herd.Policy.load(copy)
+        data = pickle.dumps(policy)
+        shutil.rmtree(copy)
+        back = pickle.loads(data)
+        assert (back.kind, back.run_dir, back.config_toml) == (policy.kind, policy.run_dir, policy.config_toml)
+        assert _decisions(back, policy.env_options()) == _decisions(policy, policy.env_options()), kind
+
+
+UNPICKLE = """
+import pickle, sys
+import herd
+policy = pickle.load(open(sys.argv[1], "rb"))
+envs = herd.CrowdNavVectorEnv(num_envs=4, **policy.env_options())
+envs.reset(options={"phase": "test", "case": 40})
+print(policy.act(envs).tolist())
+"""
+
+
+def test_a_pickled_policy_acts_the_same_in_another_process(tmp_path):
+    policy = herd.Policy.load(RUN)
+    (tmp_path / "p.pkl").write_bytes(pickle.dumps(policy))
+    out = subprocess.run([sys.executable, "-c", UNPICKLE, tmp_path / "p.pkl"], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout) == _decisions(policy, policy.env_options(), steps=1)[0][0]
+
+
+def test_policy_load_resolves_paths_as_python_does_and_names_the_one_it_tried(tmp_path, monkeypatch):
+    home = tmp_path / "home"
+    (home / "run").mkdir(parents=True)
+    for name in ("config.toml", "model.safetensors"):
+        shutil.copy(RUN / name, home / "run" / name)
+    monkeypatch.setenv("HOME", str(home))
+    assert herd.Policy.load("~/run").run_dir == str(home / "run")
+    monkeypatch.chdir(tmp_path)
+    policy = herd.Policy.load(pathlib.Path("home") / "run")
+    assert policy.run_dir == str(home / "run")
+    monkeypatch.chdir(home)  # the run folder is remembered absolute: pickles still find it
+    assert pickle.loads(pickle.dumps(policy)).run_dir == str(home / "run")
+    with pytest.raises(ValueError, match=re.escape(str(home / "nowhere"))):
+        herd.Policy.load("nowhere")
+    with pytest.raises(ValueError, match=re.escape(str(home / "elsewhere"))):
+        herd.Policy.load("~/elsewhere")

@@ -31,6 +31,11 @@ def test_train_returns_the_test_metrics_that_herd_test_gives(tmp_path):
     assert herd.test(tmp_path / "run", episodes=5) == metrics
     kinds = {e["event"] for e in events}
     assert {"init", "imitation", "episode", "validation", "testing"} <= kinds
+    validations = [e for e in events if e["event"] == "validation"]
+    assert validations
+    for v in validations:
+        assert isinstance(v["metrics"], dict) and v["metrics"]["episodes"] == 3
+        assert 0 <= v["metrics"]["success_rate"] <= 1
     assert (tmp_path / "run" / "model.safetensors").exists()
 
 

@@ -36,8 +36,8 @@ __all__ = [
     "CrowdNavVectorEnv",
     "OrcaPolicy",
     "Policy",
+    "__version__",
     "metrics",
     "test",
     "train",
-    "__version__",
 ]

@@ -11,6 +11,8 @@ Every ``[env]`` field of a herd run config is an option with the same name and d
 - ``action_space``: ``"paper"`` (9 actions, the default for a holonomic robot),
   ``"crowdnav"`` (81) or ``"crowdnav_unicycle"`` (81, the default for a unicycle robot);
 - ``continuous=True``: a ``Box(-1, 1, (2,))`` command scaled to v_pref instead of an index.
+  A command outside the box is clipped to it, value by value (what Gymnasium's ``ClipAction``
+  does); a holonomic command longer than 1 is then scaled to length 1. NaN or ∞ is an error.
 """
 
 from __future__ import annotations

@@ -3,16 +3,35 @@ Rust core) and their observations as the env's mode shapes them."""
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, NoReturn, TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 from gymnasium import spaces
 
 from . import _herd
 from ._options import WorldOptions
 
+#: One world's observation: SARL's rows as float32 (``obs="flat"`` or ``"rows"``), or the
+#: world-frame state ``{"robot": (9,), "humans": (N, 5)}`` as float64 (``obs="dict"``).
+Observation: TypeAlias = npt.NDArray[np.float32] | dict[str, npt.NDArray[np.float64]]
+#: One world's action: an index into the action set, or a continuous command ``(2,)``.
+Action: TypeAlias = int | np.integer[Any] | npt.NDArray[np.floating[Any]] | Sequence[float]
+#: The vector env's: indices ``(n,)`` or commands ``(n, 2)``.
+Actions: TypeAlias = npt.NDArray[np.integer[Any]] | npt.NDArray[np.floating[Any]] | Sequence[Any]
 
-def observation_space(worlds: _herd.Worlds, obs: str) -> spaces.Space:
+
+def refuse_pickle(name: str) -> NoReturn:
+    """Why an env cannot be pickled (its worlds live in Rust), and what to do instead."""
+    raise TypeError(
+        f"a herd {name} cannot be pickled or copied: its worlds live in Rust. Make one env per "
+        "process instead, e.g. gymnasium.make('herd/CrowdNav-v0', **options) (or make_vec) in "
+        "each worker, passing the options (or an env_fn that makes the env) rather than the env"
+    )
+
+
+def observation_space(worlds: _herd.Worlds, obs: str) -> spaces.Space[Any]:
     """The single-world observation space of ``worlds`` in mode ``obs``."""
     lo, hi = (np.asarray(b, dtype=np.float64) for b in worlds.bounds)
     n = worlds.humans
@@ -27,7 +46,7 @@ def observation_space(worlds: _herd.Worlds, obs: str) -> spaces.Space:
     return spaces.Box(low, high, dtype=np.float32)
 
 
-def action_space(worlds: _herd.Worlds) -> spaces.Space:
+def action_space(worlds: _herd.Worlds) -> spaces.Space[Any]:
     """``Discrete`` over the action set, or the continuous ``Box(-1, 1, (2,))``."""
     if worlds.n_actions:
         return spaces.Discrete(worlds.n_actions)

@@ -15,6 +15,8 @@ import argparse
 import json
 import pathlib
 import time
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -22,12 +24,12 @@ import numpy as np
 from . import CrowdNavEnv, CrowdNavVectorEnv, Policy, _herd
 
 #: CrowdNav's Python env with 5 ORCA humans (``shared/anchors/crowdnav-speed.md``).
-CROWDNAV_STEPS_PER_S = (5200, 9300)
+CROWDNAV_STEPS_PER_S = (5200.0, 9300.0)
 #: CrowdNav's SARL decision over 9 actions, 7.2 ms (the same file), as decisions per second.
 CROWDNAV_SARL_DECISIONS_PER_S = (1 / 7.2e-3, 1 / 7.2e-3)
 
 
-def _single(env, steps: int, seed: int = 0):
+def _single(env: gym.Env[Any, Any], steps: int, seed: int = 0) -> tuple[int, float]:
     actions = np.random.default_rng(seed).integers(0, 9, steps)
     env.reset(seed=seed)
     t = time.perf_counter()
@@ -38,7 +40,7 @@ def _single(env, steps: int, seed: int = 0):
     return steps, time.perf_counter() - t
 
 
-def _vector(envs, steps: int, seed: int = 0):
+def _vector(envs: CrowdNavVectorEnv, steps: int, seed: int = 0) -> tuple[int, float]:
     actions = np.random.default_rng(seed).integers(0, 9, (steps, envs.num_envs))
     envs.reset(seed=seed)
     t = time.perf_counter()
@@ -47,7 +49,7 @@ def _vector(envs, steps: int, seed: int = 0):
     return steps * envs.num_envs, time.perf_counter() - t
 
 
-def _policy(policy, envs, steps: int):
+def _policy(policy: Policy, envs: CrowdNavVectorEnv, steps: int) -> tuple[int, float]:
     envs.reset(seed=0)
     t = time.perf_counter()
     for _ in range(steps):
@@ -55,20 +57,22 @@ def _policy(policy, envs, steps: int):
     return steps * envs.num_envs, time.perf_counter() - t
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m herd.bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--num-envs", type=int, default=256)
     ap.add_argument("--steps", type=int, default=200_000, help="single-env steps per repeat")
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--policy", default="results/table1/rl-her-cl-seed0", help="run folder for the Policy.act row ('' to skip)")
+    ap.add_argument(
+        "--policy", default="results/table1/rl-her-cl-seed0", help="run folder for the Policy.act row ('' to skip)"
+    )
     ap.add_argument("--json", type=pathlib.Path, help="also write the figures to this file")
     args = ap.parse_args(argv)
     n, steps, reps = args.num_envs, args.steps, args.repeats
     env_json = _herd.default_env()
     vec_steps = max(1, steps // n)
-    rows = []
+    rows: list[tuple[str, float, float, tuple[float, float]]] = []
 
-    def pair(python, rust) -> tuple[float, float]:
+    def pair(python: Callable[[], tuple[int, float]], rust: Callable[[], float]) -> tuple[float, float]:
         """Best rates of ``reps`` alternating runs of each (the machine's speed drifts)."""
         py_best = rs_best = 0.0
         for _ in range(reps):
@@ -77,7 +81,7 @@ def main(argv: list[str] | None = None) -> dict:
             py_best = max(py_best, count / seconds)
         return py_best, rs_best
 
-    def rust_steps(num_envs: int, batches: int):
+    def rust_steps(num_envs: int, batches: int) -> Callable[[], float]:
         return lambda: _herd.rust_step_rate(env_json, num_envs, batches)
 
     single = pair(lambda: _single(gym.make("herd/CrowdNav-v0"), steps), rust_steps(1, steps))
@@ -90,8 +94,11 @@ def main(argv: list[str] | None = None) -> dict:
         policy = Policy.load(args.policy)
         envs = CrowdNavVectorEnv(num_envs=n, **policy.env_options())
         policy_steps = max(1, 20_000 // n)
-        acting = pair(lambda: _policy(policy, envs, policy_steps), lambda: _herd.rust_policy_rate(policy._p, n, policy_steps))
-        rows.append((f"Policy.act + step, {n} worlds ({policy.kind}; decisions/s)", *acting, CROWDNAV_SARL_DECISIONS_PER_S))
+        acting = pair(
+            lambda: _policy(policy, envs, policy_steps), lambda: _herd.rust_policy_rate(policy._p, n, policy_steps)
+        )
+        name = f"Policy.act + step, {n} worlds ({policy.kind}; decisions/s)"
+        rows.append((name, *acting, CROWDNAV_SARL_DECISIONS_PER_S))
     print("| what | steps/s from Python | Rust-only steps/s | Python / Rust | × CrowdNav |")
     print("|---|---|---|---|---|")
     for name, py, rs, (slow, fast) in rows:

@@ -14,18 +14,23 @@ One world of the Rust core (``herd._herd.Worlds``): each ``step`` is one call in
   episode's summary (outcome, steps, time, discounted reward, Danger steps, path length),
   what ``herd.metrics`` aggregates into ``herd test``'s numbers. ``info["episode"]`` is left
   to Gymnasium's ``RecordEpisodeStatistics`` (and SB3's and CleanRL's loggers), whose key it is.
+- ``continuous=True``: the action is a ``Box(-1, 1, (2,))`` command; values outside the box
+  are clipped to it (as ``gymnasium.wrappers.ClipAction`` would), NaN or ∞ is a ``ValueError``.
 - ``render_mode="rgb_array"``: ``render()`` returns the world now as ``(H, W, 3)`` uint8,
   drawn by herd's own renderer (no matplotlib, no ffmpeg).
+- An env lives in Rust: it neither pickles nor is thread-safe. Make one per process (e.g.
+  ``gymnasium.make`` in each worker) and one per thread, or one vector env for many worlds.
 """
 
 from __future__ import annotations
 
-from typing import Any, SupportsFloat
+from typing import Any, NoReturn
 
 import gymnasium as gym
 import numpy as np
 
 from . import _herd, _options, _spaces
+from ._spaces import Action, Observation
 
 EVENTS: tuple[str, ...] = tuple(_herd.EVENT_NAMES)
 _OPTION_KEYS = frozenset({"phase", "case"})
@@ -52,13 +57,14 @@ def check_reset_options(options: dict[str, Any] | None, allowed: frozenset[str])
     return phase, case
 
 
-class CrowdNavEnv(_spaces.WorldsBacked, gym.Env):
+class CrowdNavEnv(_spaces.WorldsBacked, gym.Env[Observation, Action]):
     """A robot crossing a circle of radius 4 m through humans moved by ORCA (see the module doc;
-    every option is described in ``herd._options``)."""
+    every option is described in ``herd._options``). With ``continuous=True`` an action
+    outside the ``Box(-1, 1, (2,))`` is clipped to it."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, render_mode: str | None = None, render_size: int = 480, **options: Any):
+    def __init__(self, render_mode: str | None = None, render_size: int = 480, **options: Any) -> None:
         _spaces.check_render_mode(render_mode)
         self.options = _options.resolve(options)
         self.render_mode = render_mode
@@ -70,7 +76,9 @@ class CrowdNavEnv(_spaces.WorldsBacked, gym.Env):
         self._seeded = False
         self._lead = ()
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Observation, dict[str, Any]]:
         super().reset(seed=seed)
         phase, case = check_reset_options(options, _OPTION_KEYS)
         if seed is not None:
@@ -87,12 +95,14 @@ class CrowdNavEnv(_spaces.WorldsBacked, gym.Env):
             "case": case_now,
         }
 
-    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+    def step(self, action: Action) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         if not self._discrete:
             try:
                 action = np.asarray(action, dtype=np.float32)
             except (TypeError, ValueError):
-                raise TypeError(f"action: expected 2 floats in [-1, 1], not {action!r}") from None
+                raise TypeError(
+                    f"action: expected 2 floats in [-1, 1] (values outside are clipped to it), not {action!r}"
+                ) from None
         obs, reward, terminated, truncated, event, dmin = self._w.step_single(action)
         info: dict[str, Any] = {"event": EVENTS[event], "min_dist": dmin}
         if terminated or truncated:
@@ -104,3 +114,6 @@ class CrowdNavEnv(_spaces.WorldsBacked, gym.Env):
             gym.logger.warn("render() needs render_mode='rgb_array' when making the env")
             return None
         return self._w.render(0, self.render_size, self.render_size)
+
+    def __reduce__(self) -> NoReturn:
+        _spaces.refuse_pickle(type(self).__name__)

@@ -6,14 +6,22 @@
 sees of the humans, in float64), so a Python loop over ``env.step(policy.act(env))`` gives
 ``herd test``'s episodes bit for bit. On a vector env it decides for every world in one call.
 It also takes a ``dict`` observation (``obs="dict"``) of any source.
+
+A ``Policy`` pickles (its run folder's path, configuration and weights), so Ray and
+``multiprocessing`` can ship it to workers that may not see the run folder. One policy is not
+thread-safe: a second thread calling it while it decides gets a ``RuntimeError`` saying so.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import pathlib
+import tempfile
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _herd
 
@@ -36,8 +44,21 @@ class Policy:
 
     @classmethod
     def load(cls, run_dir: str | os.PathLike[str]) -> Policy:
-        """The final policy of a finished run folder (``config.toml`` + ``model.safetensors``)."""
-        return cls(_herd.Policy.load(os.fspath(run_dir)))
+        """The final policy of a finished run folder (``config.toml`` + ``model.safetensors``).
+
+        ``run_dir`` is resolved as Python resolves paths (``~`` expanded, a relative path from
+        the current directory); the policy keeps it absolute (``run_dir``), and an error names
+        the folder it tried."""
+        return cls(_herd.Policy.load(_resolve(run_dir)))
+
+    def __reduce__(self) -> tuple[Any, tuple[str, str, bytes]]:
+        # By value: a worker that cannot see the run folder still gets the same policy.
+        return _unpickle, (self.run_dir, self._p.config_toml, self._p.model_bytes())
+
+    @property
+    def run_dir(self) -> str:
+        """The run folder it was loaded from, absolute."""
+        return self._p.run_dir
 
     @property
     def kind(self) -> str:
@@ -65,11 +86,9 @@ class Policy:
     def env_options(self) -> dict[str, Any]:
         """Options for ``gymnasium.make("herd/CrowdNav-v0", **options)`` giving the world the
         run was trained and tested in, with the policy's action set."""
-        import json
-
         return {**json.loads(self._p.env_json), "action_space": self.action_space}
 
-    def weights(self) -> dict[str, np.ndarray]:
+    def weights(self) -> dict[str, npt.NDArray[np.float32]]:
         """The network's tensors by name (PyTorch layout, float32 copies)."""
         return self._p.weights()
 
@@ -102,11 +121,24 @@ class Policy:
         return f"Policy(kind={self.kind!r}, action_space={self.action_space!r}, params={self.num_params})"
 
 
+def _resolve(run_dir: str | os.PathLike[str]) -> str:
+    return os.path.abspath(os.path.expanduser(os.fspath(run_dir)))
+
+
+def _unpickle(run_dir: str, config_toml: str, model: bytes) -> Policy:
+    """A pickled ``Policy``, rebuilt from its configuration and weights (in a temporary copy
+    of its run folder), remembering the folder it came from."""
+    with tempfile.TemporaryDirectory(prefix="herd-policy-") as d:
+        (pathlib.Path(d) / "config.toml").write_text(config_toml)
+        (pathlib.Path(d) / "model.safetensors").write_bytes(model)
+        return Policy(_herd.Policy.load(d, run_dir))
+
+
 class OrcaPolicy:
     """CrowdNav's ORCA robot (it sees every human), for envs made with ``continuous=True``:
     ``act(env)`` returns the command ``velocity / v_pref`` that the env scales back."""
 
-    def __init__(self, safety_space: float = 0.0):
+    def __init__(self, safety_space: float = 0.0) -> None:
         self.safety_space = float(safety_space)
 
     def act(self, env: Any) -> np.ndarray:
@@ -118,5 +150,6 @@ class OrcaPolicy:
             raise ValueError("OrcaPolicy commands velocities: make the env with continuous=True")
         cmds = worlds.orca_commands(self.safety_space)
         if getattr(getattr(env, "unwrapped", env), "num_envs", None) is None:
-            return cmds[0]
+            first: np.ndarray = cmds[0]
+            return first
         return cmds

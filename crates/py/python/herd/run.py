@@ -56,7 +56,8 @@ def train(
     if on_progress is not None and not callable(on_progress):
         raise TypeError(f"on_progress must be callable, not {type(on_progress).__name__}")
     out = os.fspath(out) if out is not None else os.path.join("runs", name)
-    return json.loads(_herd.train(path, sets, out, resume, quick, on_progress))
+    result: dict[str, Any] = json.loads(_herd.train(path, sets, out, resume, quick, on_progress))
+    return result
 
 
 def test(
@@ -70,9 +71,11 @@ def test(
     for name, v in (("episodes", episodes), ("first_case", first_case)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
             raise ValueError(f"{name}={v!r} must be an integer >= 0")
-    return json.loads(_herd.test(os.fspath(run_dir), episodes, first_case, phase))
+    result: dict[str, Any] = json.loads(_herd.test(os.fspath(run_dir), episodes, first_case, phase))
+    return result
 
 
 def metrics(episodes: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
     """``herd test``'s metrics of episode summaries (the envs' ``info["herd"]``)."""
-    return json.loads(_herd.metrics(json.dumps([dict(e) for e in episodes])))
+    result: dict[str, Any] = json.loads(_herd.metrics(json.dumps([dict(e) for e in episodes])))
+    return result

@@ -11,6 +11,7 @@ marks timeouts; ``infos[i]["episode"]`` has SB3's ``r`` (return), ``l`` (length)
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -18,8 +19,10 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .vector import CrowdNavVectorEnv
 
+Indices = int | Iterable[int] | None
 
-class CrowdNavSB3VecEnv(VecEnv):
+
+class CrowdNavSB3VecEnv(VecEnv):  # type: ignore[misc]  # SB3 ships no type information
     """``num_envs`` worlds of ``herd/CrowdNav-v0`` (``options`` as for ``gymnasium.make``)."""
 
     def __init__(self, num_envs: int = 8, seed: int | None = 0, **options: Any):
@@ -31,7 +34,7 @@ class CrowdNavSB3VecEnv(VecEnv):
         self._lengths = np.zeros(num_envs, dtype=np.int64)
         self._t0 = time.time()
 
-    def reset(self):
+    def reset(self) -> Any:
         obs, _ = self.venv.reset(seed=self._seed_value)
         self._seed_value = None
         self._returns[:] = 0
@@ -41,7 +44,9 @@ class CrowdNavSB3VecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
 
-    def step_wait(self):
+    def step_wait(self) -> tuple[Any, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        if self._actions is None:
+            raise RuntimeError("step_wait() before step_async(actions)")
         obs, rewards, term, trunc, info = self.venv.step(self._actions)
         dones = term | trunc
         self._returns += rewards
@@ -62,23 +67,23 @@ class CrowdNavSB3VecEnv(VecEnv):
     def close(self) -> None:
         self.venv.close()
 
-    def seed(self, seed: int | None = None):
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
         self._seed_value = seed
         return [None if seed is None else seed + i for i in range(self.num_envs)]
 
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+    def get_attr(self, attr_name: str, indices: Indices = None) -> list[Any]:
         return [getattr(self.venv, attr_name)] * len(self._indices(indices))
 
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+    def set_attr(self, attr_name: str, value: Any, indices: Indices = None) -> None:
         setattr(self.venv, attr_name, value)
 
-    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
+    def env_method(self, method_name: str, *args: Any, indices: Indices = None, **kwargs: Any) -> list[Any]:
         raise NotImplementedError("the worlds are native: they have no per-world Python methods")
 
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+    def env_is_wrapped(self, wrapper_class: type, indices: Indices = None) -> list[bool]:
         return [False] * len(self._indices(indices))
 
-    def _indices(self, indices) -> list[int]:
+    def _indices(self, indices: Indices) -> list[int]:
         if indices is None:
             return list(range(self.num_envs))
         return [indices] if isinstance(indices, int) else list(indices)

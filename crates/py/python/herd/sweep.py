@@ -88,7 +88,7 @@ def train_trial(config: dict[str, Any], on_progress: Callable[[dict[str, Any]], 
         if on_progress is not None:
             on_progress(p)
         if p["event"] == "validation":
-            metrics = _val_metrics(json.loads(p["metrics"])) | {"stage": p["stage"], "episode": p["episode"]}
+            metrics = _val_metrics(p["metrics"]) | {"stage": p["stage"], "episode": p["episode"]}
             tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(run_dir))
 
     resume = os.path.exists(os.path.join(run_dir, "config.toml"))
@@ -102,7 +102,7 @@ def _init(address: str | None) -> None:
 
 
 def _tuner(
-    trainable: Callable,
+    trainable: Callable[..., Any],
     param_space: dict[str, Any],
     path: str,
     storage: str,

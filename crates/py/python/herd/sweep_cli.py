@@ -33,7 +33,7 @@ def _sets(items: list[str]) -> dict[str, Any]:
 def _domain(spec: str) -> tuple[str, Any]:
     from ray import tune
 
-    field, sep, rest = spec.partition("=")
+    field, _, rest = spec.partition("=")
     kind, _, args = rest.partition(":")
     kinds = {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint}
     try:
@@ -86,8 +86,10 @@ def main(argv: list[str] | None = None) -> int:
             cpus_per_trial=args.cpus_per_trial, address=args.address, resume=args.resume,
         )
         best = results.get_best_result()
-        metrics = {k: v for k, v in best.metrics.items() if k.startswith(("val_", "test_"))}
-        print(json.dumps({"best": best.config.get("search"), "trial": best.metrics.get("trial_id"), "metrics": metrics}, indent=1, default=str))
+        reported, config = best.metrics or {}, best.config or {}  # None for a trial that reported nothing
+        metrics = {k: v for k, v in reported.items() if k.startswith(("val_", "test_"))}
+        summary = {"best": config.get("search"), "trial": reported.get("trial_id"), "metrics": metrics}
+        print(json.dumps(summary, indent=1, default=str))
         return 0
     md = sw.sweep(
         args.what, args.seeds, args.storage, args.name, args.only.split(",") if args.only else None,

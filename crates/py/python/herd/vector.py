@@ -16,11 +16,14 @@ declared in ``metadata["autoreset_mode"]``):
 ended, ``herd`` (the summaries, as arrays, mask ``_herd``); every key has Gymnasium's
 ``_key`` mask of the worlds it holds values for. ``info["episode"]`` is left to
 ``gymnasium.wrappers.vector.RecordEpisodeStatistics``, whose key it is.
+
+Continuous commands outside the ``Box(-1, 1)`` are clipped to it, as for the single env. The
+worlds live in Rust: the env neither pickles nor is thread-safe (see ``herd.env``).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NoReturn
 
 import gymnasium as gym
 import numpy as np
@@ -28,6 +31,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from . import _options, _spaces
+from ._spaces import Actions, Observation
 from .env import EVENTS, check_reset_options
 
 _EVENTS = np.array(EVENTS)
@@ -44,8 +48,9 @@ def _mode(mode: AutoresetMode | str) -> AutoresetMode:
     raise ValueError(f"autoreset_mode={mode!r} is unknown (allowed: NEXT_STEP, SAME_STEP, DISABLED)")
 
 
-class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
-    """``num_envs`` worlds of ``herd/CrowdNav-v0`` with the same options (see the module doc)."""
+class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv[Observation, Actions, np.ndarray]):
+    """``num_envs`` worlds of ``herd/CrowdNav-v0`` with the same options (see the module doc).
+    With ``continuous=True`` a command outside the ``Box(-1, 1, (2,))`` is clipped to it."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
@@ -56,7 +61,7 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
         render_mode: str | None = None,
         render_size: int = 480,
         **options: Any,
-    ):
+    ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} must be an integer >= 1")
         _spaces.check_render_mode(render_mode)
@@ -82,6 +87,8 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
             seed = int(self.np_random.integers(2**63))
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             seeds = [int(seed) + i for i in range(self.num_envs)]
+        elif isinstance(seed, bool):
+            raise TypeError(f"reset: seed={seed!r} must be an integer or a list of integers")
         else:
             seeds = [int(s) for s in seed]
             if len(seeds) != self.num_envs:
@@ -90,7 +97,9 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
             self._w.seed(i, s & (2**64 - 1))
         self._seeded = True
 
-    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Observation, dict[str, Any]]:
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
         phase, case = check_reset_options(options, _VECTOR_OPTION_KEYS)
         mask = np.ones(self.num_envs, dtype=bool)
@@ -105,7 +114,9 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
         info = {"phase": np.array([p for p, _ in episodes]), "case": np.array([c for _, c in episodes])}
         return self._obs(self._w.observe()), self._masked(info)
 
-    def step(self, actions: Any):
+    def step(
+        self, actions: Actions
+    ) -> tuple[Observation, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         if self._discrete:
             actions = np.asarray(actions)
             if actions.dtype.kind not in "iu":
@@ -115,7 +126,9 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
             try:
                 actions = np.ascontiguousarray(actions, dtype=np.float32)
             except (TypeError, ValueError):
-                raise TypeError(f"actions: expected ({self.num_envs}, 2) floats in [-1, 1]") from None
+                raise TypeError(
+                    f"actions: expected ({self.num_envs}, 2) floats in [-1, 1] (values outside are clipped to it)"
+                ) from None
         obs, reward, terminated, truncated, event, dmin, final_obs = self._w.step(actions)
         info: dict[str, Any] = self._masked({"event": _EVENTS[event], "min_dist": dmin})
         ended = terminated | truncated
@@ -141,6 +154,9 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv):
         for k in list(out):
             out["_" + k] = ended
         return out
+
+    def __reduce__(self) -> NoReturn:
+        _spaces.refuse_pickle(type(self).__name__)
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         if self.render_mode is None:
