@@ -14,7 +14,7 @@ pub struct PlotArgs {
     /// Run folders of `herd train` (each with train.csv and val.csv), overlaid.
     #[arg(required = true)]
     pub runs: Vec<PathBuf>,
-    /// Output stem: writes <OUT>.png and <OUT>.svg (and <OUT>-case<K>.png/.svg for
+    /// Output stem: writes OUT.png and OUT.svg (and OUT-caseK.png/.svg for
     /// --case).
     #[arg(long, default_value = "curves")]
     pub out: PathBuf,
@@ -25,7 +25,7 @@ pub struct PlotArgs {
     /// runs with a model).
     #[arg(long)]
     pub case: Option<u64>,
-    /// Draw the seeds of a recipe (folders named <recipe>-seed<K>, as `herd reproduce`
+    /// Draw the seeds of a recipe (folders named RECIPE-seedK, as `herd reproduce`
     /// writes them) as one curve, their mean, shaded from the lowest to the highest seed.
     #[arg(long)]
     pub over_seeds: bool,

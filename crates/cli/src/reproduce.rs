@@ -21,7 +21,7 @@ pub struct ReproduceArgs {
     /// RL episodes per stage [default: the paper's 10,000].
     #[arg(long)]
     pub episodes: Option<u64>,
-    /// Folder of the runs and of <table>.md / <table>.json [default: runs/<table>].
+    /// Folder of the runs and of TABLE.md / TABLE.json [default: runs/TABLE].
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Only these recipes, comma-separated (table1: rl-demo, rl-il-demo, rl-her-demo, rl,
