@@ -26,6 +26,10 @@ MODES = [
 ]
 
 
+def _version(v: str) -> tuple[int, ...]:
+    return tuple(int(x) for x in v.split(".")[:2])
+
+
 def _ids(o: dict[str, Any]) -> str:
     return ",".join(f"{k}={v}" for k, v in o.items()) or "default"
 
@@ -102,8 +106,12 @@ def test_time_limit_can_cut_an_episode_before_herd_ends_it():
     assert info["case"] == 3
 
 
-def _vector_stack(options: dict[str, Any], n: int, mode: AutoresetMode) -> tuple[gym.vector.VectorEnv, _RawVectorRewards]:
-    envs = gym.make_vec("herd/CrowdNav-v0", num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode=mode, **options)
+def _vector_stack(
+    options: dict[str, Any], n: int, mode: AutoresetMode
+) -> tuple[gym.vector.VectorEnv, _RawVectorRewards]:
+    envs = gym.make_vec(
+        "herd/CrowdNav-v0", num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode=mode, **options
+    )
     assert isinstance(envs, herd.CrowdNavVectorEnv)
     raw = _RawVectorRewards(envs)
     wrapped: gym.vector.VectorEnv = vw.RecordEpisodeStatistics(raw)
@@ -121,6 +129,8 @@ def _vector_stack(options: dict[str, Any], n: int, mode: AutoresetMode) -> tuple
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP], ids=lambda m: m.name)
 @pytest.mark.parametrize("options", MODES, ids=_ids)
 def test_standard_wrappers_record_herds_returns_and_lengths_on_the_vector_env(options, mode):
+    if mode == AutoresetMode.SAME_STEP and _version(gym.__version__) < (1, 4):
+        pytest.skip("gymnasium < 1.4's vector RecordEpisodeStatistics counts SAME_STEP as NEXT_STEP")
     n = 3
     envs, raw = _vector_stack(options, n, mode)
     envs.action_space.seed(4)

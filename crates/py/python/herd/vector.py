@@ -15,7 +15,8 @@ declared in ``metadata["autoreset_mode"]``):
 ``info`` per step: ``event`` (names), ``min_dist`` (m), and for the worlds whose episode
 ended, ``herd`` (the summaries, as arrays, mask ``_herd``); every key has Gymnasium's
 ``_key`` mask of the worlds it holds values for. ``info["episode"]`` is left to
-``gymnasium.wrappers.vector.RecordEpisodeStatistics``, whose key it is.
+``gymnasium.wrappers.vector.RecordEpisodeStatistics``, whose key it is (it counts SAME_STEP
+episodes right from Gymnasium 1.4 on; earlier versions count them as NEXT_STEP ones).
 
 Continuous commands outside the ``Box(-1, 1)`` are clipped to it, as for the single env. The
 worlds live in Rust: the env neither pickles nor is thread-safe (see ``herd.env``).
