@@ -109,7 +109,7 @@ class CrowdNavEnv(_spaces.WorldsBacked, gym.Env[Observation, Action]):
             info["herd"] = self._w.summary(0)
         return self._obs(obs), reward, terminated, truncated, info
 
-    def render(self) -> np.ndarray | None:
+    def render(self) -> np.ndarray | None:  # type: ignore[override,unused-ignore]  # gymnasium 1.1: TypeVar
         if self.render_mode is None:
             gym.logger.warn("render() needs render_mode='rgb_array' when making the env")
             return None

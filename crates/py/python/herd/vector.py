@@ -159,7 +159,7 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv[Observation, 
     def __reduce__(self) -> NoReturn:
         _spaces.refuse_pickle(type(self).__name__)
 
-    def render(self) -> tuple[np.ndarray, ...] | None:
+    def render(self) -> tuple[np.ndarray, ...] | None:  # type: ignore[override,unused-ignore]  # as in env.py
         if self.render_mode is None:
             gym.logger.warn("render() needs render_mode='rgb_array' when making the env")
             return None
