@@ -91,8 +91,9 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let total = cfg.train.episodes * cfg.stages().len() as u64;
     let bar = progress::bar(total, "train");
     let mut lines = progress::Lines::new(every);
+    let terminal = progress::on_terminal();
     let mut on_progress = |p: &Progress| {
-        if progress::on_terminal() {
+        if terminal {
             show_on_bar(&bar, p);
         } else if let Some(line) = lines.line(p, total) {
             eprintln!("{line}");
@@ -109,6 +110,11 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         },
     )?;
     bar.finish_and_clear();
+    Ok(report_end(&args, &out, end))
+}
+
+/// Says how a run ended (the test's metrics, or how to resume) and gives its exit status.
+fn report_end(args: &TrainArgs, out: &std::path::Path, end: TrainEnd) -> ExitCode {
     match end {
         TrainEnd::Finished { test, wall_seconds } => {
             println!(
@@ -122,7 +128,7 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
                 test.discounted_reward,
                 wall_seconds
             );
-            Ok(ExitCode::SUCCESS)
+            ExitCode::SUCCESS
         }
         TrainEnd::Stopped { episodes } => {
             eprintln!(
@@ -132,7 +138,7 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
                 args.config.display(),
                 out.display()
             );
-            Ok(ExitCode::from(STOPPED))
+            ExitCode::from(STOPPED)
         }
     }
 }
