@@ -1,8 +1,11 @@
 //! `herd`: the command-line front end. Argument parsing and wiring only; the work is done by
 //! the library crates.
 
+#![forbid(unsafe_code)]
+
 mod figures;
 mod generalise;
+mod interrupt;
 mod progress;
 mod reproduce;
 mod simulate;
@@ -64,7 +67,10 @@ fn main() -> ExitCode {
             Err(e) => Err(e),
         },
         Command::Test(args) => train::run_test(args),
-        Command::Reproduce(args) => reproduce::run(args),
+        Command::Reproduce(args) => match reproduce::run(args) {
+            Ok(code) => return code,
+            Err(e) => Err(e),
+        },
         Command::Generalise(args) => generalise::run(args),
         Command::Plot(args) => figures::run_plot(args),
         Command::Render(args) => figures::run_render(args),
@@ -88,18 +94,8 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
     })
 }
 
-/// Prints one line to stdout, returning (not panicking on) a closed pipe.
-pub fn print_line(line: &str) -> anyhow::Result<()> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    out.write_all(line.as_bytes())?;
-    out.write_all(b"\n")?;
-    out.flush()?;
-    Ok(())
-}
-
 fn orca(scene: &std::path::Path) -> anyhow::Result<()> {
     let file = herd_sim::scene::SceneFile::load(scene)?;
     let out = file.run();
-    print_line(&serde_json::to_string(&out)?)
+    world::print_line(&serde_json::to_string(&out)?)
 }

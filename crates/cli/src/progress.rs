@@ -81,8 +81,9 @@ impl Lines {
         Lines { every, last: None }
     }
 
-    /// The line to print for `p`, if one is due; `total`: RL episodes of the whole run.
-    pub fn line(&mut self, p: &Progress, total: u64) -> Option<String> {
+    /// The line to print for `p`, if one is due; `total`: RL episodes of the whole run, where
+    /// known.
+    pub fn line(&mut self, p: &Progress, total: Option<u64>) -> Option<String> {
         let always = matches!(p, Progress::Validation { .. } | Progress::Testing);
         let due = self.last.is_none_or(|t| t.elapsed() >= self.every);
         if !(always || due) {
@@ -90,7 +91,10 @@ impl Lines {
         }
         self.last = Some(Instant::now());
         Some(match p {
-            Progress::Episode { done, .. } => format!("{} ({done}/{total} in all)", line(p)),
+            Progress::Episode { done, .. } => match total {
+                Some(total) => format!("{} ({done}/{total} in all)", line(p)),
+                None => format!("{} ({done} in all)", line(p)),
+            },
             _ => line(p),
         })
     }

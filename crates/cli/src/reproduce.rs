@@ -1,12 +1,20 @@
 //! `herd reproduce`: a results table over seeds (the paper's Table I, or the SARL paper's
-//! comparison of CrowdNav's family with `--table crowdnav`).
+//! comparison of CrowdNav's family with `--table crowdnav`). Ctrl-C stops the run in
+//! progress with a checkpoint, as in `herd train` (exit 130; the same command resumes), and
+//! when stderr is not a terminal progress is plain lines.
 
 use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
 
+use anyhow::Context;
 use clap::Args;
-use herd_learn::reproduce::{ReproduceOptions, RunEvent, Table, markdown_of, reproduce};
+use herd_learn::reproduce::{
+    ReproduceOptions, Reproduced, RunEvent, Table, markdown_of, reproduce,
+};
 use herd_learn::trainer::Progress;
 
+use crate::interrupt::{self, STOP, STOPPED};
 use crate::progress;
 
 #[derive(Args, Debug)]
@@ -39,9 +47,15 @@ pub struct ReproduceArgs {
     /// into generalisation.md / generalisation.json (see `herd generalise`).
     #[arg(long)]
     pub generalisation: bool,
+    /// When stderr is not a terminal (nohup, CI, a pipe): a progress line at least every
+    /// SECONDS (at the next event; 0: every event), and one per validation.
+    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
+    pub progress_every: f64,
 }
 
-pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
+/// Trains, tables and draws: exit status 0 when the table is written, [`STOPPED`] when a
+/// Ctrl-C stopped a run (with its checkpoint).
+pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
     let out = args
         .out
         .clone()
@@ -55,6 +69,10 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         sets: args.sets.clone(),
         seed: args.seed,
     };
+    let every = Duration::try_from_secs_f64(args.progress_every)
+        .context("--progress-every: a number of seconds ≥ 0")?;
+    let mut lines = progress::Lines::new(every);
+    let terminal = progress::on_terminal();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut on_event = |e: RunEvent| match e {
         RunEvent::Skipped { dir } => eprintln!("{}: finished, skipped", dir.display()),
@@ -65,6 +83,11 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
                 if resumed { "resuming" } else { "starting" }
             );
             bar = Some(progress::bar(0, &dir.display().to_string()));
+        }
+        RunEvent::Progress { progress: p, .. } if !terminal => {
+            if let Some(line) = lines.line(p, None) {
+                eprintln!("{line}");
+            }
         }
         RunEvent::Progress { progress: p, .. } => {
             if let (
@@ -99,7 +122,18 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
             );
         }
     };
-    let rows = reproduce(&opts, &mut on_event)?;
+    interrupt::catch()?;
+    let rows = match reproduce(&opts, &mut on_event, Some(&STOP))? {
+        Reproduced::Table(rows) => rows,
+        Reproduced::Stopped { dir, episodes } => {
+            eprintln!(
+                "{}: stopped after {episodes} RL episodes, with a checkpoint; the same `herd \
+                 reproduce` command resumes it",
+                dir.display()
+            );
+            return Ok(ExitCode::from(STOPPED));
+        }
+    };
     for p in herd_report::table_figures(&opts)? {
         eprintln!("wrote {}", p.display());
     }
@@ -115,5 +149,5 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<()> {
         out.join(format!("{stem}.md")).display(),
         out.join(format!("{stem}.json")).display()
     );
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }

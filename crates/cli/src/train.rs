@@ -1,20 +1,19 @@
 //! `herd train` and `herd test`.
 //!
 //! Ctrl-C (SIGINT) or SIGTERM stops a training run at the end of the RL episode in progress,
-//! after a checkpoint: `--resume` continues it with the same bytes as a run that never
-//! stopped, and the exit status of a run stopped so is 130. A second Ctrl-C quits at once
-//! (losing the work since the last checkpoint). When stderr is not a terminal, progress is
-//! plain lines ([`progress::Lines`]) instead of a bar.
+//! after a checkpoint ([`crate::interrupt`]): `--resume` continues it with the same bytes as a
+//! run that never stopped, and the exit status of a run stopped so is 130. When stderr is not
+//! a terminal, progress is plain lines ([`progress::Lines`]) instead of a bar.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::Context;
 use clap::Args;
 use herd_learn::{Progress, RunConfig, TrainEnd, TrainOptions, load_policy_with, train};
 
+use crate::interrupt::{self, STOP, STOPPED};
 use crate::progress;
 use crate::world::{OutputArgs, WorldArgs, run_cases};
 
@@ -22,7 +21,7 @@ use crate::world::{OutputArgs, WorldArgs, run_cases};
 pub struct TrainArgs {
     /// The run's TOML configuration (see configs/; an empty file gives SPEC's defaults).
     pub config: PathBuf,
-    /// The run folder [default: runs/<config name>].
+    /// The run folder [default: runs/CONFIG_NAME, the config file's name without .toml].
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in --out from its last checkpoint.
@@ -38,27 +37,6 @@ pub struct TrainArgs {
     /// SECONDS (at the next event; 0: every event), and one per validation.
     #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
     pub progress_every: f64,
-}
-
-/// The exit status of a run stopped by Ctrl-C or SIGTERM (after its checkpoint).
-pub const STOPPED: u8 = 130;
-
-/// Set by the first Ctrl-C / SIGTERM; the trainer stops at the end of the episode.
-static STOP: AtomicBool = AtomicBool::new(false);
-
-/// Ctrl-C and SIGTERM set [`STOP`]; a second one exits at once.
-fn catch_interrupts() -> anyhow::Result<()> {
-    ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            eprintln!("interrupted again: quitting without a checkpoint");
-            std::process::exit(STOPPED.into());
-        }
-        eprintln!(
-            "interrupted: stopping after this episode with a checkpoint (Ctrl-C again quits \
-             at once)"
-        );
-    })
-    .context("cannot install the Ctrl-C handler")
 }
 
 /// The resolved configuration of a `herd train` call.
@@ -95,11 +73,11 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let mut on_progress = |p: &Progress| {
         if terminal {
             show_on_bar(&bar, p);
-        } else if let Some(line) = lines.line(p, total) {
+        } else if let Some(line) = lines.line(p, Some(total)) {
             eprintln!("{line}");
         }
     };
-    catch_interrupts()?;
+    interrupt::catch()?;
     let end = train(
         &cfg,
         &out,

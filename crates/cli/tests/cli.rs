@@ -1084,3 +1084,71 @@ fn training_prints_progress_lines_when_stderr_is_not_a_terminal() {
     assert!(episodes.len() >= 32, "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `herd reproduce` trains through the same trainer as `herd train`: Ctrl-C stops the run in
+/// progress with a checkpoint at its last logged episode (exit 130, no table written), off a
+/// terminal it prints progress lines, and the same command then resumes and writes the table.
+#[test]
+fn ctrl_c_stops_reproduce_with_a_checkpoint_and_the_same_command_resumes() {
+    let out = tmp("int-reproduce");
+    let _ = std::fs::remove_dir_all(&out);
+    let mut args = vec![
+        "reproduce",
+        "--seeds",
+        "1",
+        "--only",
+        "rl-il-demo",
+        "--out",
+        out.to_str().unwrap(),
+        "--progress-every",
+        "0",
+    ];
+    args.extend_from_slice(TINY);
+    args.extend_from_slice(&["--set", "train.episodes=30"]);
+    let cmd = || {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_herd"));
+        c.args(&args);
+        c
+    };
+    let child = cmd().stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let log = out.join("rl-il-demo-seed0/train.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&log).map_or(0, |s| s.lines().count()) <= 8 {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no RL episodes after 2 minutes"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("stopped after") && err.contains("resumes it"),
+        "{err}"
+    );
+    assert!(
+        err.contains("train: stage 1 episode"),
+        "no progress lines: {err}"
+    );
+    assert!(!out.join("table1.md").exists());
+    let rows = std::fs::read_to_string(&log).unwrap().lines().count() as u64 - 1;
+    let pointer: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(out.join("rl-il-demo-seed0/checkpoint/latest.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(pointer["state"]["global_episode"], rows, "{pointer}");
+    assert!((8..30).contains(&rows), "{rows}");
+    let o = cmd().output().unwrap();
+    let err = stderr_of(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("resuming"), "{err}");
+    assert!(out.join("table1.md").exists());
+    let rows = std::fs::read_to_string(&log).unwrap().lines().count();
+    assert_eq!(rows, 31);
+}

@@ -9,7 +9,8 @@
 //! is the configuration asked for; otherwise an error, never a silent mix of protocols); a
 //! run folder with a `config.toml` but no `test.json` is resumed from its checkpoint;
 //! anything else starts. A `test.json` that does not parse is an error naming it, never
-//! silently mixed in.
+//! silently mixed in. A `stop` flag (Ctrl-C) stops the run in progress with a checkpoint,
+//! as `train`'s does, and the table is not written: [`Reproduced::Stopped`].
 //!
 //! The interval is `mean ± t_{0.975, n−1}·s/√n` (Student's t, s the sample standard
 //! deviation); with one seed there is none.
@@ -20,7 +21,7 @@ use serde::Serialize;
 
 use crate::config::RunConfig;
 use crate::error::{LearnError, write_atomic};
-use crate::trainer::{Progress, TestReport, TrainOptions, train};
+use crate::trainer::{Progress, TestReport, TrainEnd, TrainOptions, train};
 
 /// A paper's values of one row: success, collision, danger, time (s), reward (`None`: not
 /// published).
@@ -455,11 +456,23 @@ pub enum RunEvent<'a> {
     },
 }
 
-/// Runs (or resumes, or skips) every selected run, then writes the table.
+/// How a [`reproduce`] call ended.
+#[derive(Debug)]
+pub enum Reproduced {
+    /// Every selected run finished; the table's rows (also written to the table's files).
+    Table(Vec<TableRow>),
+    /// `stop` was set: the run in `dir` stopped after `episodes` RL episodes with a
+    /// checkpoint (the same call again resumes it); no table was written.
+    Stopped { dir: PathBuf, episodes: u64 },
+}
+
+/// Runs (or resumes, or skips) every selected run, then writes the table; `stop` (set by a
+/// Ctrl-C handler) stops the run in progress at the end of its episode, with a checkpoint.
 pub fn reproduce(
     opts: &ReproduceOptions,
     on_event: &mut dyn FnMut(RunEvent),
-) -> Result<Vec<TableRow>, LearnError> {
+    stop: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Reproduced, LearnError> {
     std::fs::create_dir_all(&opts.out).map_err(|e| LearnError::io(&opts.out, e))?;
     let recipes = selected(opts)?;
     for r in &recipes {
@@ -482,15 +495,18 @@ pub fn reproduce(
                     progress: p,
                 })
             };
-            train(
+            let end = train(
                 &cfg,
                 &dir,
                 TrainOptions {
                     resume,
                     progress: Some(&mut forward),
-                    stop: None,
+                    stop,
                 },
             )?;
+            if let TrainEnd::Stopped { episodes } = end {
+                return Ok(Reproduced::Stopped { dir, episodes });
+            }
             let report = read_test(&dir)?
                 .ok_or_else(|| LearnError::run(&dir, "no test.json after training"))?;
             on_event(RunEvent::Finished {
@@ -501,7 +517,7 @@ pub fn reproduce(
     }
     let rows = table(opts)?;
     write_table(opts.table, &opts.out, &rows)?;
-    Ok(rows)
+    Ok(Reproduced::Table(rows))
 }
 
 /// The table from whatever runs are finished in `opts.out`, for every recipe (not only the
