@@ -230,7 +230,7 @@ pub fn run_cases(
             metrics: &metrics,
             wall_seconds,
         };
-        crate::print_line(&serde_json::to_string(&report)?)?;
+        print_line(&serde_json::to_string(&report)?)?;
     } else {
         print_table(policy.name(), phase, &metrics, wall_seconds);
     }
@@ -257,4 +257,14 @@ fn print_table(name: &str, phase: Phase, m: &Metrics, wall: f64) {
         wall,
         m.steps as f64 / wall.max(1e-9)
     );
+}
+
+/// Prints one line to stdout, returning (not panicking on) a closed pipe.
+pub fn print_line(line: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(line.as_bytes())?;
+    out.write_all(b"\n")?;
+    out.flush()?;
+    Ok(())
 }
