@@ -1,18 +1,28 @@
-//! herd-learn: SARL value-based navigation and the paper's training recipes.
+//! herd-learn: value-based navigation (SARL, CADRL, LSTM-RL, OM-SARL) and the paper's
+//! training recipes, with their run folders and results tables.
 //!
 //! Principal types and the flow between them:
 //! - [`RunConfig`]: one TOML file per run (`[env]`, `[policy]`, `[model]`, `[train]`), every
 //!   field defaulting to SPEC's value, `--set key=value` overrides.
-//! - [`SarlPolicy`]: a `herd_sim::RobotPolicy` that scores every candidate action by
-//!   one-step lookahead with the `herd_nn::Sarl` value network in one batched pass.
+//! - [`ModelConfig`]: the `[model]` table, tagged by `kind`, which builds and loads the value
+//!   network (`herd_nn::ValueNet`) and picks its [`Encoder`] (joint state → rows).
+//! - [`LookaheadPolicy`]: a `herd_sim::RobotPolicy` that scores every candidate action by
+//!   one-step lookahead (a [`WorldModel`]: [`ConstantVelocity`] or [`TrueStep`]) with the
+//!   network in one batched pass; [`EpsilonGreedy`] explores around it.
 //! - [`Trace`]: one training episode in world frame; [`Trace::relabel`] is HER,
 //!   [`Trace::mc_returns`] the IL targets.
 //! - [`ReplayMemory`]: the ring buffer of transitions the trainer samples.
 //! - [`train`]: the whole run (memory init, IL, RL with target network and ε schedule,
-//!   curriculum stages, validation, checkpoints, final test), resumable bit-exactly.
+//!   curriculum stages, validation, final test) in a run folder held by its [`Lease`]:
+//!   `logs` (the CSV logs, checked against the checkpoint on resume) and `checkpoint`
+//!   (atomic, SHA-256 digests), resumable bit-exactly.
+//! - [`load_policy`]: a finished run folder back as a [`LookaheadPolicy`] (its digest checked).
+//! - [`reproduce`]: a results table (Table I, CrowdNav's comparison) over recipes and seeds.
 //!
-//! `RunConfig → train → (rollout: CrowdEnv + SarlPolicy → Trace → ReplayMemory →
-//! Sarl::train_step) → model.safetensors + test.json`.
+//! `RunConfig → train → (rollout: CrowdEnv + LookaheadPolicy → Trace → ReplayMemory →
+//! ValueNet::train_step) → model.safetensors + test.json → load_policy`.
+
+#![forbid(unsafe_code)]
 
 pub mod checkpoint;
 pub mod config;

@@ -15,6 +15,8 @@
 //! `Worlds` or `Policy` called from a second thread while the first is inside it (its GIL
 //! released) raises `RuntimeError` saying it is not thread-safe and what to use instead.
 
+#![forbid(unsafe_code)]
+
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
