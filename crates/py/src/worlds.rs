@@ -26,7 +26,7 @@ use crate::{guard, value_error};
 /// N crowd worlds with one configuration (see `herd_sim::batch`).
 ///
 /// The worlds sit behind a mutex taken with `try_lock`: their steps release the GIL, so
-/// another thread may call in meanwhile, and it gets [`NOT_THREAD_SAFE`] instead of waiting
+/// another thread may call in meanwhile, and it gets a "not thread-safe" `RuntimeError` instead of waiting
 /// (waiting while holding the GIL would deadlock the step, which needs it to return). What
 /// never changes is kept outside it, so reading it never fails.
 #[pyclass(module = "herd._herd", name = "Worlds", frozen)]

@@ -61,7 +61,7 @@ pub enum Autoreset {
     /// its command is ignored.
     NextStep,
     /// The ending step resets it at once: its observation is the new episode's first, the
-    /// last one of the ended episode is kept apart ([`Worlds::final_obs`]).
+    /// last one of the ended episode is kept apart (the `final_obs` argument of [`Worlds::step`]).
     SameStep,
     /// It stays ended until reset; stepping it is an error.
     Disabled,
@@ -81,7 +81,7 @@ impl std::str::FromStr for Autoreset {
     }
 }
 
-/// The event codes of [`Worlds::events`].
+/// The event codes of [`StepOut::event`].
 pub const EVENT_NAMES: [&str; 6] = [
     "Nothing",
     "Danger",

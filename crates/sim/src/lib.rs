@@ -12,7 +12,7 @@
 //!   13-value robot-centric rows.
 //! - [`play_episode`] is the loop that plays an episode under a [`RobotPolicy`];
 //!   [`EpisodeObserver`]s watch it ([`SummaryObserver`] → [`EpisodeSummary`], [`Recorder`] →
-//!   [`EpisodeRecord`]); [`run_episode`] plays one case with both; [`evaluate`] plays a range
+//!   [`EpisodeRecord`]); [`run_episode`] plays one case with both; [`evaluate()`] plays a range
 //!   of cases into [`EpisodeSink`]s and aggregates the [`Metrics`] (SPEC §8).
 //! - [`Worlds`] (`batch`) is the other loop: N worlds stepped one step at a time by commands
 //!   from outside (the Python envs), with the same observers, autoreset and observation

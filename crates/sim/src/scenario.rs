@@ -116,10 +116,10 @@ pub fn generate(cfg: &EnvConfig, seed: u64) -> Result<Scene, SimError> {
 }
 
 /// Test seeds a crowd is placed at by [`check_fits`] (the first test cases).
-const PROBE_CASES: u64 = 8;
+pub const PROBE_CASES: u64 = 8;
 /// Draws per human of [`check_fits`]' attempts: a hundredth of [`MAX_DRAWS`], so that a crowd
 /// that does not fit is refused in about a second.
-const PROBE_DRAWS: u32 = MAX_DRAWS / 100;
+pub const PROBE_DRAWS: u32 = MAX_DRAWS / 100;
 
 /// Refuses, when the world is configured, a crowd that the sampler cannot place: the first
 /// [`PROBE_CASES`] test cases must each be placed within [`MAX_ATTEMPTS`] attempts of
