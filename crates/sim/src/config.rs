@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
+use crate::humans::HumanModels;
 
 /// How humans are placed (SPEC §2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -99,6 +100,11 @@ pub struct EnvConfig {
     pub robot_visible: bool,
     /// Humans draw v_pref ~ U(0.5, 1.5) and radius ~ U(0.3, 0.5).
     pub randomize_attributes: bool,
+    /// How the humans move ([`crate::humans`]): one model (`"orca"`, the default;
+    /// `"social_force"`) or a table of probabilities each human draws from per episode.
+    /// Not written when it is ORCA, so resolved configs keep their bytes.
+    #[serde(skip_serializing_if = "HumanModels::is_default")]
+    pub human_model: HumanModels,
     pub human_radius: f64,
     pub human_v_pref: f64,
     pub robot_radius: f64,
@@ -118,6 +124,7 @@ impl Default for EnvConfig {
             square_width: 10.0,
             robot_visible: false,
             randomize_attributes: false,
+            human_model: HumanModels::default(),
             human_radius: 0.3,
             human_v_pref: 1.0,
             robot_radius: 0.3,
@@ -181,6 +188,7 @@ impl EnvConfig {
                 "0 to 1000",
             ));
         }
+        self.human_model.validate()?;
         // Last: it draws scenes from the numbers checked above.
         crate::scenario::check_fits(self)
     }

@@ -1,8 +1,8 @@
 //! `CrowdEnv`: CrowdNav's `CrowdSim` — reset to a case, step with a robot action.
 //!
 //! One step with robot action a at time t (SPEC §3):
-//! 1. every human picks its ORCA action from the state at t (humans see each other, and the
-//!    robot only when it is visible);
+//! 1. every human picks its action from the state at t by its model ([`crate::humans`]:
+//!    ORCA by default; humans see each other, and the robot only when it is visible);
 //! 2. for each human, the relative segment from `p_h − p_r` to that plus `(v_h − a)·dt`, with
 //!    the human's *current* velocity; `d_i` = its distance to the origin − r_h − r_r;
 //!    collision if some `d_i < 0` (the scan stops there, as CrowdNav's does), `dmin = min d_i`;
@@ -13,8 +13,10 @@
 use crate::config::EnvConfig;
 use crate::crowd_orca::{OrcaScratch, orca_velocity};
 use crate::error::SimError;
+use crate::humans::HumanModel;
 use crate::reward::Event;
 use crate::scenario::{Phase, Scene, generate};
+use crate::social_force::social_force_velocity;
 use crate::state::{Action, FullState, ObservableState, Observation, norm};
 
 /// The result of one step.
@@ -51,6 +53,10 @@ pub struct CrowdEnv {
     humans: Vec<FullState>,
     observables: Vec<ObservableState>,
     human_actions: Vec<(f64, f64)>,
+    /// Each human's model for this episode, drawn at reset from `env.human_model`'s
+    /// mixture; empty when every human has `uniform_model`.
+    models: Vec<HumanModel>,
+    uniform_model: HumanModel,
     /// Whether `human_actions` are those of the current state (set by a peek of a world
     /// whose humans ignore the robot: every candidate action then meets the same humans'
     /// actions, so the lookahead's peeks compute them once per decision, not per action).
@@ -76,6 +82,8 @@ impl CrowdEnv {
             humans: Vec::new(),
             observables: Vec::new(),
             human_actions: Vec::new(),
+            models: Vec::new(),
+            uniform_model: HumanModel::Orca,
             human_actions_fresh: false,
             global_time: 0.0,
             phase: Phase::Val,
@@ -99,10 +107,14 @@ impl CrowdEnv {
         Ok(())
     }
 
-    /// Starts from a given scene (for tests and custom scenarios).
+    /// Starts from a given scene (for tests and custom scenarios); a mixture of human
+    /// models is drawn for it from the seed of the last reset (0 before any).
     pub fn set_scene(&mut self, scene: Scene) {
         self.robot = scene.robot;
         self.humans = scene.humans;
+        let models = &self.cfg.human_model;
+        self.uniform_model = models.uniform().unwrap_or_default();
+        models.assign(self.seed, self.humans.len(), &mut self.models);
         self.global_time = 0.0;
         self.human_actions_fresh = false;
         self.refresh_observables();
@@ -159,7 +171,19 @@ impl CrowdEnv {
         self.seed
     }
 
-    /// Every human's ORCA action from the current state, into `human_actions`.
+    /// Each human's motion model in this episode, in human order.
+    pub fn human_models(&self) -> Vec<HumanModel> {
+        if self.models.is_empty() {
+            vec![self.uniform_model; self.humans.len()]
+        } else {
+            self.models.clone()
+        }
+    }
+
+    /// Every human's action from the current state by its model, into `human_actions`.
+    ///
+    /// The contract of [`crate::humans`]: an action depends on the state at t (and the
+    /// model assigned at reset) only. [`CrowdEnv::peek`] relies on it.
     fn compute_human_actions(&mut self) {
         let visible = self.cfg.robot_visible;
         let robot_obs = self.robot.observable();
@@ -173,7 +197,15 @@ impl CrowdEnv {
                 .filter(move |&(j, _)| j != i)
                 .map(|(_, o)| o)
                 .chain(visible.then_some(&robot_obs));
-            let a = orca_velocity(&self.humans[i], others, 0.0, dt, &mut self.scratch);
+            let model = self.models.get(i).copied().unwrap_or(self.uniform_model);
+            let me = &self.humans[i];
+            let a = match model {
+                HumanModel::Orca => orca_velocity(me, others, 0.0, dt, &mut self.scratch),
+                HumanModel::SocialForce => social_force_velocity(me, others, dt),
+                // Refused by `EnvConfig::validate` until the model is wired in: a human
+                // of an unvalidated config keeps its velocity.
+                HumanModel::ExtendedSfm => (me.vx, me.vy),
+            };
             self.human_actions.push(a);
         }
     }
@@ -251,7 +283,9 @@ impl CrowdEnv {
     }
 
     /// What `step(action)` would return and lead to, without changing the world (for the
-    /// `query_env` lookahead).
+    /// `query_env` lookahead, `TrueStep`). It computes the humans' actions from the state
+    /// at t, as the step does: exact because every human model's action depends on that
+    /// state (and the models assigned at reset) only ([`crate::humans`]).
     pub fn peek(&mut self, action: &Action) -> Peek {
         let saved_robot = self.robot;
         let saved_humans = self.humans.clone();

@@ -7,6 +7,10 @@
 //! - [`CrowdEnv`] holds the world; [`CrowdEnv::step`] takes the robot's [`Action`], moves the
 //!   humans by ORCA ([`crowd_orca`], over `herd-orca`), and returns a [`StepResult`] with the
 //!   [`Event`] and rewards.
+//! - [`humans`] is the seam of human motion: [`HumanModel`] (ORCA, the default; the CrowdNav
+//!   family's social force, [`social_force`]) chosen per world or drawn per human and
+//!   episode ([`HumanModels`], `[env] human_model`); a model's action depends on the state
+//!   at t only, which [`CrowdEnv::peek`] relies on.
 //! - A [`RobotPolicy`] picks the robot's action each step ([`OrcaPolicy`], [`LinearPolicy`],
 //!   [`RandomPolicy`] here; SARL in the learning crate); [`observe::rotate`] gives it the
 //!   13-value robot-centric rows.
@@ -34,6 +38,7 @@ pub mod crowd_orca;
 pub mod env;
 pub mod error;
 pub mod evaluate;
+pub mod humans;
 pub mod kinematics;
 pub mod metrics;
 pub mod observe;
@@ -44,6 +49,7 @@ pub mod rng;
 pub mod runner;
 pub mod scenario;
 pub mod scene;
+pub mod social_force;
 pub mod state;
 
 pub use actions::ActionSpace;
@@ -52,6 +58,7 @@ pub use config::{DiscomfortScale, EnvConfig, RewardConfig, ScenarioKind};
 pub use env::{CrowdEnv, Peek, StepResult};
 pub use error::SimError;
 pub use evaluate::{EpisodeSink, PerEpisodeLines, RecordDir, evaluate};
+pub use humans::{HumanModel, HumanModels};
 pub use kinematics::{Kinematics, MAX_TURN};
 pub use metrics::{EpisodeSummary, Metrics};
 pub use policy::{LinearPolicy, OrcaPolicy, RandomPolicy, RobotPolicy};
