@@ -11,6 +11,9 @@
 //!   family's social force, [`social_force`]) chosen per world or drawn per human and
 //!   episode ([`HumanModels`], `[env] human_model`); a model's action depends on the state
 //!   at t only, which [`CrowdEnv::peek`] relies on.
+//! - [`extended_sfm`] is PySocialForce's extended social force model (desired, social,
+//!   obstacle and group forces, its quirks kept), a crowd stepped alone or one agent's
+//!   velocity ([`extended_sfm::velocity`]) from the state at t.
 //! - A [`RobotPolicy`] picks the robot's action each step ([`OrcaPolicy`], [`LinearPolicy`],
 //!   [`RandomPolicy`] here; SARL in the learning crate); [`observe::rotate`] gives it the
 //!   13-value robot-centric rows.
@@ -38,6 +41,7 @@ pub mod crowd_orca;
 pub mod env;
 pub mod error;
 pub mod evaluate;
+pub mod extended_sfm;
 pub mod humans;
 pub mod kinematics;
 pub mod metrics;
