@@ -93,23 +93,27 @@ pub struct Scene {
 /// wherever CrowdNav terminates within it.
 pub const MAX_DRAWS: u32 = 10_000_000;
 
-/// Attempts at a scene before giving up. Where a human finds no spot within
-/// [`MAX_DRAWS`] (the humans placed before it left none: CrowdNav would hang), the placement
-/// starts again from the first human, the RNG stream going on; a crowd that fits (see
-/// [`check_fits`]) is placed within a few.
+/// Attempts at a scene before giving up. Where a human finds no spot within the first
+/// attempt's [`MAX_DRAWS`] (the humans placed before it left none: CrowdNav would hang), the
+/// placement starts again from the first human, the RNG stream going on, with
+/// [`RESTART_DRAWS`] per human (no CrowdNav stream to follow there); a crowd that fits (see
+/// [`check_fits`]) is placed within a few, and one that cannot is refused in about a second.
 pub const MAX_ATTEMPTS: u32 = 20;
+
+/// Draws per human of every attempt after the first, and of [`check_fits`]' attempts.
+pub const RESTART_DRAWS: u32 = MAX_DRAWS / 100;
 
 /// Draws the scene of seed `seed` exactly as CrowdNav's `reset` does (see [`MAX_DRAWS`] and
 /// [`MAX_ATTEMPTS`] for what herd does where CrowdNav would hang).
 pub fn generate(cfg: &EnvConfig, seed: u64) -> Result<Scene, SimError> {
-    place(cfg, seed, MAX_DRAWS, MAX_ATTEMPTS).map_err(|placed| {
+    place(cfg, seed, MAX_DRAWS).map_err(|placed| {
         SimError::invalid(
             "env.humans",
             cfg.humans,
             &format!(
-                "small enough to place every human: in {MAX_ATTEMPTS} attempts of \
-                 {MAX_DRAWS} draws each, human {placed} found no free spot (seed {seed}); \
-                 lower env.humans or enlarge env.circle_radius / env.square_width"
+                "small enough to place every human: in {MAX_ATTEMPTS} attempts, human \
+                 {placed} found no free spot (seed {seed}); lower env.humans or enlarge \
+                 env.circle_radius / env.square_width"
             ),
         )
     })
@@ -117,21 +121,19 @@ pub fn generate(cfg: &EnvConfig, seed: u64) -> Result<Scene, SimError> {
 
 /// Test seeds a crowd is placed at by [`check_fits`] (the first test cases).
 pub const PROBE_CASES: u64 = 8;
-/// Draws per human of [`check_fits`]' attempts: a hundredth of [`MAX_DRAWS`], so that a crowd
-/// that does not fit is refused in about a second.
-pub const PROBE_DRAWS: u32 = MAX_DRAWS / 100;
 
 /// Refuses, when the world is configured, a crowd that the sampler cannot place: the first
 /// [`PROBE_CASES`] test cases must each be placed within [`MAX_ATTEMPTS`] attempts of
-/// [`PROBE_DRAWS`] draws per human. The error names the largest number of humans that does
-/// fit. (A crowd that passes is placed in every case at run time, with 100 times the draws.)
+/// [`RESTART_DRAWS`] draws per human (the sampler's own restarts, so a crowd that passes is
+/// placed in every case at run time, whose first attempt has 100 times the draws). The error
+/// names the largest number of humans that does fit.
 pub fn check_fits(cfg: &EnvConfig) -> Result<(), SimError> {
     let fits = |humans: usize| {
         let c = EnvConfig {
             humans,
             ..cfg.clone()
         };
-        (0..PROBE_CASES).all(|k| place(&c, Phase::Test.seed(k), PROBE_DRAWS, MAX_ATTEMPTS).is_ok())
+        (0..PROBE_CASES).all(|k| place(&c, Phase::Test.seed(k), RESTART_DRAWS).is_ok())
     };
     if fits(cfg.humans) {
         return Ok(());
@@ -158,9 +160,10 @@ pub fn check_fits(cfg: &EnvConfig) -> Result<(), SimError> {
     ))
 }
 
-/// Places the robot and `cfg.humans` humans from seed `seed`: attempts of at most `draws`
-/// draws per human, `attempts` of them; `Err` gives how many humans the last attempt placed.
-fn place(cfg: &EnvConfig, seed: u64, draws: u32, attempts: u32) -> Result<Scene, usize> {
+/// Places the robot and `cfg.humans` humans from seed `seed`: [`MAX_ATTEMPTS`] attempts, the
+/// first of at most `first_draws` draws per human, the others of [`RESTART_DRAWS`]; `Err`
+/// gives how many humans the last attempt placed.
+fn place(cfg: &EnvConfig, seed: u64, first_draws: u32) -> Result<Scene, usize> {
     let mut rng = Mt19937::new(seed as u32);
     let r = cfg.circle_radius;
     let robot = FullState {
@@ -175,7 +178,12 @@ fn place(cfg: &EnvConfig, seed: u64, draws: u32, attempts: u32) -> Result<Scene,
         theta: std::f64::consts::FRAC_PI_2,
     };
     let mut placed = 0;
-    for _ in 0..attempts {
+    for attempt in 0..MAX_ATTEMPTS {
+        let draws = if attempt == 0 {
+            first_draws
+        } else {
+            RESTART_DRAWS
+        };
         match place_humans(cfg, &mut rng, &robot, draws) {
             Ok(humans) => return Ok(Scene { robot, humans }),
             Err(n) => placed = n,
