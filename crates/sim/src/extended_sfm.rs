@@ -48,8 +48,13 @@
 //! member exactly at its goal gets no gaze force (PySocialForce: NaN, then zeroed by the
 //! stop rule, so the velocities agree).
 //!
-//! Numbers agree with PySocialForce to ~1e-12 relative over 100 steps (a last bit differs
-//! now and then: numba's norms go through BLAS `nrm2`, numpy's `exp` is its own SIMD one).
+//! Operations are PySocialForce's, in its order (norms inside its numba-compiled
+//! `stateutils` as `hypot`, numpy's as √(x² + y²)). A last bit still differs now and then
+//! (numba's BLAS `nrm2` against `hypot` in about 1 norm of 4,000, numpy's SIMD `tanh`):
+//! `crates/py/tests/test_crowd.py` finds stable scenes within 5e-8 relative of PySocialForce
+//! over 100 steps and every step of chaotic ones (agents squeezed between walls, where such a
+//! bit grows tenfold in 3 steps) within 1e-15 of the step PySocialForce takes from the same
+//! state.
 
 use crate::SimError;
 

@@ -6,13 +6,15 @@
 - :class:`herd.Policy` — a trained run (SARL, CADRL, LSTM-RL, OM-SARL) acting on those envs;
   :class:`herd.OrcaPolicy` — CrowdNav's ORCA robot.
 - :func:`herd.train`, :func:`herd.test`, :func:`herd.metrics` — ``herd train`` / ``herd test``.
+- :func:`herd.crowd.rollout` — a crowd stepped alone by PySocialForce's extended social force
+  model, in PySocialForce's conventions.
 """
 
 from __future__ import annotations
 
 import gymnasium as _gym
 
-from . import _herd
+from . import _herd, crowd
 from .env import EVENTS, CrowdNavEnv
 from .policy import OrcaPolicy, Policy
 from .run import metrics, test, train
@@ -37,6 +39,7 @@ __all__ = [
     "OrcaPolicy",
     "Policy",
     "__version__",
+    "crowd",
     "metrics",
     "test",
     "train",

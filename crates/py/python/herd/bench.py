@@ -7,12 +7,19 @@ of the paper's 9-action set, and ``Policy.act`` batched over N worlds (decisions
 its Rust-only reference is the same decisions made by ``herd_learn`` without Python). Anchors:
 CrowdNav's Python env does 5,200–9,300 steps/s on this project's machine, and its SARL
 decides in 7.2 ms.
+
+A second table sets PySocialForce's extended social force model side by side in the same run:
+``herd.crowd.rollout("extended_sfm", …)`` against ``pysocialforce.Simulator.step`` (1.1.2,
+from PyPI, numba-compiled; its first step, the JIT compile, is not timed) on one scene of 20
+agents, two groups and four walls (``--sfm-only`` runs just that table).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
+import os
 import pathlib
 import time
 from collections.abc import Callable
@@ -20,8 +27,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import numpy.typing as npt
 
-from . import CrowdNavEnv, CrowdNavVectorEnv, Policy, _herd
+from . import CrowdNavEnv, CrowdNavVectorEnv, Policy, _herd, crowd
 
 #: CrowdNav's Python env with 5 ORCA humans (``shared/anchors/crowdnav-speed.md``).
 CROWDNAV_STEPS_PER_S = (5200.0, 9300.0)
@@ -57,6 +65,60 @@ def _policy(policy: Policy, envs: CrowdNavVectorEnv, steps: int) -> tuple[int, f
     return steps * envs.num_envs, time.perf_counter() - t
 
 
+def import_pysocialforce(where: pathlib.Path) -> Any:
+    """``import pysocialforce``, undoing what its import does to the process: it opens a
+    ``file.log`` in the current directory (so the import runs in ``where``) and sets the root
+    logger to DEBUG with its own handlers (numba then logs every compile step)."""
+    root = logging.getLogger()
+    handlers, level = list(root.handlers), root.level
+    cwd = os.getcwd()
+    os.chdir(where)
+    try:
+        import pysocialforce
+    finally:
+        os.chdir(cwd)
+        for h in [h for h in root.handlers if h not in handlers]:
+            root.removeHandler(h)
+            h.close()
+        root.setLevel(level)
+    return pysocialforce
+
+
+def sfm_scene(
+    n: int = 20, seed: int = 0
+) -> tuple[npt.NDArray[np.float64], list[list[int]], list[tuple[float, float, float, float]]]:
+    """The bench's crowd: ``n`` agents in a 12 m box of four walls, two groups (the same
+    scene as ``cargo bench -p herd-sim``'s ``extended_sfm_step_20_agents``)."""
+    rng = np.random.default_rng(seed)
+    pos, goal = rng.uniform(-5, 5, (n, 2)), rng.uniform(-5, 5, (n, 2))
+    vel = rng.uniform(-1, 1, (n, 2))
+    state: npt.NDArray[np.float64] = np.column_stack([pos, vel, goal, np.full(n, 0.5)])
+    walls = [(-6.0, 6.0, -6.0, -6.0), (-6.0, 6.0, 6.0, 6.0), (-6.0, -6.0, -6.0, 6.0), (6.0, 6.0, -6.0, 6.0)]
+    return state, [[0, 1, 2], [3, 4]], walls
+
+
+def sfm_rates(n: int, steps: int, reps: int) -> tuple[float, float]:
+    """Best steps/s of ``reps`` alternating runs of herd's rollout and pysocialforce's
+    ``Simulator.step`` on :func:`sfm_scene` (``steps`` steps each)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        psf = import_pysocialforce(pathlib.Path(tmp))
+    state, groups, walls = sfm_scene(n)
+    herd_best = psf_best = 0.0
+    for _ in range(reps):
+        t = time.perf_counter()
+        crowd.rollout("extended_sfm", state, steps, groups=groups, obstacles=walls)
+        herd_best = max(herd_best, steps / (time.perf_counter() - t))
+        sim = psf.Simulator(state.copy(), groups=groups, obstacles=walls)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sim.step()  # the JIT compile, on the first run
+            t = time.perf_counter()
+            sim.step(steps)
+        psf_best = max(psf_best, steps / (time.perf_counter() - t))
+    return herd_best, psf_best
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="python -m herd.bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--num-envs", type=int, default=256)
@@ -65,8 +127,32 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument(
         "--policy", default="results/table1/rl-her-cl-seed0", help="run folder for the Policy.act row ('' to skip)"
     )
+    ap.add_argument("--sfm-agents", type=int, default=20, help="agents of the extended SFM row")
+    ap.add_argument("--sfm-steps", type=int, default=500, help="steps of the extended SFM row per repeat")
+    ap.add_argument("--sfm-only", action="store_true", help="run only the extended SFM table")
     ap.add_argument("--json", type=pathlib.Path, help="also write the figures to this file")
     args = ap.parse_args(argv)
+    out: dict[str, Any] = {}
+    if not args.sfm_only:
+        out["rows"] = env_rows(args)
+    herd_rate, psf_rate = sfm_rates(args.sfm_agents, args.sfm_steps, args.repeats)
+    print()
+    print("| extended social force | herd.crowd.rollout steps/s | pysocialforce steps/s | herd / pysocialforce |")
+    print("|---|---|---|---|")
+    ratio = herd_rate / psf_rate
+    print(f"| {args.sfm_agents} agents, 2 groups, 4 walls | {herd_rate:,.0f} | {psf_rate:,.0f} | {ratio:,.0f}× |")
+    out["extended_sfm"] = {
+        "agents": args.sfm_agents,
+        "herd_steps_per_s": herd_rate,
+        "pysocialforce_steps_per_s": psf_rate,
+    }
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1) + "\n")
+    return out
+
+
+def env_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The env table (printed) and its rows."""
     n, steps, reps = args.num_envs, args.steps, args.repeats
     env_json = _herd.default_env()
     vec_steps = max(1, steps // n)
@@ -105,10 +191,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         lo, hi = py / fast, py / slow
         times = f"{lo:,.0f}×" if round(lo) == round(hi) else f"{lo:,.0f}–{hi:,.0f}×"
         print(f"| {name} | {py:,.0f} | {rs:,.0f} | {py / rs:.0%} | {times} |")
-    out = {"rows": [{"what": a, "python_steps_per_s": b, "rust_steps_per_s": c} for a, b, c, _ in rows]}
-    if args.json:
-        args.json.write_text(json.dumps(out, indent=1) + "\n")
-    return out
+    return [{"what": a, "python_steps_per_s": b, "rust_steps_per_s": c} for a, b, c, _ in rows]
 
 
 if __name__ == "__main__":
