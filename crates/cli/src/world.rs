@@ -7,8 +7,8 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use herd_sim::{
-    EnvConfig, EpisodeRecord, EpisodeSink, EpisodeSummary, Kinematics, Metrics, PerEpisodeLines,
-    Phase, RecordDir, RobotPolicy, ScenarioKind, SimError,
+    EnvConfig, EpisodeRecord, EpisodeSink, EpisodeSummary, HumanModels, Kinematics, Metrics,
+    PerEpisodeLines, Phase, RecordDir, RobotPolicy, ScenarioKind, SimError,
 };
 use herd_viz::{FailureGallery, RenderCase};
 use serde::Serialize;
@@ -71,6 +71,10 @@ pub struct WorldArgs {
     /// The robot's kinematics [default: the model's, else holonomic].
     #[arg(long, value_enum)]
     pub kinematics: Option<KinematicsArg>,
+    /// How the humans move: orca, social_force, or a mixture each human draws from per
+    /// episode, e.g. orca=0.5,social_force=0.5 [default: the model's, else orca].
+    #[arg(long, value_name = "MODEL")]
+    pub human_model: Option<HumanModels>,
 }
 
 impl WorldArgs {
@@ -90,6 +94,9 @@ impl WorldArgs {
                 KinematicsArg::Holonomic => Kinematics::Holonomic,
                 KinematicsArg::Unicycle => Kinematics::Unicycle,
             };
+        }
+        if let Some(m) = &self.human_model {
+            cfg.human_model = m.clone();
         }
         cfg.robot_visible |= self.visible;
         cfg.randomize_attributes |= self.randomize_attributes;

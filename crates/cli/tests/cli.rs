@@ -803,12 +803,17 @@ fn generalise_tests_models_and_orca_in_the_changed_worlds() {
             "10 humans",
             "square crossing",
             "randomized humans",
-            "visible robot"
+            "visible robot",
+            "social-force humans"
         ]
     );
     // ORCA in the training world is `herd simulate --policy orca`; the 10-human world is
-    // `--humans 10`.
-    for (k, extra) in [(0, vec![]), (1, vec!["--humans", "10"])] {
+    // `--humans 10`, the social-force world `--human-model social_force`.
+    for (k, extra) in [
+        (0, vec![]),
+        (1, vec!["--humans", "10"]),
+        (5, vec!["--human-model", "social_force"]),
+    ] {
         let mut a = vec!["simulate", "--policy", "orca", "--episodes", "20", "--json"];
         a.extend(extra);
         let sim: serde_json::Value = serde_json::from_slice(&herd(&a).stdout).unwrap();
@@ -826,6 +831,27 @@ fn generalise_tests_models_and_orca_in_the_changed_worlds() {
         rows[1]["worlds"][0][1]["discounted_reward"],
         t["discounted_reward"]
     );
+    // Among social-force humans it is `herd test --human-model social_force`, and the
+    // humans' model changes what the robot meets.
+    let sf: serde_json::Value = serde_json::from_slice(
+        &herd(&[
+            "test",
+            "--model",
+            &model,
+            "--episodes",
+            "20",
+            "--json",
+            "--human-model",
+            "social_force",
+        ])
+        .stdout,
+    )
+    .unwrap();
+    assert_eq!(
+        rows[1]["worlds"][5][1]["discounted_reward"],
+        sf["discounted_reward"]
+    );
+    assert_ne!(sf["discounted_reward"], t["discounted_reward"]);
     let _ = std::fs::remove_dir_all(&out);
 }
 

@@ -179,9 +179,13 @@ pub fn metrics(summaries_json: &str) -> PyResult<String> {
 }
 
 /// SPEC's default `[env]` as JSON (every option of the Python env, with its default).
+/// `human_model` is written out too: a resolved config leaves it out while it is ORCA.
 #[pyfunction]
 pub fn default_env() -> String {
-    serde_json::to_string(&EnvConfig::default()).expect("serialisable")
+    let cfg = EnvConfig::default();
+    let mut env = serde_json::to_value(&cfg).expect("serialisable");
+    env["human_model"] = serde_json::to_value(&cfg.human_model).expect("serialisable");
+    env.to_string()
 }
 
 fn table_options(

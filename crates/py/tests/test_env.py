@@ -216,3 +216,33 @@ def test_an_env_does_not_pickle_and_says_to_make_one_per_process():
             with pytest.raises(TypeError, match="one env per process") as e:
                 ship(env)
             assert "gymnasium.make" in str(e.value)
+
+
+def test_social_force_humans_take_the_crowdnav_formula_from_python():
+    # Humans at rest on the circle, goals at the antipodes, the robot invisible: after one
+    # step each human's velocity is dt·(e + Σ_j 2·exp(0.6 − d_ij)·(p_i − p_j)/d_ij), capped at 1.
+    env = gym.make("herd/CrowdNav-v0", obs="dict", human_model="social_force")
+    obs, _ = env.reset(options={"phase": "test", "case": 0})
+    p = obs["humans"][:, :2]
+    expected = []
+    for i, pi in enumerate(p):
+        e = -pi / np.linalg.norm(pi)
+        force = e.copy()
+        for j, pj in enumerate(p):
+            if j != i:
+                d = np.linalg.norm(pi - pj)
+                force += 2.0 * np.exp(0.6 - d) * (pi - pj) / d
+        v = 0.25 * force
+        expected.append(v / max(1.0, np.linalg.norm(v)))
+    obs, *_ = env.step(0)
+    np.testing.assert_allclose(obs["humans"][:, 2:4], np.array(expected), rtol=1e-12, atol=1e-15)
+    for _ in range(40):
+        obs, _, term, trunc, _ = env.step(0)
+        assert np.isfinite(obs["humans"]).all()
+        if term or trunc:
+            break
+    mixed = gym.make("herd/CrowdNav-v0", human_model={"orca": 0.5, "social_force": 0.5})
+    mixed.reset(seed=1)
+    mixed.step(0)
+    with pytest.raises(ValueError, match="helbing"):
+        gym.make("herd/CrowdNav-v0", human_model="helbing")
