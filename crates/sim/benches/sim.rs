@@ -76,3 +76,42 @@ fn worlds_256_random_steps(bencher: divan::Bencher) {
             .unwrap();
         });
 }
+
+/// PySocialForce's extended social force model: 100 steps of 20 agents crossing a circle in a
+/// 12 m box of four walls, two groups (`python -m herd.bench`'s scene, `sfm_scene`; its
+/// table sets herd's rollout beside pysocialforce's `Simulator.step`).
+#[divan::bench(sample_count = 50)]
+fn extended_sfm_20_agents_100_steps(bencher: divan::Bencher) {
+    use herd_sim::extended_sfm::{Crowd, PYSOCIALFORCE_DT, Params, step};
+    let p = Params::default();
+    let n = 20;
+    let rows: Vec<[f64; 7]> = (0..n)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            let (pos, goal) = (
+                [4.5 * a.cos(), 4.5 * a.sin()],
+                [4.5 * (a + 3.44).cos(), 4.5 * (a + 3.44).sin()],
+            );
+            let (dx, dy) = (goal[0] - pos[0], goal[1] - pos[1]);
+            let s = (0.8 + 0.02 * i as f64) / dx.hypot(dy);
+            [pos[0], pos[1], dx * s, dy * s, goal[0], goal[1], 0.5]
+        })
+        .collect();
+    let crowd = Crowd::from_rows(&rows, &p).unwrap();
+    let walls = [
+        [-6.0, 6.0, -6.0, -6.0],
+        [-6.0, 6.0, 6.0, 6.0],
+        [-6.0, -6.0, -6.0, 6.0],
+        [6.0, 6.0, -6.0, 6.0],
+    ];
+    let groups = [vec![0, 1, 2], vec![3, 4]];
+    bencher
+        .counter(divan::counter::ItemsCount::new(100usize))
+        .bench_local(|| {
+            let mut c = crowd.clone();
+            for _ in 0..100 {
+                step(&mut c, &walls, &groups, &p, PYSOCIALFORCE_DT).unwrap();
+            }
+            divan::black_box(c)
+        });
+}

@@ -339,32 +339,45 @@ impl Linspace {
     }
 }
 
-/// Distance of `q` from the segment a–b.
-fn segment_distance(q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let ab = sub(b, a);
+/// The indices of segment `seg`'s `num` samples that may lie within `reach` of `q`: every
+/// other sample is farther (the ±1 and the caller's margin cover the rounding of the samples
+/// onto the segment).
+fn samples_within(q: [f64; 2], seg: [f64; 4], num: usize, reach: f64) -> std::ops::Range<usize> {
+    let [x1, x2, y1, y2] = seg;
+    let ab = [x2 - x1, y2 - y1];
     let l2 = ab[0] * ab[0] + ab[1] * ab[1];
-    let s = if l2 > 0.0 {
-        (((q[0] - a[0]) * ab[0] + (q[1] - a[1]) * ab[1]) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    norm(sub(q, add(a, scale(ab, s))))
+    if num <= 1 || l2 == 0.0 {
+        return 0..num;
+    }
+    let aq = [q[0] - x1, q[1] - y1];
+    let u = (aq[0] * ab[0] + aq[1] * ab[1]) / l2;
+    let h2 = (aq[0] * ab[1] - aq[1] * ab[0]).powi(2) / l2;
+    if h2 > reach * reach {
+        return 0..0;
+    }
+    let w = ((reach * reach - h2) / l2).sqrt();
+    let last = (num - 1) as f64;
+    let lo = ((u - w) * last).floor() - 1.0;
+    let hi = ((u + w) * last).ceil() + 1.0;
+    if hi < 0.0 || lo > last {
+        return 0..0;
+    }
+    lo.max(0.0) as usize..(hi.min(last) as usize + 1)
 }
 
 /// The obstacle force on `a` from the sampled segments (with its factor).
 pub fn obstacle_force(a: &Agent, obstacles: &[[f64; 4]], p: &Params) -> [f64; 2] {
     let threshold = p.obstacle_threshold + p.agent_radius;
+    // Samples beyond the threshold are masked out by PySocialForce, so leaving them out adds
+    // exactly nothing less; the margin covers the samples' rounding.
+    let reach = threshold + p.agent_radius + 1e-6;
     let mut sum = [0.0, 0.0];
     for &seg in obstacles {
         let [x1, x2, y1, y2] = seg;
-        // Every point of a segment beyond the threshold is masked out by PySocialForce, so
-        // skipping the segment adds exactly nothing less (the margin covers the rounding of
-        // the samples onto the segment).
-        if segment_distance(a.pos, [x1, y1], [x2, y2]) - p.agent_radius > threshold + 1e-6 {
-            continue;
-        }
-        for q in segment_points(seg, p.resolution) {
-            let (dir, d) = normalize(sub(a.pos, q));
+        let num = (norm([x1 - x2, y1 - y2]) * p.resolution) as usize;
+        let (xs, ys) = (Linspace::new(x1, x2, num), Linspace::new(y1, y2, num));
+        for k in samples_within(a.pos, seg, num, reach) {
+            let (dir, d) = normalize(sub(a.pos, [xs.at(k), ys.at(k)]));
             let dist = d - p.agent_radius;
             if dist < threshold {
                 sum = add(sum, scale(dir, (-dist / p.obstacle_sigma).exp()));

@@ -377,3 +377,43 @@ fn bad_scenarios_are_refused_with_the_field_and_the_fix() {
     assert!(step(&mut c, &[], &[vec![5]], &p, 0.4).is_err());
     assert_eq!(c, crowd);
 }
+
+#[test]
+fn obstacle_force_skips_only_samples_beyond_the_threshold() {
+    // The force sums only the samples that can be within reach; summing every sample in
+    // PySocialForce's order (the masked ones add nothing) must give the same bits.
+    let p = Params::default();
+    let walls = [
+        [-6.0, 6.0, -6.0, -6.0],
+        [-6.0, -6.0, -6.0, 6.0],
+        [1.0, 2.5, 0.0, 1.0],
+        [3.0, 3.0, 3.0, 3.17],
+        [0.2, -4.7, 5.9, 2.3],
+    ];
+    let brute = |a: &Agent| {
+        let mut sum = [0.0, 0.0];
+        for &seg in &walls {
+            for q in segment_points(seg, p.resolution) {
+                let (dx, dy) = (a.pos[0] - q[0], a.pos[1] - q[1]);
+                let d = dx.hypot(dy);
+                let dist = d - p.agent_radius;
+                if dist < p.obstacle_threshold + p.agent_radius {
+                    let e = (-dist / p.obstacle_sigma).exp();
+                    sum = [sum[0] + dx / d * e, sum[1] + dy / d * e];
+                }
+            }
+        }
+        [sum[0] * p.obstacle_factor, sum[1] * p.obstacle_factor]
+    };
+    let mut seen_nonzero = 0;
+    for i in 0..60 {
+        for j in 0..60 {
+            let pos = [-9.0 + 0.3 * i as f64 + 0.013, -9.0 + 0.3 * j as f64 + 0.007];
+            let a = agent(pos, [0.1, 0.0], [0.0, 0.0]);
+            let f = obstacle_force(&a, &walls, &p);
+            assert_eq!(f, brute(&a), "at {pos:?}");
+            seen_nonzero += usize::from(f != [0.0, 0.0]);
+        }
+    }
+    assert!(seen_nonzero > 1000, "{seen_nonzero}");
+}
