@@ -238,6 +238,9 @@ BAD: list[tuple[dict[str, Any], str]] = [
     ({"dt": 1.0}, "dt = 1: must be in (0, 1) s"),
     ({"dt": float("nan")}, "dt = NaN: must be in (0, 1) s"),
     ({"dt": "0.4"}, "dt = '0.4': must be a number"),
+    ({"model": "social_force", "dt": 2.0}, "dt = 2: must be in (0, 2) s"),
+    ({"model": "social_force", "groups": [[0, 1]]}, "has no obstacle or group terms"),
+    ({"model": "social_force", "state_at": (0, 0, np.nan)}, "state[0][0] (x) = NaN"),
     ({"groups": [[0, 9]]}, "groups[0][1] = 9: must be an agent index below 2"),
     ({"groups": [[0, -1]]}, "groups[0][1] = -1: must be an agent index ≥ 0"),
     ({"groups": [[0, 0]]}, "groups[0][1] = 0: must be a member not already in the group"),
@@ -261,3 +264,48 @@ def test_bad_scenarios_raise_one_clear_value_error(change: dict[str, Any], messa
     with pytest.raises(ValueError) as e:
         crowd.rollout(model, state, steps, **args)
     assert message in str(e.value)
+
+
+def crowdnav_social_force(state: np.ndarray, steps: int, dt: float = 0.25) -> np.ndarray:
+    """CrowdNav's ``social_force.py`` (DS-RNN, CrowdNav++, HEIGHT) in numpy, for agents of
+    radius 0.3 and v_pref 1 seeing every other: A = 2, B = 1, KI = 1."""
+    p, v, g = state[:, :2].copy(), state[:, 2:4].copy(), state[:, 4:6]
+    out = []
+    for _ in range(steps):
+        e = (g - p) / np.linalg.norm(g - p, axis=1, keepdims=True)
+        force = 1.0 * (e * 1.0 - v)
+        for i in range(len(p)):
+            for j in range(len(p)):
+                if i != j:
+                    d = np.linalg.norm(p[i] - p[j])
+                    force[i] += 2.0 * np.exp((0.6 - d) / 1.0) * (p[i] - p[j]) / d
+        nv = v + force * dt
+        speed = np.linalg.norm(nv, axis=1, keepdims=True)
+        v = np.where(speed > 1.0, nv / speed, nv)
+        p = p + v * dt
+        out.append(np.column_stack([p, v]))
+    return np.stack(out)
+
+
+def test_social_force_model_on_hand_worked_steps() -> None:
+    # Alone at rest, goal along +x: driving (1, 0), v' = 0.25·(1, 0), p' = 0.25·v'.
+    one = crowd.rollout("social_force", np.array([[0.0, 0.0, 0.0, 0.0, 10.0, 0.0, 0.5]]), 1)
+    np.testing.assert_allclose(one[0, 0], [0.0625, 0.0, 0.25, 0.0], rtol=1e-15)
+    # A pair 1 m apart facing each other at rest: repulsion 2·exp(0.6 − 1) = 1.3406400920712787
+    # each way, so v'_x = 0.25·(1 − 1.3406…) = −0.08516002301781966 for the first.
+    pair = np.array([[0.0, 0.0, 0.0, 0.0, 10.0, 0.0, 0.5], [1.0, 0.0, 0.0, 0.0, -9.0, 0.0, 0.5]])
+    got = crowd.rollout("social_force", pair, 1)[0]
+    np.testing.assert_allclose(got[:, 2], [-0.08516002301781966, 0.08516002301781966], rtol=1e-14)
+    np.testing.assert_allclose(got[:, 0], [-0.25 * 0.08516002301781966, 1 + 0.25 * 0.08516002301781966], rtol=1e-14)
+    # Faster than v_pref: capped to 1 m/s.
+    fast = crowd.rollout("social_force", np.array([[0.0, 0.0, 3.0, 0.0, 10.0, 0.0, 0.5]]), 1)
+    np.testing.assert_allclose(fast[0, 0, 2:], [1.0, 0.0], rtol=1e-15)
+    # dt is the model's own 0.25 s unless given.
+    np.testing.assert_array_equal(crowd.rollout("social_force", pair, 3),
+                                  crowd.rollout("social_force", pair, 3, dt=crowd.CROWDNAV_DT))
+
+
+def test_social_force_model_matches_crowdnav_formula_over_50_steps() -> None:
+    state = crossing()
+    got = crowd.rollout("social_force", state, 50)
+    assert max_relative_error(got, crowdnav_social_force(state, 50)) <= 1e-9

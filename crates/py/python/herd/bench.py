@@ -11,7 +11,7 @@ decides in 7.2 ms.
 A second table sets PySocialForce's extended social force model side by side in the same run:
 ``herd.crowd.rollout("extended_sfm", …)`` against ``pysocialforce.Simulator.step`` (1.1.2,
 from PyPI, numba-compiled; its first step, the JIT compile, is not timed) on one scene of 20
-agents, two groups and four walls (``--sfm-only`` runs just that table).
+agents, two groups and four walls, 100 steps from the same start (``--sfm-only`` runs just that table).
 """
 
 from __future__ import annotations
@@ -85,21 +85,24 @@ def import_pysocialforce(where: pathlib.Path) -> Any:
 
 
 def sfm_scene(
-    n: int = 20, seed: int = 0
+    n: int = 20,
 ) -> tuple[npt.NDArray[np.float64], list[list[int]], list[tuple[float, float, float, float]]]:
-    """The bench's crowd: ``n`` agents in a 12 m box of four walls, two groups (the same
-    scene as ``cargo bench -p herd-sim``'s ``extended_sfm_step_20_agents``)."""
-    rng = np.random.default_rng(seed)
-    pos, goal = rng.uniform(-5, 5, (n, 2)), rng.uniform(-5, 5, (n, 2))
-    vel = rng.uniform(-1, 1, (n, 2))
+    """The bench's crowd: ``n`` agents crossing a 4.5 m circle (toward the point 3.44 rad
+    round) at 0.8 + 0.02·i m/s in a 12 m box of four walls, two groups: the scene of
+    ``cargo bench -p herd-sim``'s ``extended_sfm_20_agents_100_steps``."""
+    a = 2 * np.pi * np.arange(n) / n
+    pos = 4.5 * np.column_stack([np.cos(a), np.sin(a)])
+    goal = 4.5 * np.column_stack([np.cos(a + 3.44), np.sin(a + 3.44)])
+    d = goal - pos
+    vel = d * ((0.8 + 0.02 * np.arange(n)) / np.hypot(d[:, 0], d[:, 1]))[:, None]
     state: npt.NDArray[np.float64] = np.column_stack([pos, vel, goal, np.full(n, 0.5)])
     walls = [(-6.0, 6.0, -6.0, -6.0), (-6.0, 6.0, 6.0, 6.0), (-6.0, -6.0, -6.0, 6.0), (6.0, 6.0, -6.0, 6.0)]
     return state, [[0, 1, 2], [3, 4]], walls
 
 
 def sfm_rates(n: int, steps: int, reps: int) -> tuple[float, float]:
-    """Best steps/s of ``reps`` alternating runs of herd's rollout and pysocialforce's
-    ``Simulator.step`` on :func:`sfm_scene` (``steps`` steps each)."""
+    """Best steps/s of ``reps`` alternating runs of herd's rollout (20 rollouts of ``steps``
+    steps) and pysocialforce's ``Simulator.step`` (``steps`` steps) on :func:`sfm_scene`."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -108,11 +111,13 @@ def sfm_rates(n: int, steps: int, reps: int) -> tuple[float, float]:
     herd_best = psf_best = 0.0
     for _ in range(reps):
         t = time.perf_counter()
-        crowd.rollout("extended_sfm", state, steps, groups=groups, obstacles=walls)
-        herd_best = max(herd_best, steps / (time.perf_counter() - t))
+        for _ in range(20):
+            crowd.rollout("extended_sfm", state, steps, groups=groups, obstacles=walls)
+        herd_best = max(herd_best, 20 * steps / (time.perf_counter() - t))
         sim = psf.Simulator(state.copy(), groups=groups, obstacles=walls)
         with np.errstate(divide="ignore", invalid="ignore"):
             sim.step()  # the JIT compile, on the first run
+            sim = psf.Simulator(state.copy(), groups=groups, obstacles=walls)
             t = time.perf_counter()
             sim.step(steps)
         psf_best = max(psf_best, steps / (time.perf_counter() - t))
@@ -128,7 +133,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "--policy", default="results/table1/rl-her-cl-seed0", help="run folder for the Policy.act row ('' to skip)"
     )
     ap.add_argument("--sfm-agents", type=int, default=20, help="agents of the extended SFM row")
-    ap.add_argument("--sfm-steps", type=int, default=500, help="steps of the extended SFM row per repeat")
+    ap.add_argument("--sfm-steps", type=int, default=100, help="steps of the extended SFM row's rollouts")
     ap.add_argument("--sfm-only", action="store_true", help="run only the extended SFM table")
     ap.add_argument("--json", type=pathlib.Path, help="also write the figures to this file")
     args = ap.parse_args(argv)

@@ -15,10 +15,12 @@ import numpy.typing as npt
 from . import _herd
 
 #: The models :func:`rollout` steps.
-MODELS: tuple[str, ...] = ("extended_sfm",)
+MODELS: tuple[str, ...] = ("extended_sfm", "social_force")
 
-#: PySocialForce's effective time step (s), the ``dt=None`` of :func:`rollout`.
+#: PySocialForce's effective time step (s), the ``dt=None`` of ``"extended_sfm"``.
 PYSOCIALFORCE_DT = 0.4
+#: CrowdNav's time step (s), the ``dt=None`` of ``"social_force"``.
+CROWDNAV_DT = 0.25
 
 
 def rollout(
@@ -43,19 +45,26 @@ def rollout(
       PySocialForce's group coherence, repulsion and gaze forces.
     - ``obstacles``: ``(m, 4)`` line segments ``(x1, x2, y1, y2)`` — note the order, both x
       first — each sampled at ``int(10 · length)`` points.
-    - ``dt`` (s): ``None`` is PySocialForce's effective step, 0.4 s. Its ``default.toml`` says
+    - ``dt`` (s): for ``"extended_sfm"``, ``None`` is PySocialForce's effective step, 0.4 s. Its ``default.toml`` says
       ``step_width = 1.0`` under ``[scene]``, but the simulator looks the key up at the top
       level, misses, and uses its default 0.4; ``dt=None`` reproduces that, so
       ``rollout("extended_sfm", s, k)`` equals ``Simulator(s, groups, obstacles).step(k)``.
-      Any other ``dt`` must be in (0, 1) s (below twice the 0.5 s relaxation time, beyond
+        Any other ``dt`` must be in (0, 1) s (below twice the 0.5 s relaxation time, beyond
       which the explicit Euler step oscillates).
     - an agent within 0.5 m of its goal stops (velocity 0).
 
-    ``model``: ``"extended_sfm"``, PySocialForce 1.1.2's extended social force model (desired,
-    social, obstacle and group forces with its default configuration; ``herd_sim::extended_sfm``).
+    ``model``:
+
+    - ``"extended_sfm"``: PySocialForce 1.1.2's extended social force model (desired, social,
+      obstacle and group forces with its default configuration; ``herd_sim::extended_sfm``).
+    - ``"social_force"``: the CrowdNav family's social force (``herd_sim::social_force``:
+      driving KI·(v_pref·ê − v), repulsion Σ A·exp((r_i + r_j − d)/B) away from every other
+      agent, v' capped at v_pref; A = 2, B = 1, KI = 1), for agents of CrowdNav's human radius
+      0.3 m and preferred speed 1 m/s. ``dt=None`` is CrowdNav's 0.25 s (any ``dt`` in (0, 2));
+      the tau column is unused and it takes no ``groups`` or ``obstacles``.
 
     Raises ``ValueError`` naming the argument and the fix for an unknown model, NaN or
-    infinite values, wrong shapes, bad group indices, or a ``dt`` outside (0, 1). The
+    infinite values, wrong shapes, bad group indices, or a ``dt`` the model cannot integrate. The
     computation runs with the GIL released.
     """
     if not isinstance(model, str):
@@ -69,7 +78,7 @@ def rollout(
     members = None if groups is None else _groups(groups)
     if dt is not None:
         if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)):
-            raise ValueError(f"dt = {dt!r}: must be a number of seconds in (0, 1), or None for PySocialForce's 0.4")
+            raise ValueError(f"dt = {dt!r}: must be a number of seconds, or None for the model's own step")
         dt = float(dt)
     return _herd.crowd_rollout(model, s, int(steps), dt, members, obs)
 
