@@ -46,7 +46,7 @@ enum Command {
     /// Reproduce the paper's Table I: every recipe for several seeds, resumable.
     Reproduce(reproduce::ReproduceArgs),
     /// Test trained robots and ORCA in worlds they were not trained in (10 humans, square
-    /// crossing, randomized humans, a visible robot, social-force humans).
+    /// crossing, randomized humans, a visible robot, social-force and extended-SFM humans).
     Generalise(generalise::GeneraliseArgs),
     /// Learning curves of training runs (PNG and SVG), and their trajectories on a test case.
     Plot(figures::PlotArgs),

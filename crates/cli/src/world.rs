@@ -71,8 +71,8 @@ pub struct WorldArgs {
     /// The robot's kinematics [default: the model's, else holonomic].
     #[arg(long, value_enum)]
     pub kinematics: Option<KinematicsArg>,
-    /// How the humans move: orca, social_force, or a mixture each human draws from per
-    /// episode, e.g. orca=0.5,social_force=0.5 [default: the model's, else orca].
+    /// How the humans move: orca, social_force, extended_sfm, or a mixture each human draws
+    /// from per episode, e.g. orca=0.5,social_force=0.5 [default: the model's, else orca].
     #[arg(long, value_name = "MODEL")]
     pub human_model: Option<HumanModels>,
 }

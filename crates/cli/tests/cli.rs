@@ -804,15 +804,17 @@ fn generalise_tests_models_and_orca_in_the_changed_worlds() {
             "square crossing",
             "randomized humans",
             "visible robot",
-            "social-force humans"
+            "social-force humans",
+            "extended-SFM humans"
         ]
     );
     // ORCA in the training world is `herd simulate --policy orca`; the 10-human world is
-    // `--humans 10`, the social-force world `--human-model social_force`.
+    // `--humans 10`, the social-force and extended-SFM worlds `--human-model …`.
     for (k, extra) in [
         (0, vec![]),
         (1, vec!["--humans", "10"]),
         (5, vec!["--human-model", "social_force"]),
+        (6, vec!["--human-model", "extended_sfm"]),
     ] {
         let mut a = vec!["simulate", "--policy", "orca", "--episodes", "20", "--json"];
         a.extend(extra);

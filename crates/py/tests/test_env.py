@@ -241,8 +241,10 @@ def test_social_force_humans_take_the_crowdnav_formula_from_python():
         assert np.isfinite(obs["humans"]).all()
         if term or trunc:
             break
-    mixed = gym.make("herd/CrowdNav-v0", human_model={"orca": 0.5, "social_force": 0.5})
-    mixed.reset(seed=1)
-    mixed.step(0)
+    for model in ("extended_sfm", {"orca": 0.5, "social_force": 0.25, "extended_sfm": 0.25}):
+        other = gym.make("herd/CrowdNav-v0", obs="dict", human_model=model)
+        other.reset(options={"phase": "test", "case": 0})
+        obs, *_ = other.step(0)
+        assert np.isfinite(obs["humans"]).all() and np.abs(obs["humans"][:, 2:4]).sum() > 0
     with pytest.raises(ValueError, match="helbing"):
         gym.make("herd/CrowdNav-v0", human_model="helbing")

@@ -1,7 +1,8 @@
 //! The generalisation table: trained robots (and CrowdNav's ORCA robot) tested, 500 cases
 //! each, in worlds they were not trained in — more humans, square crossing, humans of random
 //! size and speed, humans who see the robot, and humans who move by another model (the
-//! CrowdNav family's social force) — beside the training world.
+//! CrowdNav family's social force, PySocialForce's extended social force) — beside the
+//! training world.
 //!
 //! Each world is the model's own `[env]` with one change, so a unicycle robot stays a
 //! unicycle and a CADRL model keeps its lookahead; ORCA is tested in the default world's
@@ -23,8 +24,8 @@ pub struct World {
     pub change: fn(&mut EnvConfig),
 }
 
-/// The training world and the five changes of the table.
-pub const WORLDS: [World; 6] = [
+/// The training world and the six changes of the table.
+pub const WORLDS: [World; 7] = [
     World {
         name: "as trained",
         change: |_| {},
@@ -48,6 +49,10 @@ pub const WORLDS: [World; 6] = [
     World {
         name: "social-force humans",
         change: |e| e.human_model = HumanModels::One(HumanModel::SocialForce),
+    },
+    World {
+        name: "extended-SFM humans",
+        change: |e| e.human_model = HumanModels::One(HumanModel::ExtendedSfm),
     },
 ];
 
@@ -121,8 +126,9 @@ pub fn markdown(rows: &[Row], episodes: u64) -> String {
         "\nSuccess / collision / navigation time (s) on test cases 0–{} of each world (seeds \
          1000 + k): the training world, then one change each: 10 humans; square crossing; \
          humans with random radius (0.3–0.5 m) and speed (0.5–1.5 m/s); humans who see the \
-         robot; humans who move by the CrowdNav family's social force instead of ORCA (the \
-         robots were trained among ORCA humans). ORCA is CrowdNav's ORCA robot.\n",
+         robot; humans who move by the CrowdNav family's social force, then by \
+         PySocialForce's extended social force, instead of ORCA (the robots were trained \
+         among ORCA humans). ORCA is CrowdNav's ORCA robot.\n",
         episodes - 1
     ));
     s

@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
-use crate::humans::HumanModels;
+use crate::humans::{HumanModel, HumanModels};
 
 /// How humans are placed (SPEC §2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -101,7 +101,8 @@ pub struct EnvConfig {
     /// Humans draw v_pref ~ U(0.5, 1.5) and radius ~ U(0.3, 0.5).
     pub randomize_attributes: bool,
     /// How the humans move ([`crate::humans`]): one model (`"orca"`, the default;
-    /// `"social_force"`) or a table of probabilities each human draws from per episode.
+    /// `"social_force"`, `"extended_sfm"`) or a table of probabilities each human draws
+    /// from per episode.
     /// Not written when it is ORCA, so resolved configs keep their bytes.
     #[serde(skip_serializing_if = "HumanModels::is_default")]
     pub human_model: HumanModels,
@@ -189,6 +190,22 @@ impl EnvConfig {
             ));
         }
         self.human_model.validate()?;
+        let limit = 2.0 * crate::extended_sfm::Params::default().relaxation_time;
+        let sfm = self
+            .human_model
+            .weights()
+            .iter()
+            .any(|&(m, _)| m == HumanModel::ExtendedSfm);
+        if sfm && self.time_step >= limit {
+            return Err(SimError::invalid(
+                "env.time_step",
+                self.time_step,
+                &format!(
+                    "below {limit} s with extended_sfm humans (2 × its relaxation time, \
+                     beyond which its explicit Euler step oscillates)"
+                ),
+            ));
+        }
         // Last: it draws scenes from the numbers checked above.
         crate::scenario::check_fits(self)
     }

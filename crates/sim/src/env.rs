@@ -13,7 +13,8 @@
 use crate::config::EnvConfig;
 use crate::crowd_orca::{OrcaScratch, orca_velocity};
 use crate::error::SimError;
-use crate::humans::HumanModel;
+use crate::extended_sfm::{self, Agent, Params as ExtendedSfmParams};
+use crate::humans::{HumanModel, extended_sfm_agents};
 use crate::reward::Event;
 use crate::scenario::{Phase, Scene, generate};
 use crate::social_force::social_force_velocity;
@@ -57,6 +58,9 @@ pub struct CrowdEnv {
     /// mixture; empty when every human has `uniform_model`.
     models: Vec<HumanModel>,
     uniform_model: HumanModel,
+    /// The extended social force's view of the crowd (humans, then a visible robot), rebuilt
+    /// at every step that has extended-SFM humans.
+    sfm_agents: Vec<Agent>,
     /// Whether `human_actions` are those of the current state (set by a peek of a world
     /// whose humans ignore the robot: every candidate action then meets the same humans'
     /// actions, so the lookahead's peeks compute them once per decision, not per action).
@@ -84,6 +88,7 @@ impl CrowdEnv {
             human_actions: Vec::new(),
             models: Vec::new(),
             uniform_model: HumanModel::Orca,
+            sfm_agents: Vec::new(),
             human_actions_fresh: false,
             global_time: 0.0,
             phase: Phase::Val,
@@ -189,6 +194,13 @@ impl CrowdEnv {
         let robot_obs = self.robot.observable();
         let dt = self.cfg.time_step;
         self.human_actions.clear();
+        let sfm = (self.uniform_model == HumanModel::ExtendedSfm
+            || self.models.contains(&HumanModel::ExtendedSfm))
+        .then(|| {
+            let robot = visible.then_some(&self.robot);
+            extended_sfm_agents(&self.humans, robot, &mut self.sfm_agents);
+            ExtendedSfmParams::default()
+        });
         for i in 0..self.humans.len() {
             let others = self
                 .observables
@@ -202,9 +214,11 @@ impl CrowdEnv {
             let a = match model {
                 HumanModel::Orca => orca_velocity(me, others, 0.0, dt, &mut self.scratch),
                 HumanModel::SocialForce => social_force_velocity(me, others, dt),
-                // Refused by `EnvConfig::validate` until the model is wired in: a human
-                // of an unvalidated config keeps its velocity.
-                HumanModel::ExtendedSfm => (me.vx, me.vy),
+                HumanModel::ExtendedSfm => {
+                    let p = sfm.as_ref().expect("built above for extended-SFM humans");
+                    let [vx, vy] = extended_sfm::velocity(i, &self.sfm_agents, &[], &[], p, dt);
+                    (vx, vy)
+                }
             };
             self.human_actions.push(a);
         }

@@ -6,7 +6,7 @@
 //!
 //! ```toml
 //! [env]
-//! human_model = "social_force"                        # every human
+//! human_model = "social_force"                        # every human (or "extended_sfm")
 //! # human_model = { orca = 0.5, social_force = 0.5 }  # each human draws, per episode
 //! ```
 //!
@@ -38,7 +38,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
+use crate::extended_sfm;
 use crate::policy::mix;
+use crate::state::FullState;
 
 /// One human motion model.
 #[derive(
@@ -51,7 +53,8 @@ pub enum HumanModel {
     Orca,
     /// The CrowdNav family's social force ([`crate::social_force`]).
     SocialForce,
-    /// PySocialForce's extended social force model (not yet in the world).
+    /// PySocialForce's extended social force model ([`crate::extended_sfm`]), as a world
+    /// uses it: see [`extended_sfm_agents`].
     ExtendedSfm,
 }
 
@@ -105,6 +108,37 @@ impl Default for HumanModels {
     fn default() -> Self {
         HumanModels::One(HumanModel::Orca)
     }
+}
+
+/// Extended-SFM humans' maximum speed: this × v_pref (PySocialForce's multiplier of the
+/// initial speed, which is 0 for humans that start at rest).
+pub const EXTENDED_SFM_MAX_SPEED: f64 = 1.3;
+
+/// τ of every extended-SFM human (s): PySocialForce's default (carried, unused by its
+/// forces).
+pub const EXTENDED_SFM_TAU: f64 = 0.5;
+
+/// The crowd as the extended social force sees it, into `out`: every human, then the robot
+/// when it is visible (the extended social force sums over every agent given).
+///
+/// PySocialForce gives each pedestrian 1.3 × its speed at construction as maximum speed;
+/// the world's humans start at rest, so they would never move: here the maximum is
+/// 1.3·v_pref, fixed for the episode. τ = 0.5 s, no groups and no obstacles (the world
+/// has none), and the world's Δt (0.25 s by default), not PySocialForce's effective 0.4 s.
+/// The extended social force needs Δt < 2·τ_relax = 1 s ([`crate::EnvConfig::validate`]).
+pub fn extended_sfm_agents(
+    humans: &[FullState],
+    robot: Option<&FullState>,
+    out: &mut Vec<extended_sfm::Agent>,
+) {
+    out.clear();
+    out.extend(humans.iter().chain(robot).map(|a| extended_sfm::Agent {
+        pos: [a.px, a.py],
+        vel: [a.vx, a.vy],
+        goal: [a.gx, a.gy],
+        tau: EXTENDED_SFM_TAU,
+        max_speed: EXTENDED_SFM_MAX_SPEED * a.v_pref,
+    }));
 }
 
 /// The command line's spelling (`herd simulate --human-model …`): a model name
@@ -224,17 +258,6 @@ impl HumanModels {
                     "probabilities summing to 1 (each human draws its model from them)",
                 ));
             }
-        }
-        if self
-            .weights()
-            .iter()
-            .any(|&(m, _)| m == HumanModel::ExtendedSfm)
-        {
-            return Err(SimError::invalid(
-                "env.human_model",
-                "extended_sfm",
-                "orca or social_force: the extended social force is not yet in the world",
-            ));
         }
         Ok(())
     }

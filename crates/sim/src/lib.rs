@@ -8,7 +8,8 @@
 //!   humans by ORCA ([`crowd_orca`], over `herd-orca`), and returns a [`StepResult`] with the
 //!   [`Event`] and rewards.
 //! - [`humans`] is the seam of human motion: [`HumanModel`] (ORCA, the default; the CrowdNav
-//!   family's social force, [`social_force`]) chosen per world or drawn per human and
+//!   family's social force, [`social_force`]; PySocialForce's extended social force,
+//!   [`extended_sfm`]) chosen per world or drawn per human and
 //!   episode ([`HumanModels`], `[env] human_model`); a model's action depends on the state
 //!   at t only, which [`CrowdEnv::peek`] relies on.
 //! - [`extended_sfm`] is PySocialForce's extended social force model (desired, social,

@@ -312,15 +312,129 @@ fn bad_human_models_are_refused_naming_the_field_and_the_fix() {
     assert!(e.contains("unknown field"), "{e}");
 }
 
+/// One human at the origin heading up, the robot at rest 1 m to its right.
+fn extended_sfm_beside_the_robot(visible: bool) -> CrowdEnv {
+    let mut env = robot_beside_a_human(visible);
+    let cfg = EnvConfig {
+        human_model: HumanModels::One(HumanModel::ExtendedSfm),
+        ..env.config().clone()
+    };
+    cfg.validate().unwrap();
+    let scene = Scene {
+        robot: *env.robot(),
+        humans: env.humans().to_vec(),
+    };
+    env = CrowdEnv::new(cfg);
+    env.set_scene(scene);
+    env
+}
+
 #[test]
-fn extended_sfm_is_refused_until_it_is_in_the_world() {
-    let e = error_of(r#"{"human_model": "extended_sfm"}"#);
-    assert!(
-        e.contains("env.human_model") && e.contains("not yet"),
-        "{e}"
-    );
-    let e = error_of(r#"{"human_model": {"orca": 0.5, "extended_sfm": 0.5}}"#);
-    assert!(e.contains("not yet"), "{e}");
+fn extended_sfm_humans_at_rest_start_moving_at_up_to_1_3_v_pref() {
+    // PySocialForce's v_max would be 1.3 × the initial speed, 0: the human would never
+    // move. The world's is 1.3·v_pref, so the desired force is (e·1.3 − 0)/0.5 and
+    // v' = 0.25·2.6·e = (0, 0.65), below 1.3.
+    let mut env = extended_sfm_beside_the_robot(false);
+    env.step(&Action::STOP);
+    let h = env.humans()[0];
+    close((h.vx, h.vy), (0.0, 0.65));
+    // Each step halves the gap to 1.3 (Δt/τ = 0.5): 1.3 − 0.65·0.5³ after four.
+    for _ in 0..3 {
+        env.step(&Action::STOP);
+    }
+    let h = env.humans()[0];
+    close((h.vx, h.vy), (0.0, 1.3 - 0.65 / 8.0));
+}
+
+#[test]
+fn an_extended_sfm_human_counts_a_visible_robot_as_one_more_agent() {
+    use herd_sim::extended_sfm::{Agent, Params, velocity};
+    let agent = |p: [f64; 2], g: [f64; 2]| Agent {
+        pos: p,
+        vel: [0.0, 0.0],
+        goal: g,
+        tau: 0.5,
+        max_speed: 1.3,
+    };
+    let both = [
+        agent([0.0, 0.0], [0.0, 10.0]),
+        agent([1.0, 0.0], [1.0, -10.0]),
+    ];
+    let p = Params::default();
+    let with_robot = velocity(0, &both, &[], &[], &p, 0.25);
+    let alone = velocity(0, &both[..1], &[], &[], &p, 0.25);
+    assert!(with_robot != alone);
+    for (visible, want) in [(true, with_robot), (false, alone)] {
+        let mut env = extended_sfm_beside_the_robot(visible);
+        env.step(&Action::STOP);
+        let h = env.humans()[0];
+        assert_eq!([h.vx, h.vy], want, "visible {visible}");
+    }
+}
+
+#[test]
+fn a_world_of_extended_sfm_humans_is_finite_deterministic_and_peeks_exactly() {
+    let cfg = with_model(HumanModels::One(HumanModel::ExtendedSfm));
+    cfg.validate().unwrap();
+    let a = records(&cfg, 0..20);
+    assert!(a == records(&cfg, 0..20), "not deterministic");
+    assert!(!a.contains("null"), "a non-finite number in the records");
+    assert!(a != records(&EnvConfig::default(), 0..20));
+    assert!(a != records(&social_force(), 0..20));
+    for visible in [false, true] {
+        let mut env = CrowdEnv::new(EnvConfig {
+            robot_visible: visible,
+            ..cfg.clone()
+        });
+        env.reset(Phase::Test, 5).unwrap();
+        for k in 0..30 {
+            let a = Action::XY {
+                vx: 0.4,
+                vy: (k as f64 * 0.7).sin(),
+            };
+            let peek = env.peek(&a);
+            let result = env.step(&a);
+            assert_eq!(peek.result, result);
+            assert_eq!(peek.humans, env.human_observables());
+            assert!(env.humans().iter().all(|h| h.vx.hypot(h.vy) <= 1.3 + 1e-12));
+        }
+    }
+}
+
+#[test]
+fn a_mixture_of_all_three_models_runs() {
+    let cfg = with_model(HumanModels::Mix(
+        [
+            (HumanModel::Orca, 0.4),
+            (HumanModel::SocialForce, 0.3),
+            (HumanModel::ExtendedSfm, 0.3),
+        ]
+        .into_iter()
+        .collect(),
+    ));
+    cfg.validate().unwrap();
+    let a = records(&cfg, 0..10);
+    assert!(!a.contains("null"));
+    let mut env = CrowdEnv::new(cfg);
+    let seen: std::collections::BTreeSet<_> = (0..50)
+        .flat_map(|c| {
+            env.reset(Phase::Test, c).unwrap();
+            env.human_models()
+        })
+        .collect();
+    assert_eq!(seen.len(), 3);
+}
+
+#[test]
+fn extended_sfm_humans_refuse_a_time_step_of_twice_their_relaxation_time() {
+    let e = error_of(r#"{"human_model": "extended_sfm", "time_step": 1.0}"#);
+    assert!(e.contains("env.time_step") && e.contains("below 1"), "{e}");
+    let e = error_of(r#"{"human_model": {"orca": 0.5, "extended_sfm": 0.5}, "time_step": 1.5}"#);
+    assert!(e.contains("env.time_step"), "{e}");
+    // ORCA and social-force humans take it.
+    let ok: EnvConfig =
+        serde_json::from_str(r#"{"human_model": "social_force", "time_step": 1.0}"#).unwrap();
+    ok.validate().unwrap();
 }
 
 #[test]
