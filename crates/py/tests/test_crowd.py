@@ -4,6 +4,7 @@ of herd's own, and its refusals of bad scenarios."""
 from __future__ import annotations
 
 import threading
+import time
 from types import ModuleType
 from typing import Any
 
@@ -199,7 +200,9 @@ def test_state_without_tau_and_inputs_left_alone() -> None:
 
 
 def test_rollout_releases_the_gil() -> None:
-    """Another Python thread runs while a long rollout steps."""
+    """Another Python thread runs while a long rollout steps: it counts during the rollout at a
+    good part of the rate it counts at while this thread sleeps. (Holding the GIL, the rollout
+    would let it run for at most one switch interval, 5 ms of the rollout's ~0.5 s.)"""
     state, groups, walls = random_scene(3, n=60)
     ticks = 0
     done = threading.Event()
@@ -212,13 +215,18 @@ def test_rollout_releases_the_gil() -> None:
     t = threading.Thread(target=count)
     t.start()
     try:
-        before = ticks
-        crowd.rollout("extended_sfm", state, 400, groups=groups, obstacles=walls)
+        before, start = ticks, time.perf_counter()
+        time.sleep(0.2)
+        rate = (ticks - before) / (time.perf_counter() - start)
+        before, start = ticks, time.perf_counter()
+        crowd.rollout("extended_sfm", state, 600, groups=groups, obstacles=walls)
+        seconds = time.perf_counter() - start
         during = ticks - before
     finally:
         done.set()
         t.join()
-    assert during > 1000, during
+    assert seconds > 0.2, seconds
+    assert during > 0.1 * rate * seconds, (during, rate, seconds)
 
 
 BAD: list[tuple[dict[str, Any], str]] = [
