@@ -75,7 +75,9 @@ def rollout(
     obs = None if obstacles is None else _matrix("obstacles", obstacles, "(m, 4) segments (x1, x2, y1, y2)")
     if obs is not None and obs.size == 0:
         obs = np.zeros((0, 4))
-    members = None if groups is None else _groups(groups)
+    if steps >= 2**62:
+        raise ValueError(f"steps = {steps}: far too many to return; roll out fewer steps at a time")
+    members = None if groups is None else _groups(groups, len(s))
     if dt is not None:
         if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)):
             raise ValueError(f"dt = {dt!r}: must be a number of seconds, or None for the model's own step")
@@ -95,7 +97,7 @@ def _matrix(name: str, value: npt.ArrayLike, shape: str) -> npt.NDArray[np.float
     return a
 
 
-def _groups(groups: Iterable[Sequence[int]]) -> list[list[int]]:
+def _groups(groups: Iterable[Sequence[int]], n: int) -> list[list[int]]:
     out: list[list[int]] = []
     for k, g in enumerate(groups):
         if isinstance(g, (str, bytes)) or not isinstance(g, Iterable):
@@ -104,6 +106,8 @@ def _groups(groups: Iterable[Sequence[int]]) -> list[list[int]]:
         for j, m in enumerate(g):
             if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 0:
                 raise ValueError(f"groups[{k}][{j}] = {m!r}: must be an agent index ≥ 0 (a row of state)")
+            if m >= 2**62:
+                raise ValueError(f"groups[{k}][{j}] = {m}: must be an agent index below {n} (a row of state)")
             members.append(int(m))
         out.append(members)
     return out
