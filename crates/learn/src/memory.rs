@@ -12,6 +12,10 @@ use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 use crate::error::{LearnError, write_atomic};
 
+/// The metadata entry of a saved memory: its sizes as JSON (`capacity`, `humans`, `row_dim`,
+/// `head`).
+const META_KEY: &str = "herd-memory";
+
 /// The replay memory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReplayMemory {
@@ -133,15 +137,15 @@ impl ReplayMemory {
                 )
             })
             .collect();
-        let meta: HashMap<String, String> = [
-            ("capacity", self.capacity),
-            ("humans", self.humans),
-            ("row_dim", self.row_dim),
-            ("head", self.head),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
+        // One metadata entry: a header of several is written in a `HashMap`'s order, which
+        // differs from run to run, and the file must be the same bytes for the same memory.
+        let sizes = serde_json::json!({
+            "capacity": self.capacity,
+            "humans": self.humans,
+            "row_dim": self.row_dim,
+            "head": self.head,
+        });
+        let meta = HashMap::from([(META_KEY.to_string(), sizes.to_string())]);
         let out = safetensors::tensor::serialize(views, Some(meta))
             .map_err(|e| LearnError::run(path, format!("cannot serialise memory: {e}")))?;
         write_atomic(path, &out)
@@ -153,7 +157,13 @@ impl ReplayMemory {
         let bad = |m: String| LearnError::run(path, format!("corrupt replay memory: {m}"));
         let (_, header) =
             SafeTensors::read_metadata(&bytes).map_err(|e| bad(format!("header: {e}")))?;
-        let meta = header.metadata().clone().unwrap_or_default();
+        let mut meta = header.metadata().clone().unwrap_or_default();
+        // Memories written before [`META_KEY`] hold the sizes as metadata entries of their own.
+        if let Some(sizes) = meta.remove(META_KEY) {
+            let sizes: std::collections::BTreeMap<String, usize> = serde_json::from_str(&sizes)
+                .map_err(|e| bad(format!("metadata `{META_KEY}`: {e}")))?;
+            meta.extend(sizes.into_iter().map(|(k, v)| (k, v.to_string())));
+        }
         let get = |k: &str| -> Result<usize, LearnError> {
             meta.get(k)
                 .and_then(|v| v.parse().ok())

@@ -1100,3 +1100,50 @@ fn resume_of_a_folder_never_trained_creates_nothing() {
     assert!(e.contains("no run to resume"), "{e}");
     assert!(!d.exists());
 }
+
+/// The bug: the memory's sizes were four metadata entries of a `HashMap`, written in its
+/// random order, so a checkpoint's `memory.safetensors` differed in its header from run to
+/// run (the same seed did not give the same bytes).
+#[test]
+fn a_saved_replay_memory_is_the_same_bytes_every_time_and_old_files_still_load() {
+    use herd_learn::ReplayMemory;
+    let dir = std::env::temp_dir().join(format!("herd-memory-bytes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut m = ReplayMemory::new(8, 2, 13);
+    for k in 0..5 {
+        let s: Vec<f32> = (0..26).map(|i| (i * (k + 1)) as f32 * 0.01).collect();
+        m.push(&s, &s, k as f32, k == 4, 0.5);
+    }
+    let files: Vec<Vec<u8>> = (0..16)
+        .map(|k| {
+            let p = dir.join(format!("m{k}.safetensors"));
+            m.save(&p).unwrap();
+            std::fs::read(&p).unwrap()
+        })
+        .collect();
+    assert!(
+        files.iter().all(|f| f == &files[0]),
+        "the bytes differ between saves"
+    );
+    let back = ReplayMemory::load(&dir.join("m0.safetensors")).unwrap();
+    assert_eq!((back.len(), back.next_slot(), back.row_dim()), (5, 5, 13));
+    assert_eq!(back.state(3), m.state(3));
+    // A memory written before: its sizes as metadata entries of their own.
+    let st = safetensors::SafeTensors::deserialize(&files[0]).unwrap();
+    let tensors: Vec<(String, safetensors::tensor::TensorView)> =
+        st.tensors().into_iter().map(|(n, t)| (n, t)).collect();
+    let meta: std::collections::HashMap<String, String> =
+        [("capacity", 8), ("humans", 2), ("row_dim", 13), ("head", 5)]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+    let old = dir.join("old.safetensors");
+    std::fs::write(
+        &old,
+        safetensors::tensor::serialize(tensors, Some(meta)).unwrap(),
+    )
+    .unwrap();
+    let back = ReplayMemory::load(&old).unwrap();
+    assert_eq!((back.len(), back.next_slot()), (5, 5));
+    assert_eq!(back.target(2), 0.5);
+}
