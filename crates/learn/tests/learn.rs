@@ -1130,8 +1130,7 @@ fn a_saved_replay_memory_is_the_same_bytes_every_time_and_old_files_still_load()
     assert_eq!(back.state(3), m.state(3));
     // A memory written before: its sizes as metadata entries of their own.
     let st = safetensors::SafeTensors::deserialize(&files[0]).unwrap();
-    let tensors: Vec<(String, safetensors::tensor::TensorView)> =
-        st.tensors().into_iter().map(|(n, t)| (n, t)).collect();
+    let tensors = st.tensors();
     let meta: std::collections::HashMap<String, String> =
         [("capacity", 8), ("humans", 2), ("row_dim", 13), ("head", 5)]
             .into_iter()
