@@ -22,6 +22,9 @@
 //!   same one to every call so the hot path does not allocate.
 //! * [`Sgd`] — momentum SGD over any network's tensors; its state is saved next to the
 //!   model so training resumes bit-exactly.
+//! * [`layers`] — composable layers for the PPO networks, each owning its forward and
+//!   vector–Jacobian backward (`Linear`, `Relu`, `Tanh`, `GruCell`, the `Categorical` and
+//!   `DiagGaussian` action distributions); [`adam`] — Adam and `clip_grad_norm` over them.
 //! * [`NnError`] — checkpoint errors, naming the file and the tensor (or the network kind
 //!   a file really holds).
 //!
@@ -57,11 +60,13 @@
 #![warn(missing_docs)]
 
 mod activation;
+pub mod adam;
 mod cadrl;
 mod config;
 mod error;
 mod io;
 pub mod kernel;
+pub mod layers;
 mod lstm_rl;
 mod mlp;
 mod model;

@@ -1,0 +1,167 @@
+//! `y = x Wᵀ + b` over rows, with `W` in PyTorch's `[out, in]` layout and lazily packed
+//! padded copies for the GEMM (whose SIMD paths need output widths that are multiples
+//! of 16). Shared by [`super::Linear`] and [`super::GruCell`].
+
+use crate::kernel::Gemm;
+use crate::model::pad16;
+use rand::RngExt as _;
+use rand_chacha::ChaCha8Rng;
+
+/// A dense map and its gradients.
+#[derive(Debug, Clone)]
+pub(crate) struct Dense {
+    /// Input width.
+    pub inp: usize,
+    /// Output width.
+    pub out: usize,
+    /// `W`, `[out, inp]`.
+    pub w: Vec<f32>,
+    /// `b`, `[out]`.
+    pub b: Vec<f32>,
+    /// `∂L/∂W`, `[out, inp]`.
+    pub gw: Vec<f32>,
+    /// `∂L/∂b`, `[out]`.
+    pub gb: Vec<f32>,
+    /// `Wᵀ`, `[inp, pad16(out)]`, zero-padded.
+    wt: Vec<f32>,
+    /// `b`, `[pad16(out)]`, zero-padded.
+    bp: Vec<f32>,
+    /// `W`, `[out, pad16(inp)]`, zero-padded.
+    wp: Vec<f32>,
+    /// Whether `wt`, `bp`, `wp` match `w`, `b`.
+    fresh: bool,
+}
+
+/// Copies `rows` rows of width `w` into rows of width `ld >= w` (zero-padded).
+pub(crate) fn pad_rows(x: &[f32], rows: usize, w: usize, ld: usize) -> Vec<f32> {
+    let mut p = vec![0.0; rows * ld];
+    for r in 0..rows {
+        p[r * ld..r * ld + w].copy_from_slice(&x[r * w..(r + 1) * w]);
+    }
+    p
+}
+
+/// The first `w` columns of `rows` rows of stride `ld`.
+pub(crate) fn unpad_rows(x: &[f32], rows: usize, w: usize, ld: usize) -> Vec<f32> {
+    let mut p = Vec::with_capacity(rows * w);
+    for r in 0..rows {
+        p.extend_from_slice(&x[r * ld..r * ld + w]);
+    }
+    p
+}
+
+impl Dense {
+    /// All zeros.
+    pub fn zeros(inp: usize, out: usize) -> Dense {
+        Dense {
+            inp,
+            out,
+            w: vec![0.0; out * inp],
+            b: vec![0.0; out],
+            gw: vec![0.0; out * inp],
+            gb: vec![0.0; out],
+            wt: Vec::new(),
+            bp: Vec::new(),
+            wp: Vec::new(),
+            fresh: false,
+        }
+    }
+
+    /// Draws `W` (row-major) from `U(−bound, bound)`.
+    pub fn init_weight(&mut self, rng: &mut ChaCha8Rng, bound: f32) {
+        for v in &mut self.w {
+            *v = rng.random_range(-bound..bound);
+        }
+        self.fresh = false;
+    }
+
+    /// Draws `b` from `U(−bound, bound)`.
+    pub fn init_bias(&mut self, rng: &mut ChaCha8Rng, bound: f32) {
+        for v in &mut self.b {
+            *v = rng.random_range(-bound..bound);
+        }
+        self.fresh = false;
+    }
+
+    fn pack(&mut self) {
+        if self.fresh {
+            return;
+        }
+        let (inp, out) = (self.inp, self.out);
+        let (op, ip) = (pad16(out), pad16(inp));
+        self.wt = vec![0.0; inp * op];
+        self.wp = vec![0.0; out * ip];
+        for o in 0..out {
+            for i in 0..inp {
+                self.wt[i * op + o] = self.w[o * inp + i];
+                self.wp[o * ip + i] = self.w[o * inp + i];
+            }
+        }
+        self.bp = vec![0.0; op];
+        self.bp[..out].copy_from_slice(&self.b);
+        self.fresh = true;
+    }
+
+    /// `y = x Wᵀ + b`, `x` `[rows, inp]` → `[rows, out]`.
+    pub fn forward(&mut self, x: &[f32], rows: usize) -> Vec<f32> {
+        assert_eq!(x.len(), rows * self.inp, "dense forward: input length");
+        self.pack();
+        let op = pad16(self.out);
+        let mut y = vec![0.0; rows * op];
+        Gemm::nn(rows, op, self.inp, self.inp, op, op).run(x, &self.wt, &mut y, Some(&self.bp));
+        unpad_rows(&y, rows, self.out, op)
+    }
+
+    /// Adds `∂L/∂W = dyᵀ x`, `∂L/∂b = Σ_rows dy` and returns `∂L/∂x = dy W`.
+    pub fn backward(&mut self, x: &[f32], dy: &[f32], rows: usize) -> Vec<f32> {
+        assert_eq!(dy.len(), rows * self.out, "dense backward: grad length");
+        self.pack();
+        let (inp, out) = (self.inp, self.out);
+        let ip = pad16(inp);
+        let xp = pad_rows(x, rows, inp, ip);
+        let mut dw = vec![0.0; out * ip];
+        Gemm::tn(out, ip, rows, out, ip, ip).run(dy, &xp, &mut dw, None);
+        for o in 0..out {
+            for i in 0..inp {
+                self.gw[o * inp + i] += dw[o * ip + i];
+            }
+        }
+        for r in 0..rows {
+            for o in 0..out {
+                self.gb[o] += dy[r * out + o];
+            }
+        }
+        let mut dx = vec![0.0; rows * ip];
+        Gemm::nn(rows, ip, out, out, ip, ip).run(dy, &self.wp, &mut dx, None);
+        unpad_rows(&dx, rows, inp, ip)
+    }
+
+    /// `weight` and `bias` with their gradients (names prefixed by `prefix`).
+    pub fn params(
+        &mut self,
+        wname: &'static str,
+        bname: &'static str,
+    ) -> [super::ParamGrad<'_>; 2] {
+        self.fresh = false;
+        [
+            super::ParamGrad {
+                name: wname,
+                shape: vec![self.out, self.inp],
+                value: &mut self.w,
+                grad: &mut self.gw,
+            },
+            super::ParamGrad {
+                name: bname,
+                shape: vec![self.out],
+                value: &mut self.b,
+                grad: &mut self.gb,
+            },
+        ]
+    }
+
+    /// Zeroes the gradients.
+    pub fn zero_grad(&mut self) {
+        self.gw.fill(0.0);
+        self.gb.fill(0.0);
+    }
+}
