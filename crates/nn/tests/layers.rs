@@ -9,8 +9,8 @@ use common::Lcg;
 use herd_nn::adam::{Adam, clip_grad_norm};
 use herd_nn::kernel::{KernelPath, on_path, supported};
 use herd_nn::layers::{
-    Categorical, DiagGaussian, GruCell, Layer, Linear, Params, Relu, Tanh, backward_all,
-    forward_all,
+    Categorical, Conv1d, DiagGaussian, GruCell, Layer, Linear, MultiHeadAttention, Params, Relu,
+    Tanh, backward_all, forward_all,
 };
 
 fn rand_vec(r: &mut Lcg, n: usize, lo: f32, hi: f32) -> Vec<f32> {
@@ -500,6 +500,28 @@ fn run_all(seed: u64) -> Vec<u32> {
     let (de, _) = gru.backward(&k, &dh);
     let dx = backward_all(&mut mlp, &de);
     let mut bits: Vec<u32> = logits.iter().chain(&dx).map(|v| v.to_bits()).collect();
+    let mut att = MultiHeadAttention::new(6, 5, 16, 2, seed + 4);
+    let (q, kv) = (
+        rand_vec(&mut r, 2 * 6, -1.0, 1.0),
+        rand_vec(&mut r, 2 * 3 * 5, -1.0, 1.0),
+    );
+    let y = att.forward(&q, &kv, &[true, false, true, true, true, false], 2, 1, 3);
+    let (dq, dkv) = att.backward(&y);
+    let mut conv = Conv1d::new(2, 3, 5, 2, 2, true, 18, seed + 5);
+    let xc = rand_vec(&mut r, 2 * 36, -1.0, 1.0);
+    let yc = conv.forward(&xc, 2);
+    let dxc = conv.backward(&yc);
+    bits.extend(
+        y.iter()
+            .chain(&dq)
+            .chain(&dkv)
+            .chain(&yc)
+            .chain(&dxc)
+            .map(|v| v.to_bits()),
+    );
+    for p in snapshot(&mut att).into_iter().chain(snapshot(&mut conv)) {
+        bits.extend(p.2.iter().map(|v| v.to_bits()));
+    }
     for l in mlp.iter_mut() {
         for p in snapshot(l.as_mut()) {
             bits.extend(p.1.iter().chain(&p.2).map(|v| v.to_bits()));
@@ -530,4 +552,222 @@ fn every_kernel_path_gives_the_same_bits() {
         assert!(n > 0, "no kernel call on {path:?}");
         assert_eq!(got, want, "{path:?} differs from scalar");
     }
+}
+
+/// f64 multi-head attention (the module's formulas), `alpha` out for the mask checks.
+#[allow(clippy::too_many_arguments)]
+fn attention64(
+    p: &[Vec<f64>],
+    query: &[f64],
+    kv: &[f64],
+    mask: &[bool],
+    dims: (usize, usize, usize, usize),
+    batch: usize,
+    lq: usize,
+    lk: usize,
+) -> Vec<f64> {
+    let (qd, kd, e, nh) = dims;
+    let d = e / nh;
+    let qp = linear64(query, &p[0], &p[1], batch * lq, qd, e);
+    let kp = linear64(kv, &p[2], &p[3], batch * lk, kd, e);
+    let vp = linear64(kv, &p[4], &p[5], batch * lk, kd, e);
+    let mut ctx = vec![0.0; batch * lq * e];
+    for b in 0..batch {
+        for h in 0..nh {
+            for i in 0..lq {
+                let valid: Vec<usize> = (0..lk).filter(|&j| mask[b * lk + j]).collect();
+                let s: Vec<f64> = valid
+                    .iter()
+                    .map(|&j| {
+                        (0..d)
+                            .map(|t| {
+                                qp[(b * lq + i) * e + h * d + t] * kp[(b * lk + j) * e + h * d + t]
+                            })
+                            .sum::<f64>()
+                            / (d as f64).sqrt()
+                    })
+                    .collect();
+                let m = s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let z: f64 = s.iter().map(|v| (v - m).exp()).sum();
+                for (&j, &sj) in valid.iter().zip(&s) {
+                    let a = (sj - m).exp() / z;
+                    for t in 0..d {
+                        ctx[(b * lq + i) * e + h * d + t] += a * vp[(b * lk + j) * e + h * d + t];
+                    }
+                }
+            }
+        }
+    }
+    linear64(&ctx, &p[6], &p[7], batch * lq, e, e)
+}
+
+#[test]
+fn attention_gradients_match_finite_differences_with_masks() {
+    let (qd, kd, e, nh, batch, lq, lk) = (6, 5, 8, 2, 3, 2, 4);
+    let mut r = Lcg(31);
+    let mut att = MultiHeadAttention::new(qd, kd, e, nh, 2);
+    let query = rand_vec(&mut r, batch * lq * qd, -1.0, 1.0);
+    let kv = rand_vec(&mut r, batch * lk * kd, -1.0, 1.0);
+    // Sample 0: all keys valid; 1: two masked; 2: every key masked.
+    let mask = [
+        true, true, true, true, false, true, false, true, false, false, false, false,
+    ];
+    let c = rand_vec(&mut r, batch * lq * e, -1.0, 1.0);
+    let y = att.forward(&query, &kv, &mask, batch, lq, lk);
+    let (dq, dkv) = att.backward(&c);
+    let p = snapshot(&mut att);
+    let pv: Vec<Vec<f64>> = p.iter().map(|q| f64s(&q.1)).collect();
+    let (q64, kv64, c64) = (f64s(&query), f64s(&kv), f64s(&c));
+    let dims = (qd, kd, e, nh);
+    let f = |pv: &[Vec<f64>], q: &[f64], k: &[f64]| {
+        dot(&c64, &attention64(pv, q, k, &mask, dims, batch, lq, lk))
+    };
+    assert_close(
+        "y",
+        &y,
+        &attention64(&pv, &q64, &kv64, &mask, dims, batch, lq, lk),
+        1e-5,
+    );
+    assert_close("dquery", &dq, &numeric(&|q| f(&pv, q, &kv64), &q64), 1e-4);
+    assert_close("dkv", &dkv, &numeric(&|k| f(&pv, &q64, k), &kv64), 1e-4);
+    for t in 0..pv.len() {
+        let g = |v: &[f64]| {
+            let mut pq = pv.clone();
+            pq[t] = v.to_vec();
+            f(&pq, &q64, &kv64)
+        };
+        assert_close(p[t].0, &p[t].2, &numeric(&g, &pv[t]), 1e-4);
+    }
+    // Masked keys: weight exactly 0, no gradient to their inputs.
+    let a = att.weights().unwrap();
+    for b in 0..batch {
+        for h in 0..nh {
+            for i in 0..lq {
+                let row = &a[((b * nh + h) * lq + i) * lk..][..lk];
+                for j in 0..lk {
+                    if !mask[b * lk + j] {
+                        assert_eq!(row[j], 0.0);
+                        assert!(dkv[(b * lk + j) * kd..][..kd].iter().all(|&g| g == 0.0));
+                    }
+                }
+                let sum: f32 = row.iter().sum();
+                let any = mask[b * lk..(b + 1) * lk].iter().any(|&m| m);
+                assert!(if any {
+                    (sum - 1.0).abs() < 1e-6
+                } else {
+                    sum == 0.0
+                });
+            }
+        }
+    }
+    // Every key masked: the output is out_proj.bias (context zero), finite, not NaN.
+    let ob = &p[7].1;
+    for i in 0..lq {
+        assert_eq!(&y[(2 * lq + i) * e..][..e], &ob[..]);
+    }
+    assert!(y.iter().chain(&dq).chain(&dkv).all(|v| v.is_finite()));
+}
+
+#[test]
+fn attention_output_ignores_masked_key_values() {
+    let mut att = MultiHeadAttention::new(4, 3, 8, 4, 5);
+    let mut r = Lcg(2);
+    let q = rand_vec(&mut r, 4, -1.0, 1.0);
+    let mut kv = rand_vec(&mut r, 9, -1.0, 1.0);
+    let mask = [true, false, true];
+    let y0 = att.forward(&q, &kv, &mask, 1, 1, 3);
+    kv[3..6].copy_from_slice(&[100.0, -7.0, f32::MAX]);
+    assert_eq!(att.forward(&q, &kv, &mask, 1, 1, 3), y0);
+}
+
+/// f64 Conv1d (the module's formula).
+#[allow(clippy::too_many_arguments)]
+fn conv64(
+    x: &[f64],
+    w: &[f64],
+    b: &[f64],
+    (ic, oc, k, stride, pad, circ, len): (usize, usize, usize, usize, usize, bool, usize),
+    batch: usize,
+) -> Vec<f64> {
+    let lo = (len + 2 * pad - k) / stride + 1;
+    let mut y = vec![0.0; batch * oc * lo];
+    for bb in 0..batch {
+        for o in 0..oc {
+            for t in 0..lo {
+                let mut s = b[o];
+                for c in 0..ic {
+                    for kk in 0..k {
+                        let i = (t * stride + kk) as isize - pad as isize;
+                        let i = if circ { i.rem_euclid(len as isize) } else { i };
+                        if (0..len as isize).contains(&i) {
+                            s += w[(o * ic + c) * k + kk] * x[(bb * ic + c) * len + i as usize];
+                        }
+                    }
+                }
+                y[(bb * oc + o) * lo + t] = s;
+            }
+        }
+    }
+    y
+}
+
+#[test]
+fn conv1d_gradients_match_finite_differences_zero_and_circular_padding() {
+    for &cfg in &[
+        (2, 3, 3, 1, 1, false, 9),
+        (3, 4, 5, 2, 2, true, 12),
+        (1, 2, 4, 3, 0, false, 10),
+    ] {
+        let (ic, oc, k, stride, pad, circ, len) = cfg;
+        let batch = 2;
+        let mut conv = Conv1d::new(ic, oc, k, stride, pad, circ, len, 6);
+        let mut r = Lcg(40 + k as u64);
+        let x = rand_vec(&mut r, batch * ic * len, -1.0, 1.0);
+        let c = rand_vec(&mut r, batch * conv.out_dim(), -1.0, 1.0);
+        let y = conv.forward(&x, batch);
+        let dx = conv.backward(&c);
+        let p = snapshot(&mut conv);
+        let (w, b, x64, c64) = (f64s(&p[0].1), f64s(&p[1].1), f64s(&x), f64s(&c));
+        assert_close("y", &y, &conv64(&x64, &w, &b, cfg, batch), 1e-5);
+        assert_close(
+            "dx",
+            &dx,
+            &numeric(&|v| dot(&c64, &conv64(v, &w, &b, cfg, batch)), &x64),
+            1e-4,
+        );
+        assert_close(
+            "dW",
+            &p[0].2,
+            &numeric(&|v| dot(&c64, &conv64(&x64, v, &b, cfg, batch)), &w),
+            1e-4,
+        );
+        assert_close(
+            "db",
+            &p[1].2,
+            &numeric(&|v| dot(&c64, &conv64(&x64, &w, v, cfg, batch)), &b),
+            1e-4,
+        );
+    }
+}
+
+#[test]
+fn circular_padding_wraps_around_the_scan() {
+    // A single tap-3 all-ones kernel, zero bias: y[t] = x[t−1] + x[t] + x[t+1] (mod len).
+    let mut conv = Conv1d::new(1, 1, 3, 1, 1, true, 5, 0);
+    for p in conv.params_and_grads() {
+        let v = if p.name == "weight" { 1.0 } else { 0.0 };
+        p.value.fill(v);
+    }
+    let y = conv.forward(&[1.0, 2.0, 3.0, 4.0, 5.0], 1);
+    assert_eq!(y, vec![5.0 + 1.0 + 2.0, 6.0, 9.0, 12.0, 4.0 + 5.0 + 1.0]);
+    let mut zero = Conv1d::new(1, 1, 3, 1, 1, false, 5, 0);
+    for p in zero.params_and_grads() {
+        let v = if p.name == "weight" { 1.0 } else { 0.0 };
+        p.value.fill(v);
+    }
+    assert_eq!(
+        zero.forward(&[1.0, 2.0, 3.0, 4.0, 5.0], 1),
+        vec![3.0, 6.0, 9.0, 12.0, 9.0]
+    );
+    assert_eq!(zero.params_and_grads()[0].shape, vec![1, 1, 3]);
 }

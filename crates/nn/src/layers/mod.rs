@@ -4,11 +4,14 @@
 //!
 //! * [`Layer`] — one input batch `[batch, in]` → output `[batch, out]`; `forward` caches
 //!   what `backward` needs, `backward(∂L/∂y)` returns `∂L/∂x` and *adds* `∂L/∂θ` into the
-//!   layer's gradients. Implemented by [`Linear`], [`Relu`], [`Tanh`].
+//!   layer's gradients. Implemented by [`Linear`], [`Relu`], [`Tanh`], [`Conv1d`].
 //! * [`Params`] — named parameters with their gradients ([`ParamGrad`], PyTorch names and
 //!   shapes) for the optimiser ([`crate::adam::Adam`]) and checkpoints; `zero_grad`.
 //! * [`GruCell`] — one step of PyTorch's `nn.GRUCell`; the learner unrolls it and keeps
 //!   one [`GruCache`] per step for backward through time.
+//! * [`MultiHeadAttention`] — multi-head attention with a key mask (masked keys get weight
+//!   exactly 0; a query with every key masked gets zeros, not NaN).
+//! * [`Conv1d`] — 1-D convolution with stride, zero or circular padding (a [`Layer`]).
 //! * [`Categorical`], [`DiagGaussian`] — the action distributions: log-probabilities,
 //!   entropies and their gradients wrt logits / mean / learned log-std.
 //!
@@ -25,11 +28,15 @@
 //!
 //! MEASUREMENT_PLACEHOLDER
 
+mod attention;
+mod conv1d;
 mod dense;
 mod dist;
 mod gru;
 mod linear;
 
+pub use attention::MultiHeadAttention;
+pub use conv1d::Conv1d;
 pub use dist::{Categorical, DiagGaussian};
 pub use gru::{GruCache, GruCell};
 pub use linear::{Linear, Relu, Tanh};
