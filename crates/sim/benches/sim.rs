@@ -115,3 +115,125 @@ fn extended_sfm_20_agents_100_steps(bencher: divan::Bencher) {
             divan::black_box(c)
         });
 }
+
+/// HEIGHT's sensing load (WORLDS.md §4), one call: a 180-ray lidar (25 m) and detection of 8
+/// humans with occlusion by 180 rays, among 10 random boxes (sides U(0.5, 1.5) m, lower-left
+/// corner U(−5.5, 3.5)², 1 m apart) and the square wall at ±6 m; fixed seed, the robot's pose
+/// cycling over 64 free spots. The target, ≥ 100,000 world steps/s on one core,
+/// leaves 10 µs per step for everything.
+#[divan::bench(sample_count = 100, sample_size = 100)]
+fn height_sensing_lidar_and_occlusion_8_humans(bencher: divan::Bencher) {
+    use herd_sim::sensing::{Edges, Pose, Scratch, SensorConfig, detect, lidar};
+    let (edges, humans, poses) = height_sensing_world(19);
+    let edges = Edges::new(&edges);
+    let cfg = SensorConfig::height();
+    let mut scratch = Scratch::default();
+    let (mut mask, mut scan) = (Vec::new(), Vec::new());
+    let mut i = 0usize;
+    bencher.bench_local(|| {
+        let pose: &Pose = &poses[i % poses.len()];
+        i += 1;
+        lidar(pose, &edges, 180, 25.0, &mut scratch, &mut scan);
+        let seen = detect(pose, &humans, &cfg, &edges, &mut scratch, &mut mask);
+        divan::black_box((seen, scan[0]))
+    });
+}
+
+/// The same load through `sensing::sense`, which casts the obstacles once for the lidar and
+/// the occlusion fan (HEIGHT's are the same 180 rays).
+#[divan::bench(sample_count = 100, sample_size = 100)]
+fn height_sensing_shared_fan_8_humans(bencher: divan::Bencher) {
+    use herd_sim::sensing::{Edges, Pose, Scratch, SensorConfig, sense};
+    let (edges, humans, poses) = height_sensing_world(19);
+    let edges = Edges::new(&edges);
+    let cfg = SensorConfig::height();
+    let mut scratch = Scratch::default();
+    let (mut mask, mut scan) = (Vec::new(), Vec::new());
+    let mut i = 0usize;
+    bencher.bench_local(|| {
+        let pose: &Pose = &poses[i % poses.len()];
+        i += 1;
+        let seen = sense(
+            pose,
+            &humans,
+            &cfg,
+            &edges,
+            &mut scratch,
+            &mut mask,
+            &mut scan,
+        );
+        divan::black_box((seen, scan[0]))
+    });
+}
+
+/// The world of [`height_sensing_lidar_and_occlusion_8_humans`]: obstacles, 8 humans
+/// (r 0.25) and 64 robot poses (r 0.2), all outside the boxes.
+fn height_sensing_world(
+    seed: u64,
+) -> (
+    Vec<herd_sim::sensing::Obstacle>,
+    Vec<herd_sim::state::ObservableState>,
+    Vec<herd_sim::sensing::Pose>,
+) {
+    use herd_sim::policy::mix;
+    use herd_sim::sensing::{Obstacle, Pose};
+    use herd_sim::state::ObservableState;
+    let mut s = seed;
+    let mut u = move |lo: f64, hi: f64| {
+        s = mix(s, 0x5e45);
+        lo + (hi - lo) * ((s >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let mut boxes: Vec<[f64; 4]> = Vec::new();
+    while boxes.len() < 10 {
+        let (x, y) = (u(-5.5, 3.5), u(-5.5, 3.5));
+        let b = [x, y, x + u(0.5, 1.5), y + u(0.5, 1.5)];
+        let apart = |c: &[f64; 4]| {
+            b[0] > c[2] + 1.0 || c[0] > b[2] + 1.0 || b[1] > c[3] + 1.0 || c[1] > b[3] + 1.0
+        };
+        if boxes.iter().all(apart) {
+            boxes.push(b);
+        }
+    }
+    let free = |x: f64, y: f64, r: f64| {
+        boxes
+            .iter()
+            .all(|b| x < b[0] - r || x > b[2] + r || y < b[1] - r || y > b[3] + r)
+    };
+    let mut spots = Vec::new();
+    while spots.len() < 72 {
+        let (x, y) = (u(-5.5, 5.5), u(-5.5, 5.5));
+        if free(x, y, 0.3) {
+            spots.push((x, y, u(0.0, std::f64::consts::TAU)));
+        }
+    }
+    let humans = spots[..8]
+        .iter()
+        .map(|&(px, py, _)| ObservableState {
+            px,
+            py,
+            vx: 0.0,
+            vy: 0.0,
+            radius: 0.25,
+        })
+        .collect();
+    let poses = spots[8..]
+        .iter()
+        .map(|&(px, py, theta)| Pose {
+            px,
+            py,
+            theta,
+            radius: 0.2,
+        })
+        .collect();
+    let mut obstacles = vec![
+        Obstacle::polygon(
+            "wall",
+            &[[-6.0, -6.0], [-6.0, 6.0], [6.0, 6.0], [6.0, -6.0]],
+        )
+        .unwrap(),
+    ];
+    for (k, b) in boxes.iter().enumerate() {
+        obstacles.push(Obstacle::aabb(&format!("box{k}"), [b[0], b[1]], [b[2], b[3]]).unwrap());
+    }
+    (obstacles, humans, poses)
+}

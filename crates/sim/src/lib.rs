@@ -29,6 +29,9 @@
 //! - [`Kinematics::propagate`] moves the robot, for the world and every lookahead alike;
 //!   [`ActionSpace`] builds the discrete action sets of each kinematics; [`Observation`] is
 //!   what a policy decides from.
+//! - [`sensing`] is the robot's sensors (WORLDS.md §4): FoV and range between edges,
+//!   occlusion by rays, a lidar of validated obstacles, DS-RNN's last-seen memory; not yet
+//!   wired into the world.
 //!
 //! `Phase + case → scenario::generate → CrowdEnv ⇄ RobotPolicy (play_episode) →
 //! EpisodeObserver → EpisodeSummary / EpisodeRecord → Metrics`.
@@ -54,6 +57,7 @@ pub mod rng;
 pub mod runner;
 pub mod scenario;
 pub mod scene;
+pub mod sensing;
 pub mod social_force;
 pub mod state;
 
