@@ -76,12 +76,16 @@ impl Adam {
                 "Adam::step: size of {} changed",
                 p.name
             );
-            for i in 0..m.len() {
-                let g = p.grad[i];
-                m[i] += w1 * (g - m[i]);
-                v[i] = b2 * v[i] + w2 * (g * g);
-                let denom = v[i].sqrt() / bc2_sqrt + self.eps;
-                p.value[i] -= step_size * (m[i] / denom);
+            let it = p
+                .value
+                .iter_mut()
+                .zip(p.grad.iter())
+                .zip(m.iter_mut().zip(v.iter_mut()));
+            for ((th, &g), (m, v)) in it {
+                *m += w1 * (g - *m);
+                *v = b2 * *v + w2 * (g * g);
+                let denom = v.sqrt() / bc2_sqrt + self.eps;
+                *th -= step_size * (*m / denom);
             }
         }
     }
