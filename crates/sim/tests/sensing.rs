@@ -201,8 +201,8 @@ fn lidar_against_a_box_and_the_walls() {
     // 4 rays: 0°, 90°, 180°, 270° from the heading.
     let d = scan(&robot(0.0), &edges, 4, 25.0);
     assert_eq!(d[0], 2.0);
-    for k in 1..4 {
-        assert!((d[k] - 6.0).abs() < 1e-12, "ray {k}: {}", d[k]);
+    for (k, &dk) in d.iter().enumerate().skip(1) {
+        assert!((dk - 6.0).abs() < 1e-12, "ray {k}: {dk}");
     }
     // Without the walls, nothing within range: the range.
     let d = scan(&robot(0.0), &Edges::new(&[boxed_only()]), 4, 10.0);
