@@ -310,7 +310,7 @@ pub fn ray_segment(o: [f64; 2], u: [f64; 2], seg: &[f64; 4]) -> f64 {
 }
 
 /// The parallel case of [`ray_segment`]: on the ray's line, the nearest point ahead.
-fn collinear_hit(w: [f64; 2], u: [f64; 2], e: [f64; 2]) -> f64 {
+pub(crate) fn collinear_hit(w: [f64; 2], u: [f64; 2], e: [f64; 2]) -> f64 {
     if cross(w, u) != 0.0 {
         return f64::INFINITY;
     }

@@ -1,18 +1,21 @@
 //! Ray casting: the lidar, field of view, range and occlusion (WORLDS.md §4).
 //!
 //! **Rays.** A fan of `n` rays from the robot's centre: ray k leaves at angle
-//! `θ + k·2π/n` (k = 0..n, counter-clockwise, ray 0 along the heading θ). Its direction is
-//! `(cos k·2π/n, sin k·2π/n)` turned by the heading, so with θ = 0 ray 0 is exactly (1, 0).
+//! `θ + k·(2π/n)` (k = 0..n, counter-clockwise, ray 0 along the heading θ). Its direction
+//! is `(cos k·(2π/n), sin k·(2π/n))` turned by the heading, so with θ = 0 ray 0 is exactly
+//! (1, 0). Obstacle edges are one-sided as in RVO2 ([`Edges`]).
 //!
-//! **Speed.** A ray is tested only against the edges and discs whose angular interval (seen
-//! from the robot, widened by one ray each side so rounding cannot lose a ray) contains
-//! it; the test itself is exact ([`ray_segment`], [`ray_disc`]), so the result is the
-//! brute-force one. HEIGHT's world costs a few hundred tests per fan instead of 8,000.
+//! **Speed.** A ray is tested only against the edges and discs whose angular interval seen
+//! from the robot contains it, the interval found with a cheap `atan2` ([`ATAN2_ERR`]) and
+//! widened by four times its error and one ray each side, so that no ray is lost; the test
+//! itself is exact ([`super::ray_segment`], [`super::ray_disc`], the same bits), so the
+//! result is the brute-force one (tested against it). HEIGHT's world costs about 365
+//! ray–edge tests per 180-ray fan instead of 7,920.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use super::config::SensorConfig;
-use super::geometry::{Edges, cross, ray_disc, ray_segment};
+use super::geometry::{Edges, collinear_hit, cross};
 use crate::state::{FullState, ObservableState};
 
 /// Where the robot is and where it faces: centre (m), heading (rad), disc radius (m).
@@ -72,45 +75,112 @@ impl Scratch {
     }
 }
 
-/// The candidate rays of an angular interval `[start, start + span]` (world angles, rad):
-/// indices of the rays near it, widened by one ray each side; all rays for a wide interval.
-fn candidates(start: f64, span: f64, theta: f64, n: usize) -> impl Iterator<Item = usize> {
+/// The most `approx_atan2` is off by (rad); a test checks it over a dense sweep (its worst
+/// is 2.03e-4).
+pub const ATAN2_ERR: f64 = 5e-4;
+
+/// How far every candidate interval is widened each side (rad): the error of its two
+/// approximate angles, twice over.
+const MARGIN: f64 = 4.0 * ATAN2_ERR;
+
+/// `atan2(y, x)` in [−π, π] within [`ATAN2_ERR`] (a 7th-order odd polynomial on the octant):
+/// only for choosing candidate rays, never for a distance. About 10× cheaper than libm's.
+#[inline]
+pub(crate) fn approx_atan2(y: f64, x: f64) -> f64 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let a = lo / hi;
+    let s = a * a;
+    let mut r = ((-0.046_496_474_9 * s + 0.159_314_22) * s - 0.327_622_764) * s * a + a;
+    if ay > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 { -r } else { r }
+}
+
+/// The candidate rays of an angular interval `[start, start + span]` (rad, relative to the
+/// heading, `start` in [−3π, 3π]): the rays within it widened by [`MARGIN`] and one ray
+/// each side; all rays for a wide interval.
+fn candidates(start: f64, span: f64, n: usize) -> impl Iterator<Item = usize> {
     let step = TAU / n as f64;
-    let rel = (start - theta).rem_euclid(TAU);
+    let mut rel = start - MARGIN;
+    for _ in 0..2 {
+        if rel < 0.0 {
+            rel += TAU;
+        }
+    }
     let lo = (rel / step).floor() as i64 - 1;
-    let hi = ((rel + span) / step).ceil() as i64 + 1;
+    let hi = ((rel + span + 2.0 * MARGIN) / step).ceil() as i64 + 1;
     let count = if span >= PI - 0.1 || hi < lo {
         n as i64
     } else {
         (hi - lo + 1).min(n as i64)
     };
-    let first = if count == n as i64 { 0 } else { lo };
-    (0..count).map(move |i| (first + i).rem_euclid(n as i64) as usize)
+    // One integer division per interval, none per ray: first ∈ [0, n), count ≤ n.
+    let first = if count == n as i64 {
+        0
+    } else {
+        lo.rem_euclid(n as i64) as usize
+    };
+    (0..count.max(0) as usize).map(move |i| {
+        let k = first + i;
+        if k >= n { k - n } else { k }
+    })
 }
 
-/// The angular interval an edge covers from `o`: (start, span); span ≥ π − 0.1 (all rays)
-/// when `o` is on, or nearly on, the edge's line.
-fn edge_interval(o: [f64; 2], seg: &[f64; 4]) -> (f64, f64) {
+/// The angular interval an edge covers from `o`, relative to the heading `theta`
+/// (in [0, 2π)): (start, span); span ≥ π − 0.1 (all rays) when `o` is on, or nearly on,
+/// the edge's line.
+fn edge_interval(o: [f64; 2], theta: f64, seg: &[f64; 4]) -> (f64, f64) {
     let a = [seg[0] - o[0], seg[1] - o[1]];
     let b = [a[0] + seg[2], a[1] + seg[3]];
     if cross(a, b) == 0.0 {
         return (0.0, TAU);
     }
-    let (pa, pb) = (a[1].atan2(a[0]), b[1].atan2(b[0]));
-    let d = (pb - pa).rem_euclid(TAU);
-    if d <= PI { (pa, d) } else { (pb, TAU - d) }
+    let (pa, pb) = (approx_atan2(a[1], a[0]), approx_atan2(b[1], b[0]));
+    let mut d = pb - pa;
+    if d < 0.0 {
+        d += TAU;
+    }
+    if d <= PI {
+        (pa - theta, d)
+    } else {
+        (pb - theta, TAU - d)
+    }
 }
 
 /// Distance from `o` to the first edge along each ray in `dirs` (∞ where none), into
-/// `walls`.
+/// `walls`; `theta` is the heading in [0, 2π).
 fn scan_edges(o: [f64; 2], theta: f64, dirs: &[[f64; 2]], edges: &Edges, walls: &mut Vec<f64>) {
     let n = dirs.len();
     walls.clear();
     walls.resize(n, f64::INFINITY);
     for seg in edges.facing(o) {
-        let (start, span) = edge_interval(o, seg);
-        for k in candidates(start, span, theta, n) {
-            let t = ray_segment(o, dirs[k], seg);
+        let (start, span) = edge_interval(o, theta, seg);
+        // `ray_segment` with what does not depend on the ray computed once (same bits).
+        let w = [seg[0] - o[0], seg[1] - o[1]];
+        let e = [seg[2], seg[3]];
+        let tn = cross(w, e);
+        for k in candidates(start, span, n) {
+            let u = dirs[k];
+            let denom = cross(u, e);
+            let sn = cross(w, u);
+            // Branch-free for the hit or miss, which no predictor can guess.
+            let ahead = (denom > 0.0) & (tn >= 0.0) & (sn >= 0.0) & (sn <= denom);
+            let behind = (denom < 0.0) & (tn <= 0.0) & (sn <= 0.0) & (sn >= denom);
+            let t = if denom == 0.0 {
+                collinear_hit(w, u, e)
+            } else if ahead | behind {
+                tn / denom
+            } else {
+                f64::INFINITY
+            };
             if t < walls[k] {
                 walls[k] = t;
             }
@@ -137,7 +207,13 @@ pub fn lidar(
     }
     scratch.aim(n_rays, robot.theta);
     let o = [robot.px, robot.py];
-    scan_edges(o, robot.theta, &scratch.dirs, edges, &mut scratch.walls);
+    scan_edges(
+        o,
+        robot.theta.rem_euclid(TAU),
+        &scratch.dirs,
+        edges,
+        &mut scratch.walls,
+    );
     out.extend(scratch.walls.iter().map(|&t| t.min(range)));
 }
 
@@ -203,7 +279,13 @@ fn first_hits(
     if n > 0 {
         scratch.aim(n, robot.theta);
         let o = [robot.px, robot.py];
-        scan_edges(o, robot.theta, &scratch.dirs, edges, &mut scratch.walls);
+        scan_edges(
+            o,
+            robot.theta.rem_euclid(TAU),
+            &scratch.dirs,
+            edges,
+            &mut scratch.walls,
+        );
     }
     hits_before_walls(robot, humans, n, range, scratch);
 }
@@ -222,12 +304,26 @@ fn hits_before_walls(
         return;
     }
     let o = [robot.px, robot.py];
+    let theta = robot.theta.rem_euclid(TAU);
     scratch.nearest.clear();
     scratch.nearest.resize(n, (f64::INFINITY, u32::MAX));
     for (j, h) in humans.iter().enumerate() {
-        let (start, span) = disc_interval(o, h);
-        for k in candidates(start, span, robot.theta, n) {
-            let t = ray_disc(o, scratch.dirs[k], [h.px, h.py], h.radius);
+        let (start, span) = disc_interval(o, theta, h);
+        // `ray_disc` with what does not depend on the ray computed once (same bits).
+        let w = [h.px - o[0], h.py - o[1]];
+        let c2 = w[0] * w[0] + w[1] * w[1] - h.radius * h.radius;
+        for k in candidates(start, span, n) {
+            let t = if c2 <= 0.0 {
+                0.0
+            } else {
+                let u = scratch.dirs[k];
+                let b = w[0] * u[0] + w[1] * u[1];
+                let disc = b * b - c2;
+                if b < 0.0 || disc < 0.0 {
+                    continue;
+                }
+                b - disc.sqrt()
+            };
             if t < scratch.nearest[k].0 {
                 scratch.nearest[k] = (t, j as u32);
             }
@@ -288,13 +384,48 @@ fn apply_hits(mask: &mut [bool], hit: &[bool]) -> usize {
     mask.iter().filter(|&&m| m).count()
 }
 
-/// The angular interval a disc covers from `o`: (start, span); all rays from inside it.
-fn disc_interval(o: [f64; 2], h: &ObservableState) -> (f64, f64) {
+/// The angular interval a disc covers from `o`, relative to the heading `theta` (in
+/// [0, 2π)): (start, span); all rays from inside it.
+fn disc_interval(o: [f64; 2], theta: f64, h: &ObservableState) -> (f64, f64) {
     let (dx, dy) = (h.px - o[0], h.py - o[1]);
-    let d = (dx * dx + dy * dy).sqrt();
-    if d <= h.radius {
+    let d2 = dx * dx + dy * dy;
+    let r2 = h.radius * h.radius;
+    if d2 <= r2 {
         return (0.0, TAU);
     }
-    let half = (h.radius / d).asin();
-    (dy.atan2(dx) - half, 2.0 * half)
+    // asin(r/d) = atan2(r, √(d² − r²)).
+    let half = approx_atan2(h.radius, (d2 - r2).sqrt());
+    (approx_atan2(dy, dx) - theta - half, 2.0 * half)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The candidate filter's margin rests on this bound: a sweep of 2,000,003 directions
+    /// (and the axes, diagonals and both zeros) all within ATAN2_ERR of libm's atan2.
+    #[test]
+    fn approx_atan2_is_within_its_bound() {
+        let n = 2_000_003;
+        let mut worst = 0f64;
+        for i in 0..=n {
+            let a = -PI + TAU * i as f64 / n as f64;
+            for r in [1e-300, 1e-3, 1.0, 7.5, 1e200] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                worst = worst.max((approx_atan2(y, x) - y.atan2(x)).abs());
+            }
+        }
+        for (y, x) in [
+            (0.0, 1.0),
+            (1.0, 0.0),
+            (0.0, -1.0),
+            (-1.0, 0.0),
+            (1.0, 1.0),
+            (-1.0, -1.0),
+        ] {
+            worst = worst.max((approx_atan2(y, x) - f64::atan2(y, x)).abs());
+        }
+        assert!(worst < ATAN2_ERR, "worst error {worst}");
+        assert_eq!(approx_atan2(0.0, 0.0), 0.0);
+    }
 }
