@@ -14,7 +14,7 @@ use divan::Bencher;
 use divan::counter::ItemsCount;
 use herd_nn::adam::Adam;
 use herd_nn::layers::{
-    GruCell, Layer, Linear, MultiHeadAttention, Params, Tanh, backward_all, forward_all,
+    GruCell, Layer, Linear, MultiHeadAttention, Tanh, backward_all, forward_all,
 };
 
 fn main() {
@@ -89,10 +89,4 @@ fn adam_mlp(bencher: Bencher) {
         let mut ps: Vec<_> = net.iter_mut().flat_map(|l| l.params_and_grads()).collect();
         adam.step(&mut ps);
     });
-}
-
-/// Keeps `Params` in scope for `params_and_grads` on boxed layers.
-#[allow(dead_code)]
-fn _uses(p: &mut dyn Params) {
-    p.zero_grad();
 }

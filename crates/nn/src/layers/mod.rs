@@ -23,10 +23,27 @@
 //!
 //! # Measured cost (forward + backward, PPO sizes)
 //!
-//! See the `layers` divan bench (`cargo bench -p herd-nn --bench layers`); numbers are in
-//! the section below.
+//! Decision for issue 20: herd's own layers, on the crate's GEMM, rather than an autodiff
+//! crate. Measured 2026-12-18 on the development machine (2 shared vCPUs, x86-64 with
+//! AVX2+FMA, no AVX-512, so herd ran its AVX2 path), single-threaded, 16 worlds per batch,
+//! `∂L/∂y` given:
 //!
-//! MEASUREMENT_PLACEHOLDER
+//! | workload (forward + backward)                      | herd (divan, median) | candle-core 0.9.2 (median of 200) |
+//! |----------------------------------------------------|----------------------|-----------------------------------|
+//! | MLP 64→256→256→5, Tanh, batch 16                   | 0.26–0.33 ms         | 1.2–1.3 ms                        |
+//! | GRU cell step, input 64, hidden 128, batch 16      | 0.23–0.27 ms         | 1.3–1.6 ms                        |
+//! | attention, 1 query over 20 keys (5 masked), E 64, 4 heads | 0.80–1.0 ms   | not measured                      |
+//! | Adam step over the MLP's 83,205 parameters         | 0.10 ms              | not measured                      |
+//!
+//! herd: `cargo bench -p herd-nn --bench layers` (ranges over three runs on the shared
+//! machine). candle: a throw-away crate outside the repository (not a dependency of the
+//! workspace) running the same sizes and data through `Var`s, `matmul`, `tanh`, and
+//! `loss = Σ y ⊙ ∂L/∂y` → `backward()`, with `RAYON_NUM_THREADS=1`; its GRU builds σ from
+//! `neg`, `exp`, `affine`, `recip` (candle-core has no σ op; candle-nn's would fuse some).
+//! With candle's default threading (both vCPUs) its medians were 0.88 ms (MLP) and 0.90 ms
+//! (GRU). At these small sizes candle's per-op graph and allocation overhead dominates: herd is
+//! about 4–5× faster, and it gives the same bits on every kernel path, which candle's
+//! `gemm` crate does not promise.
 
 mod attention;
 mod conv1d;
