@@ -771,3 +771,21 @@ fn circular_padding_wraps_around_the_scan() {
     );
     assert_eq!(zero.params_and_grads()[0].shape, vec![1, 1, 3]);
 }
+
+#[test]
+fn categorical_with_a_masked_action_has_finite_entropy_and_no_nan_gradient() {
+    let z = [0.3, f32::NEG_INFINITY, -0.2, 1.1];
+    let d = Categorical::new(&z, 1, 4);
+    assert_eq!(d.probs()[1], 0.0);
+    let h = d.entropy()[0];
+    let want = -log_softmax64(&[0.3, -0.2, 1.1])
+        .iter()
+        .map(|l| l.exp() * l)
+        .sum::<f64>();
+    assert!((h as f64 - want).abs() < 1e-6, "{h} vs {want}");
+    let g = d.entropy_grad(&[1.0]);
+    assert!(g.iter().all(|v| v.is_finite()) && g[1] == 0.0, "{g:?}");
+    let g = d.log_prob_grad(&[3], &[1.0]);
+    assert!(g.iter().all(|v| v.is_finite()) && g[1] == 0.0, "{g:?}");
+    assert_ne!(d.sample(&[0.5])[0], 1);
+}

@@ -12,6 +12,9 @@
 //!   ∂ log π/∂μ_d = u_d e^{−s_d},  ∂ log π/∂s_d = u_d² − 1,  ∂H/∂s_d = 1
 //! ```
 //!
+//! A logit of `−∞` (a masked action) gets `p = 0`, `log p = −∞`, and contributes nothing
+//! to the entropy or to any gradient (never NaN).
+//!
 //! `exp` is the crate's deterministic one; `ln` is [`ln_det`] (IEEE basic operations
 //! only), so every machine gives the same bits.
 
@@ -121,7 +124,10 @@ impl Categorical {
                 let r = b * self.k..(b + 1) * self.k;
                 let mut h = 0.0f32;
                 for (&p, &l) in self.p[r.clone()].iter().zip(&self.logp[r]) {
-                    h -= p * l;
+                    // p = 0 (a logit of −∞, a masked action) contributes 0, not 0·(−∞).
+                    if p > 0.0 {
+                        h -= p * l;
+                    }
                 }
                 h
             })
@@ -149,7 +155,9 @@ impl Categorical {
         for b in 0..self.batch {
             for j in 0..self.k {
                 let i = b * self.k + j;
-                g[i] = dent[b] * (-self.p[i] * (self.logp[i] + h[b]));
+                if self.p[i] > 0.0 {
+                    g[i] = dent[b] * (-self.p[i] * (self.logp[i] + h[b]));
+                }
             }
         }
         g
