@@ -679,3 +679,79 @@ proptest! {
         prop_assert_eq!(out, scan(&pose, &edges, lid as usize, lid_range));
     }
 }
+
+/// NaN or infinite poses and humans, and fans a config would refuse, give some answer and
+/// never a panic (nor an integer overflow in a debug build).
+#[test]
+fn non_finite_inputs_never_panic() {
+    let (world, humans) = height_world(5);
+    let edges = Edges::new(&world);
+    let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300];
+    let cfg = SensorConfig::height();
+    let (mut mask, mut out, mut scratch) = (Vec::new(), Vec::new(), Scratch::default());
+    for &x in &bad {
+        for pose in [
+            Pose {
+                px: x,
+                ..robot(0.0)
+            },
+            Pose {
+                theta: x,
+                ..robot(0.0)
+            },
+            Pose {
+                radius: x,
+                ..robot(0.0)
+            },
+        ] {
+            sense(
+                &pose,
+                &humans,
+                &cfg,
+                &edges,
+                &mut scratch,
+                &mut mask,
+                &mut out,
+            );
+            assert_eq!((mask.len(), out.len()), (8, 180));
+        }
+        let mut hs = humans.clone();
+        hs[0].px = x;
+        hs[1].radius = x;
+        sense(
+            &robot(0.3),
+            &hs,
+            &cfg,
+            &edges,
+            &mut scratch,
+            &mut mask,
+            &mut out,
+        );
+        assert_eq!(mask.len(), 8);
+        assert!(out.iter().all(|d| (0.0..=25.0).contains(d)), "{out:?}");
+    }
+    let zero = SensorConfig {
+        occlusion: Some(Rays {
+            rays: 0,
+            range: 25.0,
+        }),
+        lidar: Some(Rays {
+            rays: 0,
+            range: 25.0,
+        }),
+        ..SensorConfig::default()
+    };
+    assert_eq!(
+        sense(
+            &robot(0.0),
+            &humans,
+            &zero,
+            &edges,
+            &mut scratch,
+            &mut mask,
+            &mut out
+        ),
+        0
+    );
+    assert!(out.is_empty());
+}

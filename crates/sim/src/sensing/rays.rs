@@ -115,6 +115,10 @@ fn candidates(start: f64, span: f64, n: usize) -> impl Iterator<Item = usize> {
             rel += TAU;
         }
     }
+    if !(rel.is_finite() && span.is_finite()) {
+        // A NaN or infinite pose or human: every ray, and the exact tests decide.
+        return all_rays(0, n as i64, n);
+    }
     let lo = (rel / step).floor() as i64 - 1;
     let hi = ((rel + span + 2.0 * MARGIN) / step).ceil() as i64 + 1;
     let count = if span >= PI - 0.1 || hi < lo {
@@ -123,11 +127,13 @@ fn candidates(start: f64, span: f64, n: usize) -> impl Iterator<Item = usize> {
         (hi - lo + 1).min(n as i64)
     };
     // One integer division per interval, none per ray: first ∈ [0, n), count ≤ n.
-    let first = if count == n as i64 {
-        0
-    } else {
-        lo.rem_euclid(n as i64) as usize
-    };
+    let first = if count == n as i64 { 0 } else { lo };
+    all_rays(first, count, n)
+}
+
+/// `count` (≤ n) ray indices from `first` on, cyclically.
+fn all_rays(first: i64, count: i64, n: usize) -> impl Iterator<Item = usize> {
+    let first = first.rem_euclid(n as i64) as usize;
     (0..count.max(0) as usize).map(move |i| {
         let k = first + i;
         if k >= n { k - n } else { k }
