@@ -274,7 +274,7 @@ fn polygon_errors_name_the_vertex_or_polygon() {
     let f = "env.obstacles[2]";
     let e = message(Obstacle::from_vertices(f, &[[0.0, 0.0]]).unwrap_err());
     assert!(
-        e.starts_with("env.obstacles[2] = 1 vertices") && e.contains("2 vertices make a segment"),
+        e.starts_with("env.obstacles[2] = 1 vertex:") && e.contains("2 vertices make a segment"),
         "{e}"
     );
     let e = message(Obstacle::polygon(f, &[[0.0, 0.0], [1.0, f64::NAN], [0.0, 1.0]]).unwrap_err());

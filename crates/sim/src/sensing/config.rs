@@ -1,13 +1,16 @@
 //! What the robot's sensors are: `[env.sensor]` (WORLDS.md §4), defaults that see everything.
 //!
+//! HEIGHT's sensors, every field written out ([`SensorConfig::height`]; CrowdNav++'s is
+//! `range = 5.0` alone, [`SensorConfig::crowdnav_pp`]):
+//!
 //! ```toml
-//! [env.sensor]                         # CrowdNav++: fov = 6.283185307179586, range = 5.0
-//! fov = 6.283185307179586              # rad, (0, 2π], centred on the heading
-//! range = 5.0                          # m, centre distance − r_robot − r_human; absent = ∞
-//! occlusion = { rays = 180, range = 25.0 }   # HEIGHT
-//! lidar = { rays = 180, range = 25.0 }       # HEIGHT
-//! unseen = "mask"                      # or "last_seen" (DS-RNN)
-//! noise_std = 0.0                      # m, Gaussian noise on observed positions
+//! [env.sensor]
+//! fov = 6.283185307179586                   # rad, (0, 2π], centred on the heading
+//! # range = 5.0                             # m, centre distance − r_robot − r_human; absent = ∞
+//! occlusion = { rays = 180, range = 25.0 }  # absent: nothing occludes
+//! lidar = { rays = 180, range = 25.0 }      # absent: no lidar
+//! unseen = "mask"                           # or "last_seen" (DS-RNN)
+//! noise_std = 0.0                           # m, Gaussian noise on observed positions
 //! ```
 
 use std::f64::consts::TAU;
@@ -23,7 +26,7 @@ use crate::error::SimError;
 pub struct SensorConfig {
     /// Field of view (rad), centred on the robot's heading; a human is in view when the angle
     /// between the heading and the direction to its centre is ≤ fov/2. Default 2π (all
-    /// around: DS-RNN, CrowdNav++ and HEIGHT all use 360°).
+    /// around: DS-RNN and CrowdNav++ use 360°; HEIGHT's rays go all around).
     pub fov: f64,
     /// Detection range (m) between edges: a human is in range when its centre distance −
     /// r_robot − r_human ≤ range (CrowdNav++: 5 m). Absent: unlimited (DS-RNN, CrowdNav).

@@ -68,7 +68,10 @@ impl Obstacle {
         if vertices.len() < 3 {
             return Err(SimError::invalid(
                 field,
-                format!("{} vertices", vertices.len()),
+                match vertices.len() {
+                    1 => "1 vertex".to_string(),
+                    n => format!("{n} vertices"),
+                },
                 POLYGON_RULE,
             ));
         }

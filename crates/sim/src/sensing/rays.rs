@@ -23,9 +23,13 @@ use crate::state::{FullState, ObservableState};
 /// CrowdNav++ takes a holonomic robot's heading as `atan2(vy, vx)`; a unicycle's is θ.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
+    /// Centre, x (m, world frame).
     pub px: f64,
+    /// Centre, y (m, world frame).
     pub py: f64,
+    /// Heading (rad, world frame): ray 0 and the centre of the field of view.
     pub theta: f64,
+    /// Disc radius (m), for the range between edges.
     pub radius: f64,
 }
 
