@@ -950,6 +950,26 @@ fn stderr_of(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Starts `cmd` (a training run), sends it SIGINT once `log` holds more than 8 RL episodes,
+/// and returns what it printed and its exit status.
+fn interrupt_after_8_episodes(mut cmd: Command, log: &std::path::Path) -> Output {
+    let child = cmd.stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(log).map_or(0, |s| s.lines().count()) <= 8 {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no RL episodes after 2 minutes"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    child.wait_with_output().unwrap()
+}
+
 /// Ctrl-C used to kill `herd train` and lose every episode since the last checkpoint; now it
 /// writes a checkpoint at the episode it stopped at, exits with 130 and says how to resume,
 /// and `--resume` ends with the bytes of a run that never stopped. From the stopped folder,
@@ -966,25 +986,8 @@ fn ctrl_c_writes_a_checkpoint_at_the_episode_it_stopped_and_resume_ends_the_same
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr_of(&o));
-    let child = train_cmd("rl-il-demo.toml", &parts, &extra)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
     let log = parts.join("train.csv");
-    let t0 = std::time::Instant::now();
-    while std::fs::read_to_string(&log).map_or(0, |s| s.lines().count()) <= 8 {
-        assert!(
-            t0.elapsed().as_secs() < 120,
-            "no RL episodes after 2 minutes"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let o = child.wait_with_output().unwrap();
+    let o = interrupt_after_8_episodes(train_cmd("rl-il-demo.toml", &parts, &extra), &log);
     let err = stderr_of(&o);
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(
@@ -1138,22 +1141,8 @@ fn ctrl_c_stops_reproduce_with_a_checkpoint_and_the_same_command_resumes() {
         c.args(&args);
         c
     };
-    let child = cmd().stderr(std::process::Stdio::piped()).spawn().unwrap();
     let log = out.join("rl-il-demo-seed0/train.csv");
-    let t0 = std::time::Instant::now();
-    while std::fs::read_to_string(&log).map_or(0, |s| s.lines().count()) <= 8 {
-        assert!(
-            t0.elapsed().as_secs() < 120,
-            "no RL episodes after 2 minutes"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let o = child.wait_with_output().unwrap();
+    let o = interrupt_after_8_episodes(cmd(), &log);
     let err = stderr_of(&o);
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(

@@ -247,32 +247,7 @@ fn forward_of_a_sample_does_not_depend_on_its_batch() {
 
 #[test]
 fn all_kernel_paths_bit_identical_end_to_end() {
-    use herd_nn::kernel::{KernelPath, on_path, supported};
-    let run = |path: KernelPath| {
-        let (out, calls) = on_path(path, || {
-            let mut m = Cadrl::new(&CadrlConfig::default(), 71);
-            let mut opt = Sgd::new(0.001, 0.9);
-            let mut ws = Workspace::new();
-            let (x, y) = (batch(20, 5, 13, 72), targets(20, 73));
-            for _ in 0..2 {
-                m.train_step(&x, 20, 5, &y, &mut opt, &mut ws);
-            }
-            let mut out = vec![0.0; 9];
-            m.forward(&batch(9, 3, 13, 74), 9, 3, &mut ws, &mut out);
-            (
-                m.to_bytes(),
-                out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-            )
-        });
-        assert!(calls > 0, "{path:?}: no kernel ran on it");
-        out
-    };
-    let reference = run(KernelPath::Scalar);
-    for p in [KernelPath::Avx2Fma, KernelPath::Avx512] {
-        if supported(p) {
-            assert!(run(p) == reference, "{p:?} differs from the scalar path");
-        }
-    }
+    assert_same_bits_on_every_path(|| Box::new(Cadrl::new(&CadrlConfig::default(), 71)));
 }
 
 #[test]

@@ -258,3 +258,35 @@ pub fn assert_checkpoint_round_trip<N>(
     let bytes = m.optimizer_to_bytes(&fresh);
     assert_eq!(m.optimizer_from_bytes(&bytes, "mem").unwrap(), fresh);
 }
+
+/// Two train steps and a forward of the network `make()` builds give the same bits on every
+/// kernel path the CPU has (so on machines with and without AVX-512), each path exercised.
+pub fn assert_same_bits_on_every_path(make: impl Fn() -> Box<dyn herd_nn::ValueNet>) {
+    use herd_nn::kernel::{KernelPath, on_path, supported};
+    use herd_nn::{Sgd, Workspace};
+    let run = |path: KernelPath| {
+        let (out, calls) = on_path(path, || {
+            let mut m = make();
+            let mut opt = Sgd::new(0.001, 0.9);
+            let mut ws = Workspace::new();
+            let (x, y) = (batch(20, 5, 13, 72), targets(20, 73));
+            for _ in 0..2 {
+                m.train_step(&x, 20, 5, &y, &mut opt, &mut ws);
+            }
+            let mut out = vec![0.0; 9];
+            m.forward(&batch(9, 3, 13, 74), 9, 3, &mut ws, &mut out);
+            (
+                m.to_bytes(),
+                out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            )
+        });
+        assert!(calls > 0, "{path:?}: no kernel ran on it");
+        out
+    };
+    let reference = run(KernelPath::Scalar);
+    for p in [KernelPath::Avx2Fma, KernelPath::Avx512] {
+        if supported(p) {
+            assert!(run(p) == reference, "{p:?} differs from the scalar path");
+        }
+    }
+}
