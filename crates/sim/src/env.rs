@@ -54,10 +54,8 @@ pub struct CrowdEnv {
     humans: Vec<FullState>,
     observables: Vec<ObservableState>,
     human_actions: Vec<(f64, f64)>,
-    /// Each human's model for this episode, drawn at reset from `env.human_model`'s
-    /// mixture; empty when every human has `uniform_model`.
+    /// Each human's model for this episode (drawn at reset from `env.human_model`'s mixture).
     models: Vec<HumanModel>,
-    uniform_model: HumanModel,
     /// The extended social force's view of the crowd (humans, then a visible robot), rebuilt
     /// at every step that has extended-SFM humans.
     sfm_agents: Vec<Agent>,
@@ -87,7 +85,6 @@ impl CrowdEnv {
             observables: Vec::new(),
             human_actions: Vec::new(),
             models: Vec::new(),
-            uniform_model: HumanModel::Orca,
             sfm_agents: Vec::new(),
             human_actions_fresh: false,
             global_time: 0.0,
@@ -117,9 +114,8 @@ impl CrowdEnv {
     pub fn set_scene(&mut self, scene: Scene) {
         self.robot = scene.robot;
         self.humans = scene.humans;
-        let models = &self.cfg.human_model;
-        self.uniform_model = models.uniform().unwrap_or_default();
-        models.assign(self.seed, self.humans.len(), &mut self.models);
+        let n = self.humans.len();
+        self.cfg.human_model.assign(self.seed, n, &mut self.models);
         self.global_time = 0.0;
         self.human_actions_fresh = false;
         self.refresh_observables();
@@ -177,12 +173,8 @@ impl CrowdEnv {
     }
 
     /// Each human's motion model in this episode, in human order.
-    pub fn human_models(&self) -> Vec<HumanModel> {
-        if self.models.is_empty() {
-            vec![self.uniform_model; self.humans.len()]
-        } else {
-            self.models.clone()
-        }
+    pub fn human_models(&self) -> &[HumanModel] {
+        &self.models
     }
 
     /// Every human's action from the current state by its model, into `human_actions`.
@@ -194,9 +186,7 @@ impl CrowdEnv {
         let robot_obs = self.robot.observable();
         let dt = self.cfg.time_step;
         self.human_actions.clear();
-        let sfm = (self.uniform_model == HumanModel::ExtendedSfm
-            || self.models.contains(&HumanModel::ExtendedSfm))
-        .then(|| {
+        let sfm = self.models.contains(&HumanModel::ExtendedSfm).then(|| {
             let robot = visible.then_some(&self.robot);
             extended_sfm_agents(&self.humans, robot, &mut self.sfm_agents);
             ExtendedSfmParams::default()
@@ -209,9 +199,8 @@ impl CrowdEnv {
                 .filter(move |&(j, _)| j != i)
                 .map(|(_, o)| o)
                 .chain(visible.then_some(&robot_obs));
-            let model = self.models.get(i).copied().unwrap_or(self.uniform_model);
             let me = &self.humans[i];
-            let a = match model {
+            let a = match self.models[i] {
                 HumanModel::Orca => orca_velocity(me, others, 0.0, dt, &mut self.scratch),
                 HumanModel::SocialForce => social_force_velocity(me, others, dt),
                 HumanModel::ExtendedSfm => {

@@ -262,11 +262,12 @@ impl HumanModels {
         Ok(())
     }
 
-    /// The models of `humans` humans in the episode of scenario seed `seed`: empty when
-    /// every human has the same model (see [`HumanModels::uniform`]), else one per human.
+    /// The model of each of `humans` humans in the episode of scenario seed `seed` (a
+    /// mixture draws them; one model draws nothing).
     pub fn assign(&self, seed: u64, humans: usize, out: &mut Vec<HumanModel>) {
         out.clear();
         let HumanModels::Mix(_) = self else {
+            out.resize(humans, self.uniform().unwrap_or_default());
             return;
         };
         let weights = self.weights();

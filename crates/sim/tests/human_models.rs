@@ -217,7 +217,7 @@ fn a_mixture_draws_models_per_human_reproducibly_in_the_asked_proportions() {
     for case in 0..200 {
         a.reset(Phase::Test, case).unwrap();
         b.reset(Phase::Test, case).unwrap();
-        let models = a.human_models();
+        let models = a.human_models().to_vec();
         assert_eq!(models, b.human_models(), "case {case}");
         assert_eq!(models.len(), 5);
         social += models
@@ -235,7 +235,7 @@ fn a_mixture_draws_models_per_human_reproducibly_in_the_asked_proportions() {
     assert!(mixed_episodes > 100);
     // Another seed, another draw.
     a.reset(Phase::Test, 0).unwrap();
-    let first = a.human_models();
+    let first = a.human_models().to_vec();
     let differs = (1..20).any(|c| {
         a.reset(Phase::Test, c).unwrap();
         a.human_models() != first
@@ -419,7 +419,7 @@ fn a_mixture_of_all_three_models_runs() {
     let seen: std::collections::BTreeSet<_> = (0..50)
         .flat_map(|c| {
             env.reset(Phase::Test, c).unwrap();
-            env.human_models()
+            env.human_models().to_vec()
         })
         .collect();
     assert_eq!(seen.len(), 3);
