@@ -1,15 +1,13 @@
 //! Correctness tests against an independent, unfused f64 reference implementation.
 
 use herd_nn::{Grads, NnError, Sarl, SarlConfig, Sgd, Workspace};
-use std::collections::HashMap;
 
-#[path = "common/mod.rs"]
 mod common;
-use common::assert_batch_independent;
+use common::{
+    Params, assert_batch_independent, assert_same_bits_on_every_path, check_gradients, targets,
+};
 
 // ---------------------------------------------------------------- reference (f64)
-
-type Params = HashMap<String, Vec<f64>>;
 
 fn params_of(m: &Sarl) -> Params {
     Sarl::tensor_names()
@@ -101,39 +99,9 @@ fn ref_loss(p: &Params, input: &[f32], b: usize, n: usize, y: &[f32]) -> f64 {
 
 // ---------------------------------------------------------------- data
 
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
-/// A plausible batch: self state shared by the rows of a sample.
+/// A plausible batch of SARL's 13-value rows ([`common::batch`]).
 fn batch(b: usize, n: usize, seed: u64) -> Vec<f32> {
-    let mut r = Lcg(seed);
-    let mut v = Vec::with_capacity(b * n * 13);
-    for _ in 0..b {
-        let selfs: Vec<f32> = (0..6).map(|_| r.range(-1.5, 1.5)).collect();
-        for _ in 0..n {
-            v.extend_from_slice(&selfs);
-            for _ in 0..7 {
-                v.push(r.range(-2.0, 2.0));
-            }
-        }
-    }
-    v
-}
-
-fn targets(b: usize, seed: u64) -> Vec<f32> {
-    let mut r = Lcg(seed);
-    (0..b).map(|_| r.range(-0.5, 1.0)).collect()
+    common::batch(b, n, 13, seed)
 }
 
 // ---------------------------------------------------------------- tests
@@ -239,44 +207,12 @@ fn gradient_check_all_tensors() {
         "loss {loss} vs {rl}"
     );
 
-    let eps = 1e-5;
-    let mut r = Lcg(99);
-    let mut worst = 0.0f64;
-    for name in Sarl::tensor_names() {
-        let analytic = g.tensor(&name).unwrap();
-        let len = analytic.len();
-        let idx: Vec<usize> = if len <= 64 {
-            (0..len).collect()
-        } else {
-            // Random entries plus the largest-gradient entries.
-            let mut v: Vec<usize> = (0..24)
-                .map(|_| (r.next() * len as f32) as usize % len)
-                .collect();
-            let mut order: Vec<usize> = (0..len).collect();
-            order.sort_by(|&a, &b| analytic[b].abs().total_cmp(&analytic[a].abs()));
-            v.extend_from_slice(&order[..16]);
-            v
-        };
-        let scale = analytic.iter().fold(0.0f32, |m, x| m.max(x.abs())) as f64;
-        assert!(scale > 0.0, "{name}: gradient is identically zero");
-        let mut p = p0.clone();
-        for &i in &idx {
-            let orig = p[&name][i];
-            p.get_mut(&name).unwrap()[i] = orig + eps;
-            let lp = ref_loss(&p, &x, b, n, &y);
-            p.get_mut(&name).unwrap()[i] = orig - eps;
-            let lm = ref_loss(&p, &x, b, n, &y);
-            p.get_mut(&name).unwrap()[i] = orig;
-            let fd = (lp - lm) / (2.0 * eps);
-            let a = analytic[i] as f64;
-            let err = (a - fd).abs() / (fd.abs() + 1e-3 * scale + 1e-7);
-            worst = worst.max(err);
-            assert!(
-                err < 2e-3,
-                "{name}[{i}]: analytic {a:e} vs finite difference {fd:e}"
-            );
-        }
-    }
+    let worst = check_gradients(
+        &p0,
+        &Sarl::tensor_names(),
+        |name| g.tensor(name).unwrap(),
+        |p| ref_loss(p, &x, b, n, &y),
+    );
     eprintln!("worst relative gradient error {worst:e}");
 }
 
@@ -563,34 +499,7 @@ fn config_serde_round_trip() {
 /// AVX2+FMA, scalar), i.e. on machines with and without AVX-512.
 #[test]
 fn all_kernel_paths_bit_identical_end_to_end() {
-    use herd_nn::kernel::{KernelPath, on_path, supported};
-    let run = |path: KernelPath| {
-        let (out, calls) = on_path(path, || {
-            let mut m = Sarl::new(&SarlConfig::default(), 71);
-            let mut opt = Sgd::new(0.001, 0.9);
-            let mut ws = Workspace::new();
-            let x = batch(20, 5, 72);
-            let y = targets(20, 73);
-            for _ in 0..2 {
-                m.train_step(&x, 20, 5, &y, &mut opt, &mut ws);
-            }
-            let xs = batch(9, 3, 74);
-            let mut out = vec![0.0; 9];
-            m.forward(&xs, 9, 3, &mut ws, &mut out);
-            (
-                m.to_bytes(),
-                out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-            )
-        });
-        assert!(calls > 0, "{path:?}: no kernel ran on it");
-        out
-    };
-    let reference = run(KernelPath::Scalar);
-    for p in [KernelPath::Avx2Fma, KernelPath::Avx512] {
-        if supported(p) {
-            assert!(run(p) == reference, "{p:?} differs from the scalar path");
-        }
-    }
+    assert_same_bits_on_every_path(|| Box::new(Sarl::new(&SarlConfig::default(), 71)));
 }
 
 /// A sample's value is the same bits whatever else is in its batch and however large the

@@ -1,4 +1,4 @@
-//! Helpers shared by the CADRL, LSTM-RL and family tests: deterministic data, f64 layers,
+//! Helpers shared by the SARL, CADRL, LSTM-RL, family and layers tests: deterministic data, f64 layers,
 //! finite-difference gradient checks, metadata-free safetensors files.
 #![allow(dead_code)]
 
