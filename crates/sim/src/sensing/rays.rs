@@ -77,6 +77,15 @@ impl Scratch {
                 .map(|f| [f[0] * c - f[1] * s, f[0] * s + f[1] * c]),
         );
     }
+
+    /// Aims n rays from `robot` ([`Scratch::aim`]) and casts them at `edges`: `dirs` and
+    /// `walls` then hold the fan's directions and first-edge distances.
+    fn cast(&mut self, robot: &Pose, edges: &Edges, n: usize) {
+        self.aim(n, robot.theta);
+        let o = [robot.px, robot.py];
+        let theta = robot.theta.rem_euclid(TAU);
+        scan_edges(o, theta, &self.dirs, edges, &mut self.walls);
+    }
 }
 
 /// The most `approx_atan2` is off by (rad); a test checks it over a dense sweep (its worst
@@ -215,15 +224,7 @@ pub fn lidar(
     if n_rays == 0 {
         return;
     }
-    scratch.aim(n_rays, robot.theta);
-    let o = [robot.px, robot.py];
-    scan_edges(
-        o,
-        robot.theta.rem_euclid(TAU),
-        &scratch.dirs,
-        edges,
-        &mut scratch.walls,
-    );
+    scratch.cast(robot, edges, n_rays);
     out.extend(scratch.walls.iter().map(|&t| t.min(range)));
 }
 
@@ -287,15 +288,7 @@ fn first_hits(
     scratch: &mut Scratch,
 ) {
     if n > 0 {
-        scratch.aim(n, robot.theta);
-        let o = [robot.px, robot.py];
-        scan_edges(
-            o,
-            robot.theta.rem_euclid(TAU),
-            &scratch.dirs,
-            edges,
-            &mut scratch.walls,
-        );
+        scratch.cast(robot, edges, n);
     }
     hits_before_walls(robot, humans, n, range, scratch);
 }
