@@ -57,6 +57,7 @@
 //! state.
 
 use crate::SimError;
+use crate::state::norm;
 
 /// PySocialForce's effective time step (s): the default of its `step_width` lookup, which
 /// misses the `[scene]` value 1.0 of its `default.toml` (see the module doc).
@@ -202,11 +203,6 @@ impl Crowd {
     }
 }
 
-/// numpy's `linalg.norm` of `v`: √(x² + y²).
-fn norm(v: [f64; 2]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1]).sqrt()
-}
-
 /// numba's `np.linalg.norm` of `v` (PySocialForce's jitted `stateutils`): BLAS `nrm2`, whose
 /// result is nearly always the correctly rounded ‖v‖, as `hypot`'s is (they differ in about
 /// 1 case in 4,000, √(x² + y²) in 1 in 6).
@@ -292,12 +288,15 @@ pub fn social_force(me: usize, agents: &[Agent], p: &Params) -> [f64; 2] {
 /// `linspace(start, end, int(resolution·length))` in x and in y (none for segments shorter
 /// than 1/resolution, the start alone below 2/resolution).
 pub fn segment_points(seg: [f64; 4], resolution: f64) -> impl Iterator<Item = [f64; 2]> {
-    let [x1, x2, y1, y2] = seg;
-    let length = norm([x1 - x2, y1 - y2]);
-    let num = (length * resolution) as usize;
-    let xs = Linspace::new(x1, x2, num);
-    let ys = Linspace::new(y1, y2, num);
+    let (num, xs, ys) = samples(seg, resolution);
     (0..num).map(move |k| [xs.at(k), ys.at(k)])
+}
+
+/// How many points [`segment_points`] samples `seg` at, and their x and y `linspace`s.
+fn samples(seg: [f64; 4], resolution: f64) -> (usize, Linspace, Linspace) {
+    let [x1, x2, y1, y2] = seg;
+    let num = (norm(x1 - x2, y1 - y2) * resolution) as usize;
+    (num, Linspace::new(x1, x2, num), Linspace::new(y1, y2, num))
 }
 
 /// numpy's `linspace(start, stop, num)` (endpoint included), value by value.
@@ -373,9 +372,7 @@ pub fn obstacle_force(a: &Agent, obstacles: &[[f64; 4]], p: &Params) -> [f64; 2]
     let reach = threshold + p.agent_radius + 1e-6;
     let mut sum = [0.0, 0.0];
     for &seg in obstacles {
-        let [x1, x2, y1, y2] = seg;
-        let num = (norm([x1 - x2, y1 - y2]) * p.resolution) as usize;
-        let (xs, ys) = (Linspace::new(x1, x2, num), Linspace::new(y1, y2, num));
+        let (num, xs, ys) = samples(seg, p.resolution);
         for k in samples_within(a.pos, seg, num, reach) {
             let (dir, d) = normalize(sub(a.pos, [xs.at(k), ys.at(k)]));
             let dist = d - p.agent_radius;
@@ -474,7 +471,7 @@ pub fn velocity(
         force = add(force, f);
     }
     let v = add(a.vel, scale(force, dt));
-    let speed = norm(v);
+    let speed = norm(v[0], v[1]);
     let factor = if speed == 0.0 {
         0.0
     } else {
@@ -575,7 +572,7 @@ pub fn check(
                 "finite (a segment is (x1, x2, y1, y2))",
             ));
         }
-        let length = norm([s[0] - s[1], s[2] - s[3]]);
+        let length = norm(s[0] - s[1], s[2] - s[3]);
         if length > MAX_SEGMENT_LENGTH {
             return Err(SimError::invalid(
                 &format!("obstacles[{k}] (length)"),
