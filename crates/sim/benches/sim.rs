@@ -123,19 +123,20 @@ fn extended_sfm_20_agents_100_steps(bencher: divan::Bencher) {
 /// leaves 10 µs per step for everything.
 #[divan::bench(sample_count = 100, sample_size = 100)]
 fn height_sensing_lidar_and_occlusion_8_humans(bencher: divan::Bencher) {
-    use herd_sim::sensing::{Edges, Pose, Scratch, SensorConfig, detect, lidar};
-    let (edges, humans, poses) = height_sensing_world(19);
-    let edges = Edges::new(&edges);
-    let cfg = SensorConfig::height();
-    let mut scratch = Scratch::default();
-    let (mut mask, mut scan) = (Vec::new(), Vec::new());
-    let mut i = 0usize;
+    use herd_sim::sensing::{detect, lidar};
+    let mut w = height_sensing_world(19);
     bencher.bench_local(|| {
-        let pose: &Pose = &poses[i % poses.len()];
-        i += 1;
-        lidar(pose, &edges, 180, 25.0, &mut scratch, &mut scan);
-        let seen = detect(pose, &humans, &cfg, &edges, &mut scratch, &mut mask);
-        divan::black_box((seen, scan[0]))
+        let pose = w.next_pose();
+        lidar(&pose, &w.edges, 180, 25.0, &mut w.scratch, &mut w.scan);
+        let seen = detect(
+            &pose,
+            &w.humans,
+            &w.cfg,
+            &w.edges,
+            &mut w.scratch,
+            &mut w.mask,
+        );
+        divan::black_box((seen, w.scan[0]))
     });
 }
 
@@ -143,40 +144,52 @@ fn height_sensing_lidar_and_occlusion_8_humans(bencher: divan::Bencher) {
 /// the occlusion fan (HEIGHT's are the same 180 rays).
 #[divan::bench(sample_count = 100, sample_size = 100)]
 fn height_sensing_shared_fan_8_humans(bencher: divan::Bencher) {
-    use herd_sim::sensing::{Edges, Pose, Scratch, SensorConfig, sense};
-    let (edges, humans, poses) = height_sensing_world(19);
-    let edges = Edges::new(&edges);
-    let cfg = SensorConfig::height();
-    let mut scratch = Scratch::default();
-    let (mut mask, mut scan) = (Vec::new(), Vec::new());
-    let mut i = 0usize;
+    use herd_sim::sensing::sense;
+    let mut w = height_sensing_world(19);
     bencher.bench_local(|| {
-        let pose: &Pose = &poses[i % poses.len()];
-        i += 1;
+        let pose = w.next_pose();
         let seen = sense(
-            pose,
-            &humans,
-            &cfg,
-            &edges,
-            &mut scratch,
-            &mut mask,
-            &mut scan,
+            &pose,
+            &w.humans,
+            &w.cfg,
+            &w.edges,
+            &mut w.scratch,
+            &mut w.mask,
+            &mut w.scan,
         );
-        divan::black_box((seen, scan[0]))
+        divan::black_box((seen, w.scan[0]))
     });
 }
 
+/// The HEIGHT sensing benches' world and buffers.
+struct HeightSensing {
+    edges: herd_sim::sensing::Edges,
+    humans: Vec<herd_sim::state::ObservableState>,
+    /// The robot poses the benches cycle over.
+    poses: Vec<herd_sim::sensing::Pose>,
+    cfg: herd_sim::sensing::SensorConfig,
+    scratch: herd_sim::sensing::Scratch,
+    mask: Vec<bool>,
+    scan: Vec<f64>,
+    /// Calls of [`HeightSensing::next_pose`] so far.
+    calls: usize,
+}
+
+impl HeightSensing {
+    /// The next robot pose, cycling over `poses`.
+    fn next_pose(&mut self) -> herd_sim::sensing::Pose {
+        let pose = self.poses[self.calls % self.poses.len()];
+        self.calls += 1;
+        pose
+    }
+}
+
 /// The world of [`height_sensing_lidar_and_occlusion_8_humans`]: obstacles, 8 humans
-/// (r 0.25) and 64 robot poses (r 0.2), all outside the boxes.
-fn height_sensing_world(
-    seed: u64,
-) -> (
-    Vec<herd_sim::sensing::Obstacle>,
-    Vec<herd_sim::state::ObservableState>,
-    Vec<herd_sim::sensing::Pose>,
-) {
+/// (r 0.25) and 64 robot poses (r 0.2), all outside the boxes; HEIGHT's sensor config and
+/// empty buffers.
+fn height_sensing_world(seed: u64) -> HeightSensing {
     use herd_sim::policy::mix;
-    use herd_sim::sensing::{Obstacle, Pose};
+    use herd_sim::sensing::{Edges, Obstacle, Pose, SensorConfig};
     use herd_sim::state::ObservableState;
     let mut s = seed;
     let mut u = move |lo: f64, hi: f64| {
@@ -235,5 +248,14 @@ fn height_sensing_world(
     for (k, b) in boxes.iter().enumerate() {
         obstacles.push(Obstacle::aabb(&format!("box{k}"), [b[0], b[1]], [b[2], b[3]]).unwrap());
     }
-    (obstacles, humans, poses)
+    HeightSensing {
+        edges: Edges::new(&obstacles),
+        humans,
+        poses,
+        cfg: SensorConfig::height(),
+        scratch: Default::default(),
+        mask: Vec::new(),
+        scan: Vec::new(),
+        calls: 0,
+    }
 }
