@@ -191,7 +191,21 @@ struct Gru64<'a> {
     rows: usize,
 }
 
-impl Gru64<'_> {
+impl<'a> Gru64<'a> {
+    /// The cell with `[weight_ih, weight_hh, bias_ih, bias_hh]` (the layer's parameter order).
+    fn new(p: [&'a [f64]; 4], inp: usize, hd: usize, rows: usize) -> Gru64<'a> {
+        let [wi, wh, bi, bh] = p;
+        Gru64 {
+            wi,
+            wh,
+            bi,
+            bh,
+            inp,
+            hd,
+            rows,
+        }
+    }
+
     fn step(&self, x: &[f64], h: &[f64]) -> Vec<f64> {
         let (hd, rows) = (self.hd, self.rows);
         let gi = linear64(x, self.wi, self.bi, rows, self.inp, 3 * hd);
@@ -230,27 +244,11 @@ fn gru_step_and_two_step_unroll_gradients_match_finite_differences() {
     let v: Vec<Vec<f64>> = p.iter().map(|q| f64s(&q.1)).collect();
     let (x1d, x2d, h0d, cd) = (f64s(&x1), f64s(&x2), f64s(&h0), f64s(&c));
     let loss = |pv: [&[f64]; 4], x1: &[f64], x2: &[f64], h0: &[f64]| {
-        let m = Gru64 {
-            wi: pv[0],
-            wh: pv[1],
-            bi: pv[2],
-            bh: pv[3],
-            inp,
-            hd,
-            rows,
-        };
+        let m = Gru64::new(pv, inp, hd, rows);
         dot(&cd, &m.step(x2, &m.step(x1, h0)))
     };
     let pv = [&v[0][..], &v[1][..], &v[2][..], &v[3][..]];
-    let m = Gru64 {
-        wi: pv[0],
-        wh: pv[1],
-        bi: pv[2],
-        bh: pv[3],
-        inp,
-        hd,
-        rows,
-    };
+    let m = Gru64::new(pv, inp, hd, rows);
     assert_close("h1", &h1, &m.step(&x1d, &h0d), 1e-6);
     assert_close("h2", &h2, &m.step(&x2d, &m.step(&x1d, &h0d)), 1e-6);
     assert_close(

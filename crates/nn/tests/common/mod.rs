@@ -1,5 +1,5 @@
-//! Helpers shared by the SARL, CADRL, LSTM-RL, family and layers tests: deterministic data, f64 layers,
-//! finite-difference gradient checks, metadata-free safetensors files.
+//! Helpers shared by the SARL, CADRL, LSTM-RL, family and layers tests: deterministic
+//! data, f64 layers, finite-difference gradient checks, metadata-free safetensors files.
 #![allow(dead_code)]
 
 use std::collections::HashMap;
