@@ -19,6 +19,7 @@
 use std::io::Write;
 use std::path::Path;
 
+use crate::checkpoint::CheckpointState;
 use crate::config::TrainConfig;
 use crate::error::{LearnError, write_atomic};
 
@@ -28,17 +29,6 @@ pub const TRAIN_HEADER: &str =
 pub const VAL_HEADER: &str = "episode,stage,stage_episode,success_rate,collision_rate,timeout_rate,nav_time,danger_per_episode,discounted_reward";
 pub const IL_HEADER: &str = "stage,epoch,loss";
 pub const TIMING_HEADER: &str = "episode,act_seconds,train_seconds";
-
-/// Where a checkpoint stands, as the logs number it.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Position {
-    /// Stage, 0-based (the logs count from 1).
-    pub stage: usize,
-    /// Next RL episode of that stage.
-    pub stage_episode: u64,
-    /// RL episodes done in all stages.
-    pub global_episode: u64,
-}
 
 /// The four logs, open for appending.
 pub(crate) struct Logs {
@@ -211,7 +201,7 @@ fn scan(dir: &Path, spec: &Spec, after: impl Fn(&[u64]) -> bool) -> Result<Scan,
 }
 
 /// The error of a log whose rows before the checkpoint are not what it proves.
-fn refuse(dir: &Path, spec: &Spec, at: &Position, line: usize, problem: &str) -> LearnError {
+fn refuse(dir: &Path, spec: &Spec, at: &CheckpointState, line: usize, problem: &str) -> LearnError {
     LearnError::run(
         &dir.join(spec.file),
         format!(
@@ -232,7 +222,7 @@ fn refuse(dir: &Path, spec: &Spec, at: &Position, line: usize, problem: &str) ->
 fn compare(
     dir: &Path,
     spec: &Spec,
-    at: &Position,
+    at: &CheckpointState,
     scan: &Scan,
     expected: &[Vec<u64>],
     show: impl Fn(&[u64]) -> String,
@@ -265,7 +255,11 @@ fn compare(
 /// start, no rows survive). Rows after the checkpoint, a half-written line among them
 /// included, are dropped; anything else that differs from what the checkpoint proves is an
 /// error naming the file and the line.
-pub(crate) fn repair(dir: &Path, at: Option<&Position>, t: &TrainConfig) -> Result<(), LearnError> {
+pub(crate) fn repair(
+    dir: &Path,
+    at: Option<&CheckpointState>,
+    t: &TrainConfig,
+) -> Result<(), LearnError> {
     // Logs number stages from 1, checkpoints from 0; IL (phase 0) comes before RL (phase 1).
     let after = |stage: u64, phase: u64, ep: u64| match at {
         None => true,
@@ -313,7 +307,7 @@ pub(crate) fn repair(dir: &Path, at: Option<&Position>, t: &TrainConfig) -> Resu
 /// the checkpoint's stage. Built from the log's own stage boundaries, which are checked.
 fn expected_train(
     scan: &Scan,
-    c: &Position,
+    c: &CheckpointState,
     t: &TrainConfig,
 ) -> Result<Vec<Vec<u64>>, (usize, String)> {
     let stage = c.stage as u64 + 1;
@@ -336,7 +330,7 @@ fn expected_train(
 }
 
 /// The rows of `val.csv` a checkpoint proves, from the (checked) rows of `train.csv`.
-fn expected_val(train: &[Vec<u64>], c: &Position, t: &TrainConfig) -> Vec<Vec<u64>> {
+fn expected_val(train: &[Vec<u64>], c: &CheckpointState, t: &TrainConfig) -> Vec<Vec<u64>> {
     let mut expected = Vec::new();
     let mut offset = 0;
     for s in 0..=c.stage {
@@ -357,7 +351,7 @@ fn expected_val(train: &[Vec<u64>], c: &Position, t: &TrainConfig) -> Vec<Vec<u6
 
 /// The rows of `il.csv` a checkpoint proves: per stage up to its own, epochs 0..il_epochs,
 /// or none when the stage's memory was empty (as the log has it).
-fn expected_il(scan: &Scan, c: &Position, t: &TrainConfig) -> Vec<Vec<u64>> {
+fn expected_il(scan: &Scan, c: &CheckpointState, t: &TrainConfig) -> Vec<Vec<u64>> {
     let mut expected = Vec::new();
     for s in 1..=c.stage as u64 + 1 {
         if t.il_epochs > 0 && scan.rows.iter().any(|r| r[0] == s) {

@@ -39,8 +39,8 @@ use crate::config::{HerStrategy, MemoryInit, RunConfig, TdTarget};
 use crate::error::{LearnError, write_atomic};
 use crate::experience::Trace;
 use crate::lease::Lease;
+use crate::logs::Logs;
 pub use crate::logs::{IL_HEADER, TIMING_HEADER, TRAIN_HEADER, VAL_HEADER};
-use crate::logs::{Logs, Position};
 use crate::memory::ReplayMemory;
 use crate::policy::{EpsilonGreedy, LookaheadPolicy};
 
@@ -289,12 +289,7 @@ impl Trainer {
     /// for `None`), then opens them for appending ([`crate::logs::repair`]).
     fn truncate_logs(&mut self, at: Option<&CheckpointState>) -> Result<(), LearnError> {
         self.logs.flush(&self.dir)?;
-        let at = at.map(|c| Position {
-            stage: c.stage,
-            stage_episode: c.stage_episode,
-            global_episode: c.global_episode,
-        });
-        crate::logs::repair(&self.dir, at.as_ref(), &self.cfg.train)?;
+        crate::logs::repair(&self.dir, at, &self.cfg.train)?;
         self.logs = Logs::open(&self.dir)?;
         Ok(())
     }
