@@ -48,21 +48,22 @@ thread_local! {
     /// The path [`on_path`] forces on this thread, if any.
     static FORCED: std::cell::Cell<Option<KernelPath>> = const { std::cell::Cell::new(None) };
     /// Kernel calls (GEMMs and activation loops) this thread ran, per path ([`KernelPath::index`]).
-    static CALLS: std::cell::Cell<[u64; 3]> = const { std::cell::Cell::new([0; 3]) };
+    static CALLS: [std::cell::Cell<u64>; 3] = const { [const { std::cell::Cell::new(0) }; 3] };
 }
 
-/// Counts one kernel call on `path` (this thread).
+/// Counts one kernel call on `path` (this thread): one thread-local increment, no
+/// initialisation check (const-initialised), on every GEMM and activation loop.
+#[inline]
 pub(crate) fn count_call(path: KernelPath) {
     CALLS.with(|c| {
-        let mut n = c.get();
-        n[path.index()] += 1;
-        c.set(n);
+        let n = &c[path.index()];
+        n.set(n.get() + 1);
     });
 }
 
 /// Kernel calls (GEMMs and activation loops) that ran on `path` in this thread so far.
 pub fn calls_on(path: KernelPath) -> u64 {
-    CALLS.with(|c| c.get()[path.index()])
+    CALLS.with(|c| c[path.index()].get())
 }
 
 /// Runs `f` with every GEMM and activation loop it calls on this thread on `path`, and
