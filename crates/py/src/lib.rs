@@ -20,6 +20,7 @@
 
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 pub mod crowd;
 pub mod policy;
@@ -29,6 +30,18 @@ pub mod worlds;
 /// Any error as a `ValueError` with its message.
 pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
+}
+
+/// `m` locked, or a `RuntimeError` saying `busy` while another thread holds it. Python objects
+/// that release the GIL inside a call take their state this way: waiting with the GIL held
+/// would deadlock the holder, which needs the GIL to return. A panic caught by [`guard`]
+/// leaves the state between two calls, so a poisoned lock is still usable.
+pub(crate) fn try_lock<'a, T>(m: &'a Mutex<T>, busy: &str) -> PyResult<MutexGuard<'a, T>> {
+    match m.try_lock() {
+        Ok(g) => Ok(g),
+        Err(TryLockError::Poisoned(e)) => Ok(e.into_inner()),
+        Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(busy.to_string())),
+    }
 }
 
 /// Runs `f`, turning a panic into a `RuntimeError` (a panic is a bug of herd's; it must not

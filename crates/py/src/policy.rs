@@ -9,24 +9,26 @@ use herd_sim::{
     Observation, RobotPolicy, Worlds,
 };
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
-use std::sync::{Mutex, MutexGuard, TryLockError};
+use std::sync::{Mutex, MutexGuard};
 
-use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
 use crate::worlds::PyWorlds;
-use crate::{guard, value_error};
+use crate::{guard, try_lock, value_error};
 
 /// A trained robot: its value network, encoder, action set and lookahead.
 #[pyclass(module = "herd._herd", name = "Policy", frozen)]
 pub struct PyPolicy {
     run: RunConfig,
-    /// Behind a mutex taken with `try_lock` because a Python object may be shared between
-    /// threads (the network is `Send`, not `Sync`) and decisions release the GIL: a second
-    /// thread gets [`NOT_THREAD_SAFE`] rather than waiting with the GIL held (a deadlock).
+    /// Behind a mutex taken with [`crate::try_lock`] because a Python object may be shared
+    /// between threads (the network is `Send`, not `Sync`) and decisions release the GIL: a
+    /// second thread gets [`NOT_THREAD_SAFE`] rather than waiting with the GIL held.
     policy: Mutex<LookaheadPolicy>,
+    /// The run folder it reports as `run_dir`.
     dir: String,
+    /// The policy's fixed facts, kept outside the mutex so that reading them never fails:
+    /// its action set's name, its lookahead's name and its network's parameter count.
     action_space: &'static str,
     lookahead: &'static str,
     num_params: usize,
@@ -270,15 +272,9 @@ pub fn rust_policy_rate(
 }
 
 impl PyPolicy {
-    /// The policy, or [`NOT_THREAD_SAFE`] while another thread is deciding with it. A panic
-    /// while deciding is caught by `guard` and leaves the policy as it was between
-    /// decisions, so a poisoned lock is still usable.
+    /// The policy, or [`NOT_THREAD_SAFE`] while another thread is deciding with it.
     fn lock(&self) -> PyResult<MutexGuard<'_, LookaheadPolicy>> {
-        match self.policy.try_lock() {
-            Ok(p) => Ok(p),
-            Err(TryLockError::Poisoned(e)) => Ok(e.into_inner()),
-            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(NOT_THREAD_SAFE)),
-        }
+        try_lock(&self.policy, NOT_THREAD_SAFE)
     }
 }
 

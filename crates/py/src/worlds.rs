@@ -15,23 +15,26 @@ use numpy::{
     PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadwriteArray2,
     PyReadwriteArray3, PyUntypedArrayMethods,
 };
-use std::sync::{Mutex, MutexGuard, TryLockError};
+use std::sync::{Mutex, MutexGuard};
 
-use pyo3::exceptions::{PyRuntimeError, PyTypeError};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::{guard, value_error};
+use crate::{guard, try_lock, value_error};
 
 /// N crowd worlds with one configuration (see `herd_sim::batch`).
 ///
-/// The worlds sit behind a mutex taken with `try_lock`: their steps release the GIL, so
-/// another thread may call in meanwhile, and it gets a "not thread-safe" `RuntimeError` instead of waiting
-/// (waiting while holding the GIL would deadlock the step, which needs it to return). What
-/// never changes is kept outside it, so reading it never fails.
+/// The worlds sit behind a mutex taken with [`crate::try_lock`]: their steps release the GIL,
+/// so another thread may call in meanwhile, and it gets [`NOT_THREAD_SAFE`] instead of
+/// waiting. What never changes is kept outside it, so reading it never fails.
 #[pyclass(module = "herd._herd", name = "Worlds", frozen)]
 pub struct PyWorlds {
+    /// The worlds themselves.
     inner: Mutex<Worlds>,
+    /// Their fixed facts, read from them once: how many worlds, humans per world, actions
+    /// (0 when continuous), the robot's kinematics, the resolved `[env]` as JSON, and the
+    /// observation bounds `(lo, hi)` (m, m/s, rad as each value is).
     num_envs: usize,
     humans: usize,
     n_actions: usize,
@@ -526,14 +529,9 @@ impl PyWorlds {
         Ok(())
     }
 
-    /// The worlds, or [`NOT_THREAD_SAFE`] while another thread is inside a call on them (a
-    /// panic caught by `guard` leaves them between two calls, so a poisoned lock is usable).
+    /// The worlds, or [`NOT_THREAD_SAFE`] while another thread is inside a call on them.
     pub(crate) fn lock(&self) -> PyResult<MutexGuard<'_, Worlds>> {
-        match self.inner.try_lock() {
-            Ok(w) => Ok(w),
-            Err(TryLockError::Poisoned(e)) => Ok(e.into_inner()),
-            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(NOT_THREAD_SAFE)),
-        }
+        try_lock(&self.inner, NOT_THREAD_SAFE)
     }
 }
 
