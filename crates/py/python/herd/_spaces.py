@@ -22,15 +22,6 @@ Action: TypeAlias = int | np.integer[Any] | npt.NDArray[np.floating[Any]] | Sequ
 Actions: TypeAlias = npt.NDArray[np.integer[Any]] | npt.NDArray[np.floating[Any]] | Sequence[Any]
 
 
-def refuse_pickle(name: str) -> NoReturn:
-    """Why an env cannot be pickled (its worlds live in Rust), and what to do instead."""
-    raise TypeError(
-        f"a herd {name} cannot be pickled or copied: its worlds live in Rust. Make one env per "
-        "process instead, e.g. gymnasium.make('herd/CrowdNav-v0', **options) (or make_vec) in "
-        "each worker, passing the options (or an env_fn that makes the env) rather than the env"
-    )
-
-
 def observation_space(worlds: _herd.Worlds, obs: str) -> spaces.Space[Any]:
     """The single-world observation space of ``worlds`` in mode ``obs``."""
     lo, hi = (np.asarray(b, dtype=np.float64) for b in worlds.bounds)
@@ -89,3 +80,12 @@ class WorldsBacked:
 
     def _obs(self, raw: Any) -> Any:
         return as_observation(raw, self.options.obs, self._lead, self._w.humans)
+
+    def __reduce__(self) -> NoReturn:
+        """Refuses, saying why (the worlds live in Rust) and what to do instead."""
+        raise TypeError(
+            f"a herd {type(self).__name__} cannot be pickled or copied: its worlds live in Rust. "
+            "Make one env per process instead, e.g. gymnasium.make('herd/CrowdNav-v0', **options) "
+            "(or make_vec) in each worker, passing the options (or an env_fn that makes the env) "
+            "rather than the env"
+        )

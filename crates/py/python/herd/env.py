@@ -24,7 +24,7 @@ One world of the Rust core (``herd._herd.Worlds``): each ``step`` is one call in
 
 from __future__ import annotations
 
-from typing import Any, NoReturn
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -114,6 +114,3 @@ class CrowdNavEnv(_spaces.WorldsBacked, gym.Env[Observation, Action]):
             gym.logger.warn("render() needs render_mode='rgb_array' when making the env")
             return None
         return self._w.render(0, self.render_size, self.render_size)
-
-    def __reduce__(self) -> NoReturn:
-        _spaces.refuse_pickle(type(self).__name__)

@@ -24,7 +24,7 @@ worlds live in Rust: the env neither pickles nor is thread-safe (see ``herd.env`
 
 from __future__ import annotations
 
-from typing import Any, NoReturn
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -155,9 +155,6 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv[Observation, 
         for k in list(out):
             out["_" + k] = ended
         return out
-
-    def __reduce__(self) -> NoReturn:
-        _spaces.refuse_pickle(type(self).__name__)
 
     def render(self) -> tuple[np.ndarray, ...] | None:  # type: ignore[override,unused-ignore]  # as in env.py
         if self.render_mode is None:
