@@ -55,7 +55,6 @@ pub fn crowd_rollout<'py>(
         } else {
             let dt = dt.unwrap_or(PYSOCIALFORCE_DT);
             let mut crowd = Crowd::from_rows(&rows, &p).map_err(value_error)?;
-            extended_sfm::check(&crowd.agents, &segments, &groups, &p, dt).map_err(value_error)?;
             py.detach(|| {
                 extended_sfm::rollout_into(&mut crowd, &segments, &groups, &p, dt, &mut out)
             })
