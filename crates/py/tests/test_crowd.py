@@ -15,7 +15,7 @@ from herd import crowd
 from herd.bench import import_pysocialforce
 
 STEPS = 100
-#: Relative tolerance of the comparison (WORLDS.md §2); the agreement seen is ~1e-13.
+#: Relative tolerance of the comparison (WORLDS.md §2); the agreement seen is 2e-15 to 5e-8.
 RTOL = 1e-6
 
 

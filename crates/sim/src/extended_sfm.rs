@@ -52,9 +52,9 @@
 //! `stateutils` as `hypot`, numpy's as √(x² + y²)). A last bit still differs now and then
 //! (numba's BLAS `nrm2` against `hypot` in about 1 norm of 4,000, numpy's SIMD `tanh`):
 //! `crates/py/tests/test_crowd.py` finds stable scenes within 5e-8 relative of PySocialForce
-//! over 100 steps and every step of chaotic ones (agents squeezed between walls, where such a
-//! bit grows tenfold in 3 steps) within 1e-15 of the step PySocialForce takes from the same
-//! state.
+//! over 100 steps (it requires 1e-6) and every step of chaotic ones (agents squeezed between
+//! walls, where such a bit grows tenfold in 3 steps) within 1e-15 of the step PySocialForce
+//! takes from the same state (it requires 1e-12).
 
 use crate::SimError;
 use crate::state::norm;

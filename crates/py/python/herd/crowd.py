@@ -1,8 +1,8 @@
 """A crowd stepped alone by a human motion model, in PySocialForce's conventions.
 
 :func:`rollout` takes the arrays ``pysocialforce.Simulator`` takes and returns every step's
-positions and velocities, so the two compare directly (herd's tests do, to 1e-6 relative over
-100 steps).
+positions and velocities, so the two compare directly (herd's tests do: to 1e-6 relative over
+100 steps of stable scenes, and step by step, from the same state, to 1e-12 in chaotic ones).
 """
 
 from __future__ import annotations
@@ -45,12 +45,13 @@ def rollout(
       PySocialForce's group coherence, repulsion and gaze forces.
     - ``obstacles``: ``(m, 4)`` line segments ``(x1, x2, y1, y2)`` — note the order, both x
       first — each sampled at ``int(10 · length)`` points.
-    - ``dt`` (s): for ``"extended_sfm"``, ``None`` is PySocialForce's effective step, 0.4 s. Its ``default.toml`` says
-      ``step_width = 1.0`` under ``[scene]``, but the simulator looks the key up at the top
-      level, misses, and uses its default 0.4; ``dt=None`` reproduces that, so
-      ``rollout("extended_sfm", s, k)`` equals ``Simulator(s, groups, obstacles).step(k)``.
-        Any other ``dt`` must be in (0, 1) s (below twice the 0.5 s relaxation time, beyond
-      which the explicit Euler step oscillates).
+    - ``dt`` (s): for ``"extended_sfm"``, ``None`` is PySocialForce's effective step, 0.4 s.
+      Its ``default.toml`` says ``step_width = 1.0`` under ``[scene]``, but the simulator
+      looks the key up at the top level, misses, and uses its default 0.4; ``dt=None``
+      reproduces that, so ``rollout("extended_sfm", s, k)`` equals
+      ``Simulator(s, groups, obstacles).step(k)``. Any other ``dt`` must be in (0, 1) s
+      (below twice the 0.5 s relaxation time, beyond which the explicit Euler step
+      oscillates).
     - an agent within 0.5 m of its goal stops (velocity 0).
 
     ``model``:
