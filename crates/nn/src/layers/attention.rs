@@ -181,7 +181,7 @@ impl MultiHeadAttention {
     pub fn backward(&mut self, dy: &[f32]) -> (Vec<f32>, Vec<f32>) {
         let c = self
             .cache
-            .take()
+            .as_ref()
             .expect("attention backward before forward");
         let (e, nh) = (self.embed(), self.heads);
         let d = e / nh;
@@ -234,7 +234,6 @@ impl MultiHeadAttention {
         for (o, x) in dkv.iter_mut().zip(self.v.backward(&c.kv, &dv, batch * lk)) {
             *o += x;
         }
-        self.cache = Some(c);
         (dquery, dkv)
     }
 }

@@ -153,7 +153,11 @@ impl Layer for Conv1d {
         y
     }
     fn backward(&mut self, grad_out: &[f32]) -> Vec<f32> {
-        let (cols, batch) = self.cache.take().expect("Conv1d::backward before forward");
+        let (cols, batch) = self
+            .cache
+            .as_ref()
+            .expect("Conv1d::backward before forward");
+        let batch = *batch;
         assert_eq!(
             grad_out.len(),
             batch * self.out_dim(),
@@ -168,7 +172,7 @@ impl Layer for Conv1d {
                 }
             }
         }
-        let dcols = self.d.backward(&cols, &dyt, batch * lo);
+        let dcols = self.d.backward(cols, &dyt, batch * lo);
         let mut dx = vec![0.0; batch * self.in_dim()];
         for b in 0..batch {
             for t in 0..lo {
@@ -182,7 +186,6 @@ impl Layer for Conv1d {
                 }
             }
         }
-        self.cache = Some((cols, batch));
         dx
     }
 }

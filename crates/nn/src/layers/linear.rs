@@ -71,10 +71,11 @@ impl Layer for Linear {
         y
     }
     fn backward(&mut self, grad_out: &[f32]) -> Vec<f32> {
-        let (x, batch) = self.cache.take().expect("Linear::backward before forward");
-        let dx = self.d.backward(&x, grad_out, batch);
-        self.cache = Some((x, batch));
-        dx
+        let (x, batch) = self
+            .cache
+            .as_ref()
+            .expect("Linear::backward before forward");
+        self.d.backward(x, grad_out, *batch)
     }
 }
 
