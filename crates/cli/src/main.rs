@@ -58,26 +58,21 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let done = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
-        Command::Orca { scene } => orca(&scene),
-        Command::Simulate(args) => simulate::run(args),
+        Command::Orca { scene } => done(orca(&scene)),
+        Command::Simulate(args) => done(simulate::run(args)),
         // Finished (0) or stopped by Ctrl-C / SIGTERM after a checkpoint (130).
-        Command::Train(args) => match train::run_train(args) {
-            Ok(code) => return code,
-            Err(e) => Err(e),
-        },
-        Command::Test(args) => train::run_test(args),
-        Command::Reproduce(args) => match reproduce::run(args) {
-            Ok(code) => return code,
-            Err(e) => Err(e),
-        },
-        Command::Generalise(args) => generalise::run(args),
-        Command::Plot(args) => figures::run_plot(args),
-        Command::Render(args) => figures::run_render(args),
-        Command::Summarise(args) => summarise::run(args),
+        Command::Train(args) => train::run_train(args),
+        Command::Test(args) => done(train::run_test(args)),
+        Command::Reproduce(args) => reproduce::run(args),
+        Command::Generalise(args) => done(generalise::run(args)),
+        Command::Plot(args) => done(figures::run_plot(args)),
+        Command::Render(args) => done(figures::run_render(args)),
+        Command::Summarise(args) => done(summarise::run(args)),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         // A closed pipe (`herd orca … | head`) is the reader's choice, not an error.
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {

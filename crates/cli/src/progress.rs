@@ -11,6 +11,28 @@ pub fn on_terminal() -> bool {
     std::io::IsTerminal::is_terminal(&std::io::stderr())
 }
 
+/// `--progress-every`, shared by the commands that train.
+#[derive(clap::Args, Debug)]
+pub struct ProgressArgs {
+    /// When stderr is not a terminal (nohup, CI, a pipe): a progress line at least every
+    /// SECONDS (at the next event; 0: every event), and one per validation.
+    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
+    pub progress_every: f64,
+}
+
+impl ProgressArgs {
+    /// The plain lines to print when stderr is not a terminal; `None` on a terminal (a bar).
+    pub fn lines(&self) -> anyhow::Result<Option<Lines>> {
+        let every = Duration::try_from_secs_f64(self.progress_every).map_err(|_| {
+            anyhow::anyhow!(
+                "--progress-every {}: a number of seconds ≥ 0",
+                self.progress_every
+            )
+        })?;
+        Ok((!on_terminal()).then(|| Lines::new(every)))
+    }
+}
+
 /// A bar of `len` steps with a message, hidden when stderr is not a terminal.
 pub fn bar(len: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
@@ -79,6 +101,13 @@ pub struct Lines {
 impl Lines {
     pub fn new(every: Duration) -> Lines {
         Lines { every, last: None }
+    }
+
+    /// Prints [`Lines::line`] to stderr when one is due.
+    pub fn print(&mut self, p: &Progress, total: Option<u64>) {
+        if let Some(line) = self.line(p, total) {
+            eprintln!("{line}");
+        }
     }
 
     /// The line to print for `p`, if one is due; `total`: RL episodes of the whole run, where

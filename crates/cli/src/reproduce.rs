@@ -5,9 +5,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
 
-use anyhow::Context;
 use clap::Args;
 use herd_learn::reproduce::{
     ReproduceOptions, Reproduced, RunEvent, Table, markdown_of, reproduce,
@@ -47,10 +45,8 @@ pub struct ReproduceArgs {
     /// into generalisation.md / generalisation.json (see `herd generalise`).
     #[arg(long)]
     pub generalisation: bool,
-    /// When stderr is not a terminal (nohup, CI, a pipe): a progress line at least every
-    /// SECONDS (at the next event; 0: every event), and one per validation.
-    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
-    pub progress_every: f64,
+    #[command(flatten)]
+    pub progress: progress::ProgressArgs,
 }
 
 /// Trains, tables and draws: exit status 0 when the table is written, [`STOPPED`] when a
@@ -69,10 +65,7 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
         sets: args.sets.clone(),
         seed: args.seed,
     };
-    let every = Duration::try_from_secs_f64(args.progress_every)
-        .context("--progress-every: a number of seconds ≥ 0")?;
-    let mut lines = progress::Lines::new(every);
-    let terminal = progress::on_terminal();
+    let mut lines = args.progress.lines()?;
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut on_event = |e: RunEvent| match e {
         RunEvent::Skipped { dir } => eprintln!("{}: finished, skipped", dir.display()),
@@ -84,13 +77,10 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
             );
             bar = Some(progress::bar(0, &dir.display().to_string()));
         }
-        RunEvent::Progress { progress: p, .. } if !terminal => {
-            if let Some(line) = lines.line(p, None) {
-                eprintln!("{line}");
-            }
-        }
         RunEvent::Progress { progress: p, .. } => {
-            if let (
+            if let Some(lines) = lines.as_mut() {
+                lines.print(p, None);
+            } else if let (
                 Some(b),
                 Progress::Episode {
                     stage,

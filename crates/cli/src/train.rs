@@ -7,7 +7,6 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
 
 use anyhow::Context;
 use clap::Args;
@@ -33,10 +32,8 @@ pub struct TrainArgs {
     /// Override a configuration field: --set train.episodes=200 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// When stderr is not a terminal (nohup, CI, a pipe): a progress line at least every
-    /// SECONDS (at the next event; 0: every event), and one per validation.
-    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
-    pub progress_every: f64,
+    #[command(flatten)]
+    pub progress: progress::ProgressArgs,
 }
 
 /// The resolved configuration of a `herd train` call.
@@ -64,18 +61,12 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create {}", out.display()))?;
     }
-    let every = Duration::try_from_secs_f64(args.progress_every)
-        .context("--progress-every: a number of seconds ≥ 0")?;
     let total = cfg.train.episodes * cfg.stages().len() as u64;
     let bar = progress::bar(total, "train");
-    let mut lines = progress::Lines::new(every);
-    let terminal = progress::on_terminal();
-    let mut on_progress = |p: &Progress| {
-        if terminal {
-            show_on_bar(&bar, p);
-        } else if let Some(line) = lines.line(p, Some(total)) {
-            eprintln!("{line}");
-        }
+    let mut lines = args.progress.lines()?;
+    let mut on_progress = |p: &Progress| match lines.as_mut() {
+        None => show_on_bar(&bar, p),
+        Some(lines) => lines.print(p, Some(total)),
     };
     interrupt::catch()?;
     let end = train(
