@@ -23,8 +23,9 @@
 //! * [`Sgd`] — momentum SGD over any network's tensors; its state is saved next to the
 //!   model so training resumes bit-exactly.
 //! * [`layers`] — composable layers for the PPO networks, each owning its forward and
-//!   vector–Jacobian backward (`Linear`, `Relu`, `Tanh`, `GruCell`, the `Categorical` and
-//!   `DiagGaussian` action distributions); [`adam`] — Adam and `clip_grad_norm` over them.
+//!   vector–Jacobian backward (`Linear`, `Relu`, `Tanh`, `GruCell`, `MultiHeadAttention`,
+//!   `Conv1d`, the `Categorical` and `DiagGaussian` action distributions); [`adam`] — Adam
+//!   and `clip_grad_norm` over them.
 //! * [`NnError`] — checkpoint errors, naming the file and the tensor (or the network kind
 //!   a file really holds).
 //!

@@ -1,6 +1,7 @@
 //! `y = x Wᵀ + b` over rows, with `W` in PyTorch's `[out, in]` layout and lazily packed
 //! padded copies for the GEMM (whose SIMD paths need output widths that are multiples
-//! of 16). Shared by [`super::Linear`] and [`super::GruCell`].
+//! of 16). Shared by [`super::Linear`], [`super::GruCell`], [`super::Conv1d`] and
+//! [`super::MultiHeadAttention`].
 
 use crate::kernel::Gemm;
 use crate::model::pad16;
@@ -33,7 +34,7 @@ pub(crate) struct Dense {
 }
 
 /// Copies `rows` rows of width `w` into rows of width `ld >= w` (zero-padded).
-pub(crate) fn pad_rows(x: &[f32], rows: usize, w: usize, ld: usize) -> Vec<f32> {
+fn pad_rows(x: &[f32], rows: usize, w: usize, ld: usize) -> Vec<f32> {
     let mut p = vec![0.0; rows * ld];
     for r in 0..rows {
         p[r * ld..r * ld + w].copy_from_slice(&x[r * w..(r + 1) * w]);
@@ -42,7 +43,7 @@ pub(crate) fn pad_rows(x: &[f32], rows: usize, w: usize, ld: usize) -> Vec<f32> 
 }
 
 /// The first `w` columns of `rows` rows of stride `ld`.
-pub(crate) fn unpad_rows(x: &[f32], rows: usize, w: usize, ld: usize) -> Vec<f32> {
+fn unpad_rows(x: &[f32], rows: usize, w: usize, ld: usize) -> Vec<f32> {
     let mut p = Vec::with_capacity(rows * w);
     for r in 0..rows {
         p.extend_from_slice(&x[r * ld..r * ld + w]);
@@ -136,7 +137,8 @@ impl Dense {
         unpad_rows(&dx, rows, inp, ip)
     }
 
-    /// `weight` and `bias` with their gradients (names prefixed by `prefix`).
+    /// `W` and `b` with their gradients, named `wname` and `bname`; marks the packed
+    /// copies stale.
     pub fn params(
         &mut self,
         wname: &'static str,

@@ -15,11 +15,13 @@
 //! * [`Categorical`], [`DiagGaussian`] — the action distributions: log-probabilities,
 //!   entropies and their gradients wrt logits / mean / learned log-std.
 //!
-//! Arithmetic: every matrix product is one [`crate::kernel`] GEMM call (weights are kept
-//! in PyTorch's `[out, in]` layout and packed into the GEMM's padded layout lazily, after
+//! Arithmetic: every product with a weight matrix (`Linear`, the GRU's, the convolution's
+//! and attention's projections) is one [`crate::kernel`] GEMM call (weights are kept in
+//! PyTorch's `[out, in]` layout and packed into the GEMM's padded layout lazily, after
 //! each [`Params::params_and_grads`] — the only way to change them), so every kernel path
-//! gives the same bits; element-wise code uses IEEE basic operations only (no `mul_add`,
-//! no libm: `σ`, `tanh`, `exp` and `ln` are the crate's deterministic ones).
+//! gives the same bits; attention's per-head dot products and all element-wise code use
+//! IEEE basic operations in a fixed order only (no `mul_add`, no libm: `σ`, `tanh`, `exp`
+//! and `ln` are the crate's deterministic ones).
 //!
 //! # Measured cost (forward + backward, PPO sizes)
 //!
