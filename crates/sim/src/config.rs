@@ -190,7 +190,7 @@ impl EnvConfig {
             ));
         }
         self.human_model.validate()?;
-        let limit = 2.0 * crate::extended_sfm::Params::default().relaxation_time;
+        let limit = crate::extended_sfm::Params::default().max_time_step();
         let sfm = self
             .human_model
             .weights()

@@ -118,6 +118,14 @@ pub struct Params {
     pub default_tau: f64,
 }
 
+impl Params {
+    /// The time step (s) the model integrates below: 2·`relaxation_time`, beyond which the
+    /// explicit Euler step of the desired force's relaxation oscillates or diverges.
+    pub fn max_time_step(&self) -> f64 {
+        2.0 * self.relaxation_time
+    }
+}
+
 impl Default for Params {
     fn default() -> Self {
         Params {
@@ -551,7 +559,7 @@ pub fn check(
 ) -> Result<(), SimError> {
     check_params(p)?;
     check_agents(agents)?;
-    let limit = 2.0 * p.relaxation_time;
+    let limit = p.max_time_step();
     if !(dt > 0.0 && dt < limit) {
         return Err(SimError::invalid(
             "dt",
