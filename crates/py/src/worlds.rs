@@ -25,8 +25,8 @@ use crate::{guard, try_lock, value_error};
 
 /// N crowd worlds with one configuration (see `herd_sim::batch`).
 ///
-/// The worlds sit behind a mutex taken with [`crate::try_lock`]: their steps release the GIL,
-/// so another thread may call in meanwhile, and it gets [`NOT_THREAD_SAFE`] instead of
+/// The worlds sit behind a mutex taken with `crate::try_lock`: their steps release the GIL,
+/// so another thread may call in meanwhile, and it gets `NOT_THREAD_SAFE` instead of
 /// waiting. What never changes is kept outside it, so reading it never fails.
 #[pyclass(module = "herd._herd", name = "Worlds", frozen)]
 pub struct PyWorlds {
