@@ -16,6 +16,7 @@ fn robot() -> FullState {
         gy: 4.0,
         v_pref: 1.0,
         theta: std::f64::consts::FRAC_PI_2,
+        omega: 0.0,
     }
 }
 

@@ -200,6 +200,7 @@ fn walking_trace(steps: usize, human_x: f64) -> Trace {
         gy: 4.0,
         v_pref: 1.0,
         theta: 0.0,
+        omega: 0.0,
     };
     let human = ObservableState {
         px: human_x,

@@ -128,6 +128,7 @@ fn social_force_rollout(
             gy: r[5],
             v_pref: cfg.human_v_pref,
             theta: 0.0,
+            omega: 0.0,
         })
         .collect();
     let n = agents.len();

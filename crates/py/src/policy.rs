@@ -315,6 +315,7 @@ fn joint_observation(
         gy: r[6],
         v_pref: r[7],
         theta: r[8],
+        omega: 0.0,
     };
     let humans = h
         .rows()

@@ -17,6 +17,7 @@ use crate::extended_sfm::{self, Agent, Params as ExtendedSfmParams};
 use crate::humans::{HumanModel, extended_sfm_agents};
 use crate::reward::Event;
 use crate::scenario::{Phase, Scene, generate};
+use crate::sensing::Obstacle;
 use crate::social_force::social_force_velocity;
 use crate::state::{Action, FullState, ObservableState, Observation, norm};
 
@@ -68,6 +69,13 @@ pub struct CrowdEnv {
     case: u64,
     seed: u64,
     scratch: OrcaScratch,
+    /// This episode's static obstacles and walls (the scenario's, and any drawn per episode).
+    obstacles: Vec<Obstacle>,
+    /// The lidar's ranges of the present state (m); empty without a lidar.
+    lidar: Vec<f64>,
+    /// Which humans the robot detects in the present state; empty with the default sensor
+    /// (every human seen).
+    detected: Vec<bool>,
 }
 
 impl CrowdEnv {
@@ -92,6 +100,9 @@ impl CrowdEnv {
             case: 0,
             seed: 0,
             scratch: OrcaScratch::default(),
+            obstacles: Vec::new(),
+            lidar: Vec::new(),
+            detected: Vec::new(),
         };
         env.set_scene(scene);
         env
@@ -170,6 +181,21 @@ impl CrowdEnv {
     }
     pub fn seed(&self) -> u64 {
         self.seed
+    }
+
+    /// This episode's static obstacles and walls.
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.obstacles
+    }
+
+    /// The lidar's ranges now (m), ray k at `θ + k·2π/n`; `None` for a robot without one.
+    pub fn lidar(&self) -> Option<&[f64]> {
+        (!self.lidar.is_empty()).then_some(&self.lidar[..])
+    }
+
+    /// Which humans the robot detects now; `None` when it sees every human.
+    pub fn detected(&self) -> Option<&[bool]> {
+        (!self.detected.is_empty()).then_some(&self.detected[..])
     }
 
     /// Each human's motion model in this episode, in human order.

@@ -30,6 +30,14 @@ pub struct Frame {
     #[serde(default)]
     pub robot_theta: f64,
     pub humans: Vec<Kin>,
+    /// The lidar's ranges (m) in this frame, ray k at `robot_theta + k·2π/n`; absent for a
+    /// robot without a lidar.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lidar: Option<Vec<f64>>,
+    /// Which humans the robot detects in this frame (field of view, range, occlusion);
+    /// absent when it sees every human (the default sensor).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detected: Option<Vec<bool>>,
 }
 
 impl Frame {
@@ -41,6 +49,8 @@ impl Frame {
             robot: kin(env.robot()),
             robot_theta: env.robot().theta,
             humans: env.humans().iter().map(kin).collect(),
+            lidar: env.lidar().map(<[f64]>::to_vec),
+            detected: env.detected().map(<[bool]>::to_vec),
         }
     }
 }
@@ -81,6 +91,11 @@ pub struct EpisodeRecord {
     pub robot_goal: [f64; 2],
     pub human_radii: Vec<f64>,
     pub human_goals: Vec<[f64; 2]>,
+    /// The episode's static obstacles and walls, each a vertex list (world frame, m): 2
+    /// vertices a segment, more a closed polygon (counter-clockwise solid, clockwise walls
+    /// bounding an area). Absent in worlds without obstacles.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<Vec<[f64; 2]>>,
     pub frames: Vec<Frame>,
     pub steps: Vec<StepRecord>,
     pub outcome: Outcome,

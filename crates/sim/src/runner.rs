@@ -200,6 +200,11 @@ impl Recorder {
             robot_goal: [env.robot().gx, env.robot().gy],
             human_radii: env.humans().iter().map(|h| h.radius).collect(),
             human_goals: env.humans().iter().map(|h| [h.gx, h.gy]).collect(),
+            obstacles: env
+                .obstacles()
+                .iter()
+                .map(|o| o.vertices().to_vec())
+                .collect(),
             frames: vec![Frame::of(env)],
             steps: Vec::new(),
             outcome: Outcome::Timeout,

@@ -176,6 +176,7 @@ fn place(cfg: &EnvConfig, seed: u64, first_draws: u32) -> Result<Scene, usize> {
         gy: r,
         v_pref: cfg.robot_v_pref,
         theta: std::f64::consts::FRAC_PI_2,
+        omega: 0.0,
     };
     let mut placed = 0;
     for attempt in 0..MAX_ATTEMPTS {
@@ -299,5 +300,6 @@ fn human_state(px: f64, py: f64, gx: f64, gy: f64, radius: f64, v_pref: f64) -> 
         gy,
         v_pref,
         theta: 0.0,
+        omega: 0.0,
     }
 }

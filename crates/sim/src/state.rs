@@ -19,6 +19,15 @@ pub struct FullState {
     pub v_pref: f64,
     /// Heading (rad); only unicycle kinematics uses it.
     pub theta: f64,
+    /// Angular velocity (rad/s): the state of kinematics that steer by changing it (HEIGHT's
+    /// TurtleBot); 0 for every other agent, and then not written, so records and
+    /// observations keep their bytes.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub omega: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl FullState {
@@ -76,7 +85,7 @@ impl Observation {
     pub fn is_finite(&self) -> bool {
         let r = &self.robot;
         let robot = [
-            r.px, r.py, r.vx, r.vy, r.radius, r.gx, r.gy, r.v_pref, r.theta,
+            r.px, r.py, r.vx, r.vy, r.radius, r.gx, r.gy, r.v_pref, r.theta, r.omega,
         ];
         robot
             .into_iter()

@@ -29,6 +29,7 @@ fn full_state(s: &[f64]) -> FullState {
         gy: s[6],
         v_pref: s[7],
         theta: s[8],
+        omega: 0.0,
     }
 }
 

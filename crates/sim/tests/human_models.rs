@@ -18,6 +18,7 @@ fn human(px: f64, py: f64, vx: f64, vy: f64, gx: f64, gy: f64) -> FullState {
         gy,
         v_pref: 1.0,
         theta: 0.0,
+        omega: 0.0,
     }
 }
 

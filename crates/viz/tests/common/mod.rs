@@ -44,6 +44,8 @@ pub fn crossing_record(humans: usize, steps: usize, annotate: bool) -> EpisodeRe
                     .iter()
                     .map(|p| [p[0] * (1.0 - 2.0 * s), p[1] * (1.0 - 2.0 * s), 0.0, 0.0])
                     .collect(),
+                lidar: None,
+                detected: None,
             }
         })
         .collect();
@@ -81,6 +83,7 @@ pub fn crossing_record(humans: usize, steps: usize, annotate: bool) -> EpisodeRe
         robot_goal: [0.0, 4.0],
         human_radii: vec![0.3; humans],
         human_goals: starts.iter().map(|p| [-p[0], -p[1]]).collect(),
+        obstacles: Vec::new(),
         frames,
         steps: step_list,
         outcome: Outcome::ReachGoal,
