@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
 use crate::humans::{HumanModel, HumanModels};
+use crate::sensing::SensorConfig;
 
 /// How humans are placed (SPEC §2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -112,6 +113,11 @@ pub struct EnvConfig {
     pub robot_v_pref: f64,
     pub kinematics: Kinematics,
     pub reward: RewardConfig,
+    /// The robot's sensors ([`crate::sensing`]): field of view, range, occlusion, lidar,
+    /// what is kept of unseen humans. The default sees every human with no lidar (SPEC's
+    /// world), and is then not written, so resolved configs keep their bytes.
+    #[serde(skip_serializing_if = "SensorConfig::is_default")]
+    pub sensor: SensorConfig,
 }
 
 impl Default for EnvConfig {
@@ -132,6 +138,7 @@ impl Default for EnvConfig {
             robot_v_pref: 1.0,
             kinematics: Kinematics::Holonomic,
             reward: RewardConfig::default(),
+            sensor: SensorConfig::default(),
         }
     }
 }
@@ -190,6 +197,7 @@ impl EnvConfig {
             ));
         }
         self.human_model.validate()?;
+        self.sensor.validate("env.sensor")?;
         let limit = crate::extended_sfm::Params::default().max_time_step();
         let sfm = self
             .human_model

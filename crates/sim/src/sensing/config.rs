@@ -130,6 +130,11 @@ impl SensorConfig {
         }
     }
 
+    /// Whether this is the default sensor (sees everything, no lidar).
+    pub fn is_default(&self) -> bool {
+        *self == SensorConfig::default()
+    }
+
     /// Checks every field; `field` is the table's config path (`env.sensor`).
     pub fn validate(&self, field: &str) -> Result<(), SimError> {
         if !(self.fov > 0.0 && self.fov <= TAU) {
