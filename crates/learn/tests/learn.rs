@@ -179,6 +179,7 @@ fn at_the_goal_the_robot_stops() {
     env.set_scene(herd_sim::Scene {
         robot,
         humans: vec![],
+        ..herd_sim::Scene::default()
     });
     let mut policy = sarl_policy(
         Sarl::new(&SarlConfig::default(), 2),

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
 use crate::humans::{HumanModel, HumanModels};
+use crate::layout::{GoalChange, ObstacleConfig, SpawnConfig};
 use crate::sensing::SensorConfig;
 
 /// How humans are placed (SPEC §2).
@@ -14,8 +15,10 @@ use crate::sensing::SensorConfig;
 #[serde(rename_all = "snake_case")]
 pub enum ScenarioKind {
     /// On a circle of radius `circle_radius` with noise, goal at the antipode (the paper's).
+    #[serde(alias = "circle_crossing")]
     Circle,
     /// Start in one x-half of a square of side `square_width`, goal in the other.
+    #[serde(alias = "square_crossing")]
     Square,
 }
 
@@ -118,6 +121,43 @@ pub struct EnvConfig {
     /// world), and is then not written, so resolved configs keep their bytes.
     #[serde(skip_serializing_if = "SensorConfig::is_default")]
     pub sensor: SensorConfig,
+    /// The scenario this world was made from ([`crate::scenarios`]), for the reader; the
+    /// fields above and below are the world. Absent for worlds set up field by field.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// With it, each episode draws its number of moving humans uniformly from
+    /// `min_humans..=humans` (HEIGHT: 5–9); observations are padded to the most.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_humans: Option<usize>,
+    /// Humans that never move (HEIGHT: 0–2), placed by the spawn rule after the moving
+    /// ones; they see nothing and stand at their start.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub static_humans: usize,
+    /// With it, each episode draws the number of static humans from
+    /// `min_static_humans..=static_humans`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_static_humans: Option<usize>,
+    /// With it, each moving human sees the robot with this probability per episode
+    /// (HEIGHT: 0.2), in place of `robot_visible`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot_visible_p: Option<f64>,
+    /// The robot reaches its goal within this distance (m) of it; absent: its radius
+    /// (CrowdNav). DS-RNN and HEIGHT use 0.3, CrowdNav++'s unicycle 0.6.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_radius: Option<f64>,
+    /// Where the robot and the humans start and go ([`crate::layout::SpawnConfig`]).
+    #[serde(skip_serializing_if = "SpawnConfig::is_default")]
+    pub spawn: SpawnConfig,
+    /// Static obstacles and walls ([`crate::layout::ObstacleConfig`]).
+    #[serde(skip_serializing_if = "ObstacleConfig::is_default")]
+    pub obstacles: ObstacleConfig,
+    /// How humans' goals change during an episode ([`crate::layout::GoalChange`]).
+    #[serde(skip_serializing_if = "GoalChange::is_default")]
+    pub goals: GoalChange,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl Default for EnvConfig {
@@ -139,6 +179,15 @@ impl Default for EnvConfig {
             kinematics: Kinematics::Holonomic,
             reward: RewardConfig::default(),
             sensor: SensorConfig::default(),
+            name: None,
+            min_humans: None,
+            static_humans: 0,
+            min_static_humans: None,
+            robot_visible_p: None,
+            goal_radius: None,
+            spawn: SpawnConfig::default(),
+            obstacles: ObstacleConfig::default(),
+            goals: GoalChange::default(),
         }
     }
 }
@@ -198,6 +247,10 @@ impl EnvConfig {
         }
         self.human_model.validate()?;
         self.sensor.validate("env.sensor")?;
+        self.validate_crowd()?;
+        self.obstacles.validate()?;
+        self.goals.validate()?;
+        self.validate_spawn()?;
         let limit = crate::extended_sfm::Params::default().max_time_step();
         let sfm = self
             .human_model
@@ -216,5 +269,146 @@ impl EnvConfig {
         }
         // Last: it draws scenes from the numbers checked above.
         crate::scenario::check_fits(self)
+    }
+
+    /// The most humans an episode can have (moving and static): what observations pad to.
+    pub fn max_humans(&self) -> usize {
+        self.humans + self.static_humans
+    }
+
+    /// Whether every episode has the same humans, all seeing the robot alike, in a world
+    /// with no obstacles and a sensor that sees everything: SPEC's world and CrowdNav's.
+    pub fn is_crowdnav_world(&self) -> bool {
+        self.min_humans.is_none()
+            && self.static_humans == 0
+            && self.robot_visible_p.is_none()
+            && self.spawn.is_crowdnav()
+            && !self.obstacles.any()
+            && self.sensor.is_default()
+            && self.goals.is_default()
+    }
+
+    fn validate_crowd(&self) -> Result<(), SimError> {
+        let ranges = [
+            ("env.min_humans", self.min_humans, self.humans, "env.humans"),
+            (
+                "env.min_static_humans",
+                self.min_static_humans,
+                self.static_humans,
+                "env.static_humans",
+            ),
+        ];
+        for (field, min, max, max_field) in ranges {
+            if let Some(m) = min
+                && m > max
+            {
+                return Err(SimError::invalid(
+                    field,
+                    m,
+                    &format!("at most {max_field} = {max}"),
+                ));
+            }
+        }
+        if self.static_humans > 1000 {
+            return Err(SimError::invalid(
+                "env.static_humans",
+                self.static_humans,
+                "0 to 1000",
+            ));
+        }
+        if let Some(p) = self.robot_visible_p
+            && !(0.0..=1.0).contains(&p)
+        {
+            return Err(SimError::invalid(
+                "env.robot_visible_p",
+                p,
+                "a probability in [0, 1]",
+            ));
+        }
+        if let Some(g) = self.goal_radius
+            && !(g.is_finite() && g > 0.0)
+        {
+            return Err(SimError::invalid(
+                "env.goal_radius",
+                g,
+                "a finite number > 0",
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_spawn(&self) -> Result<(), SimError> {
+        use crate::layout::{HumanSpawn, RobotSpawn};
+        let finite = |field: &str, vals: &[f64]| -> Result<(), SimError> {
+            match vals.iter().find(|v| !v.is_finite()) {
+                Some(v) => Err(SimError::invalid(field, v, "finite numbers")),
+                None => Ok(()),
+            }
+        };
+        match &self.spawn.humans {
+            HumanSpawn::Crowdnav => {}
+            HumanSpawn::Circle {
+                radius,
+                noise,
+                gap,
+                robot_clearance,
+                ..
+            } => finite(
+                "env.spawn.humans",
+                &[*radius, *noise, *gap, *robot_clearance],
+            )?,
+            HumanSpawn::Regions {
+                starts,
+                goals,
+                gap,
+                robot_clearance,
+            } => {
+                if starts.is_empty() || starts.len() != goals.len() {
+                    return Err(SimError::invalid(
+                        "env.spawn.humans.goals",
+                        format!("{} starts, {} goals", starts.len(), goals.len()),
+                        "one goal rectangle per start rectangle, at least one",
+                    ));
+                }
+                for r in starts.iter().chain(goals) {
+                    finite("env.spawn.humans", r)?;
+                    if !(r[0] <= r[2] && r[1] <= r[3]) {
+                        return Err(SimError::invalid(
+                            "env.spawn.humans",
+                            format!("{r:?}"),
+                            "rectangles [x_min, y_min, x_max, y_max]",
+                        ));
+                    }
+                }
+                finite("env.spawn.humans", &[*gap, *robot_clearance])?;
+            }
+        }
+        match &self.spawn.robot {
+            RobotSpawn::Crowdnav => Ok(()),
+            RobotSpawn::Fixed { start, goal, theta } => {
+                finite("env.spawn.robot.start", start)?;
+                finite("env.spawn.robot.goal", goal)?;
+                finite("env.spawn.robot.theta", &[theta.unwrap_or(0.0)])
+            }
+            RobotSpawn::Random {
+                half_width,
+                min_dist,
+                max_dist,
+                ..
+            } => {
+                finite("env.spawn.robot", &[*half_width, *min_dist])?;
+                let reach = 2.0 * std::f64::consts::SQRT_2 * half_width;
+                if !(*half_width > 0.0 && *min_dist <= reach && min_dist <= max_dist) {
+                    return Err(SimError::invalid(
+                        "env.spawn.robot",
+                        format!(
+                            "half_width {half_width}, min_dist {min_dist}, max_dist {max_dist}"
+                        ),
+                        "half_width > 0 and min_dist ≤ max_dist, min_dist within the square's diagonal",
+                    ));
+                }
+                Ok(())
+            }
+        }
     }
 }

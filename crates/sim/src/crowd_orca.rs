@@ -7,10 +7,14 @@
 //! preferred velocity is `g − p`, divided by its norm when that exceeds 1 (not scaled by
 //! v_pref), computed in f64 and rounded to f32 at the API boundary, as Python-RVO2 does.
 //! Only agent 0's velocity is used, and it depends only on the others' current positions and
-//! velocities, so herd computes that one solve directly ([`herd_orca::compute_new_velocity`])
+//! velocities (and the world's static obstacles, RVO2's obstacle lines with τo = 5 s, in
+//! worlds that have them), so herd computes that one solve directly ([`herd_orca::compute_new_velocity`])
 //! instead of stepping a whole simulator: the same numbers, bit for bit.
 
-use herd_orca::{AgentParams, Neighbor, Scratch, Vector2, compute_new_velocity, insert_neighbor};
+use herd_orca::{
+    AgentParams, Neighbor, Obstacle, Scratch, Vector2, compute_new_velocity, insert_neighbor,
+    obstacle_neighbors,
+};
 
 use crate::state::{FullState, ObservableState, norm};
 
@@ -29,6 +33,7 @@ pub struct OrcaScratch {
     positions: Vec<Vector2>,
     list: Vec<(f32, usize)>,
     neighbors: Vec<Neighbor>,
+    obstacle_neighbors: Vec<usize>,
     solver: Scratch,
 }
 
@@ -38,6 +43,7 @@ pub fn orca_velocity<'a>(
     others: impl Iterator<Item = &'a ObservableState>,
     safety_space: f64,
     time_step: f64,
+    obstacles: &[Obstacle],
     scratch: &mut OrcaScratch,
 ) -> (f64, f64) {
     let p = Vector2::new(me.px as f32, me.py as f32);
@@ -80,6 +86,11 @@ pub fn orca_velocity<'a>(
         all.push(all[j]);
     }
     let pref = pref_velocity(me);
+    scratch.obstacle_neighbors.clear();
+    if !obstacles.is_empty() {
+        let range = params.time_horizon_obst * params.max_speed + params.radius;
+        obstacle_neighbors(p, range * range, obstacles, &mut scratch.obstacle_neighbors);
+    }
     let nv = compute_new_velocity(
         p,
         v,
@@ -87,8 +98,8 @@ pub fn orca_velocity<'a>(
         &params,
         0,
         &all[n_all..],
-        &[],
-        &[],
+        obstacles,
+        &scratch.obstacle_neighbors,
         time_step as f32,
         &mut scratch.solver,
     );

@@ -17,9 +17,21 @@ use crate::extended_sfm::{self, Agent, Params as ExtendedSfmParams};
 use crate::humans::{HumanModel, extended_sfm_agents};
 use crate::reward::Event;
 use crate::scenario::{Phase, Scene, generate};
-use crate::sensing::Obstacle;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::goals::GoalChanges;
+use crate::policy::mix;
+use crate::sensing::{
+    self, Edges, LastSeen, Obstacle, Pose, PositionNoise, Scratch as SensingScratch, Unseen,
+};
 use crate::social_force::social_force_velocity;
 use crate::state::{Action, FullState, ObservableState, Observation, norm};
+
+/// Salt of the stream of who sees the robot (`robot_visible_p`).
+pub const VISIBILITY_STREAM: u64 = 0x7669_7369_626c_6521;
+/// Salt of the sensor noise's stream.
+pub const NOISE_STREAM: u64 = 0x6e6f_6973_655f_5f5f;
 
 /// The result of one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,11 +83,42 @@ pub struct CrowdEnv {
     scratch: OrcaScratch,
     /// This episode's static obstacles and walls (the scenario's, and any drawn per episode).
     obstacles: Vec<Obstacle>,
-    /// The lidar's ranges of the present state (m); empty without a lidar.
-    lidar: Vec<f64>,
-    /// Which humans the robot detects in the present state; empty with the default sensor
-    /// (every human seen).
+    /// The obstacles as the world's other users need them (ORCA, social force, rays).
+    statics: Statics,
+    /// The index of the first static human (humans `static_from..` never move).
+    static_from: usize,
+    /// Whether each human sees the robot this episode.
+    sees_robot: Vec<bool>,
+    /// The robot's sensing of the present state.
+    sensed: Sensed,
+    /// Goal changes during the episode ([`crate::layout::GoalChange`]).
+    goal_changes: GoalChanges,
+}
+
+/// The episode's obstacles in the forms the world uses: RVO2 obstacles (f32, for ORCA),
+/// PySocialForce segments `[x1, x2, y1, y2]` (extended SFM), the edges the rays and the
+/// robot's collision test see, and which edges are walls.
+#[derive(Clone, Debug, Default)]
+struct Statics {
+    orca: Vec<herd_orca::Obstacle>,
+    sfm: Vec<[f64; 4]>,
+    edges: Edges,
+    /// `(a, b, wall)` per edge, for the robot's collision test.
+    segments: Vec<([f64; 2], [f64; 2], bool)>,
+}
+
+/// What the robot senses now: the detected humans' mask, the lidar's ranges and the
+/// humans as the robot observes them (detected only, or last seen; noisy with noise).
+#[derive(Clone, Debug, Default)]
+struct Sensed {
+    /// Empty with the default sensor (every human seen).
     detected: Vec<bool>,
+    /// Empty without a lidar.
+    lidar: Vec<f64>,
+    observed: Vec<ObservableState>,
+    scratch: SensingScratch,
+    last_seen: LastSeen,
+    noise: Option<PositionNoise>,
 }
 
 impl CrowdEnv {
@@ -101,8 +144,11 @@ impl CrowdEnv {
             seed: 0,
             scratch: OrcaScratch::default(),
             obstacles: Vec::new(),
-            lidar: Vec::new(),
-            detected: Vec::new(),
+            statics: Statics::default(),
+            static_from: 0,
+            sees_robot: Vec::new(),
+            sensed: Sensed::default(),
+            goal_changes: GoalChanges::default(),
         };
         env.set_scene(scene);
         env
@@ -126,10 +172,100 @@ impl CrowdEnv {
         self.robot = scene.robot;
         self.humans = scene.humans;
         let n = self.humans.len();
+        self.static_from = n - scene.static_humans.min(n);
         self.cfg.human_model.assign(self.seed, n, &mut self.models);
+        for m in &mut self.models[self.static_from..] {
+            *m = HumanModel::Static;
+        }
+        self.assign_visibility();
+        self.obstacles = scene.obstacles.into_iter().map(|p| p.shape).collect();
+        self.statics = Statics::new(&self.obstacles);
         self.global_time = 0.0;
         self.human_actions_fresh = false;
+        self.goal_changes.reset(&self.cfg, self.seed, n);
         self.refresh_observables();
+        self.sense(true);
+    }
+
+    /// Who sees the robot: every moving human by `robot_visible`, or each with
+    /// probability `robot_visible_p` (a stream of its own); static humans see nothing.
+    fn assign_visibility(&mut self) {
+        let n = self.humans.len();
+        self.sees_robot.clear();
+        match self.cfg.robot_visible_p {
+            None => self.sees_robot.resize(n, self.cfg.robot_visible),
+            Some(p) => {
+                let mut rng = ChaCha8Rng::seed_from_u64(mix(self.seed, VISIBILITY_STREAM));
+                self.sees_robot
+                    .extend((0..n).map(|_| rng.random::<f64>() < p));
+            }
+        }
+        for v in &mut self.sees_robot[self.static_from..] {
+            *v = false;
+        }
+    }
+
+    /// Whether any human's action depends on where the robot is.
+    fn robot_seen(&self) -> bool {
+        self.sees_robot.iter().any(|&v| v)
+    }
+
+    /// The robot's sensors on the present state (`reset`: the first reading of an episode).
+    fn sense(&mut self, reset: bool) {
+        let pose = self.pose();
+        let cfg = &self.cfg.sensor;
+        let s = &mut self.sensed;
+        if cfg.is_default() {
+            s.detected.clear();
+            s.lidar.clear();
+            return;
+        }
+        sensing::sense(
+            &pose,
+            &self.observables,
+            cfg,
+            &self.statics.edges,
+            &mut s.scratch,
+            &mut s.detected,
+            &mut s.lidar,
+        );
+        s.observed.clear();
+        match cfg.unseen {
+            Unseen::Mask => s.observed.extend(
+                self.observables
+                    .iter()
+                    .zip(&s.detected)
+                    .filter(|&(_, &d)| d)
+                    .map(|(h, _)| *h),
+            ),
+            Unseen::LastSeen => {
+                if reset {
+                    s.last_seen.reset(&self.observables, &s.detected);
+                } else {
+                    s.last_seen
+                        .update(&self.observables, &s.detected, self.cfg.time_step);
+                }
+                s.observed.extend_from_slice(s.last_seen.states());
+            }
+        }
+        if reset {
+            s.noise = (cfg.noise_std > 0.0)
+                .then(|| PositionNoise::new(mix(self.seed, NOISE_STREAM), cfg.noise_std));
+        }
+        if let Some(noise) = &mut s.noise {
+            noise.apply(&mut s.observed);
+        }
+    }
+
+    /// The robot's pose for its sensors: a unicycle faces θ; a holonomic robot faces its
+    /// velocity (CrowdNav++), or θ while it stands still.
+    fn pose(&self) -> Pose {
+        let mut pose = Pose::of(&self.robot);
+        let r = &self.robot;
+        if self.cfg.kinematics == crate::Kinematics::Holonomic && (r.vx != 0.0 || r.vy != 0.0) {
+            pose.theta = r.vy.atan2(r.vx);
+        }
+        pose
     }
 
     fn refresh_observables(&mut self) {
@@ -160,14 +296,26 @@ impl CrowdEnv {
     pub fn observe_into(&self, obs: &mut Observation) {
         obs.robot = self.robot;
         obs.humans.clear();
-        obs.humans.extend_from_slice(&self.observables);
+        obs.humans.extend_from_slice(self.observed_humans());
         obs.time_step = self.cfg.time_step;
         obs.kinematics = self.cfg.kinematics;
     }
 
-    /// What the robot observes of the humans.
+    /// Every human's observable state, seen or not (the truth: for scripted robots,
+    /// records and metrics; a learned policy reads [`CrowdEnv::observed_humans`]).
     pub fn human_observables(&self) -> &[ObservableState] {
         &self.observables
+    }
+
+    /// The humans as the robot's sensor gives them: every human with the default sensor,
+    /// else the detected ones (in human order) or, with `unseen = "last_seen"`, every
+    /// human's last seen state extrapolated; with noise when the sensor has it.
+    pub fn observed_humans(&self) -> &[ObservableState] {
+        if self.cfg.sensor.is_default() {
+            &self.observables
+        } else {
+            &self.sensed.observed
+        }
     }
     /// Time since the episode began (s).
     pub fn global_time(&self) -> f64 {
@@ -190,12 +338,36 @@ impl CrowdEnv {
 
     /// The lidar's ranges now (m), ray k at `θ + k·2π/n`; `None` for a robot without one.
     pub fn lidar(&self) -> Option<&[f64]> {
-        (!self.lidar.is_empty()).then_some(&self.lidar[..])
+        let l = &self.sensed.lidar;
+        (!l.is_empty()).then_some(&l[..])
     }
 
     /// Which humans the robot detects now; `None` when it sees every human.
     pub fn detected(&self) -> Option<&[bool]> {
-        (!self.detected.is_empty()).then_some(&self.detected[..])
+        let d = &self.sensed.detected;
+        (!d.is_empty()).then_some(&d[..])
+    }
+
+    /// The obstacles as RVO2 obstacles (f32), for an ORCA robot.
+    pub fn orca_obstacles(&self) -> &[herd_orca::Obstacle] {
+        &self.statics.orca
+    }
+
+    /// Whether each obstacle of [`CrowdEnv::obstacles`] is a wall.
+    pub fn walls(&self) -> impl Iterator<Item = bool> + '_ {
+        self.obstacles
+            .iter()
+            .map(|o| o.winding() == crate::sensing::Winding::Clockwise)
+    }
+
+    /// How many humans (the last ones) are static this episode.
+    pub fn static_humans(&self) -> usize {
+        self.humans.len() - self.static_from
+    }
+
+    /// Whether each human sees the robot this episode.
+    pub fn sees_robot(&self) -> &[bool] {
+        &self.sees_robot
     }
 
     /// Each human's motion model in this episode, in human order.
@@ -208,16 +380,17 @@ impl CrowdEnv {
     /// The contract of [`crate::humans`]: an action depends on the state at t (and the
     /// model assigned at reset) only. [`CrowdEnv::peek`] relies on it.
     fn compute_human_actions(&mut self) {
-        let visible = self.cfg.robot_visible;
         let robot_obs = self.robot.observable();
         let dt = self.cfg.time_step;
         self.human_actions.clear();
         let sfm = self.models.contains(&HumanModel::ExtendedSfm).then(|| {
-            let robot = visible.then_some(&self.robot);
+            let robot = self.robot_seen().then_some(&self.robot);
             extended_sfm_agents(&self.humans, robot, &mut self.sfm_agents);
             ExtendedSfmParams::default()
         });
-        for i in 0..self.humans.len() {
+        let crowd = self.humans.len();
+        for i in 0..crowd {
+            let visible = self.sees_robot[i];
             let others = self
                 .observables
                 .iter()
@@ -227,13 +400,22 @@ impl CrowdEnv {
                 .chain(visible.then_some(&robot_obs));
             let me = &self.humans[i];
             let a = match self.models[i] {
-                HumanModel::Orca => orca_velocity(me, others, 0.0, dt, &mut self.scratch),
+                HumanModel::Orca => {
+                    orca_velocity(me, others, 0.0, dt, &self.statics.orca, &mut self.scratch)
+                }
                 HumanModel::SocialForce => social_force_velocity(me, others, dt),
                 HumanModel::ExtendedSfm => {
                     let p = sfm.as_ref().expect("built above for extended-SFM humans");
-                    let [vx, vy] = extended_sfm::velocity(i, &self.sfm_agents, &[], &[], p, dt);
+                    // A human that does not see the robot is given the crowd without it
+                    // (the robot, when in the list, is its last agent).
+                    let agents = match (visible, self.sfm_agents.len() > crowd) {
+                        (false, true) => &self.sfm_agents[..crowd],
+                        _ => &self.sfm_agents[..],
+                    };
+                    let [vx, vy] = extended_sfm::velocity(i, agents, &self.statics.sfm, &[], p, dt);
                     (vx, vy)
                 }
+                HumanModel::Static => (0.0, 0.0),
             };
             self.human_actions.push(a);
         }
@@ -264,12 +446,19 @@ impl CrowdEnv {
             }
         }
         let goal_distance = norm(next.px - self.robot.gx, next.py - self.robot.gy);
-        let reaching_goal = goal_distance < self.robot.radius;
+        let goal_radius = self.cfg.goal_radius.unwrap_or(self.robot.radius);
+        let reaching_goal = goal_distance < goal_radius;
         let reward_cfg = &self.cfg.reward;
         let event = if self.global_time >= self.cfg.time_limit - 1.0 {
             Event::Timeout
         } else if collision {
             Event::Collision
+        } else if let Some(wall) = self.statics.hit(&self.robot, next) {
+            if wall {
+                Event::CollisionWall
+            } else {
+                Event::CollisionObstacle
+            }
         } else if reaching_goal {
             Event::ReachGoal
         } else if dmin < reward_cfg.discomfort_dist {
@@ -289,6 +478,23 @@ impl CrowdEnv {
     /// One step of the world with the robot taking `action` (a command its kinematics
     /// cannot follow is fitted to them first: [`crate::Kinematics::fit`]).
     pub fn step(&mut self, action: &Action) -> StepResult {
+        let result = self.advance(action);
+        if !self.goal_changes.is_off() {
+            self.goal_changes.apply(
+                &self.cfg,
+                self.global_time,
+                &mut self.humans[..self.static_from],
+                &self.human_actions,
+            );
+            self.refresh_observables();
+        }
+        self.sense(false);
+        result
+    }
+
+    /// Steps 1–5 of the step (what a peek predicts): the humans' actions, the event and
+    /// rewards, everyone's motion and the clock; not the goal changes and the sensors.
+    fn advance(&mut self, action: &Action) -> StepResult {
         if !self.human_actions_fresh {
             self.compute_human_actions();
         }
@@ -319,7 +525,7 @@ impl CrowdEnv {
         let saved_robot = self.robot;
         let saved_humans = self.humans.clone();
         let saved_time = self.global_time;
-        let result = self.step(action);
+        let result = self.advance(action);
         let peek = Peek {
             result,
             humans: self.observables.clone(),
@@ -331,9 +537,64 @@ impl CrowdEnv {
         self.refresh_observables();
         // The humans' actions of the restored state are those just computed, unless they
         // depend on where the robot is (a visible robot).
-        self.human_actions_fresh = !self.cfg.robot_visible;
+        self.human_actions_fresh = !self.robot_seen();
         peek
     }
+}
+
+impl Statics {
+    fn new(obstacles: &[Obstacle]) -> Statics {
+        let mut s = Statics {
+            edges: Edges::new(obstacles),
+            ..Statics::default()
+        };
+        for o in obstacles {
+            let v: Vec<herd_orca::Vector2> = o
+                .vertices()
+                .iter()
+                .map(|p| herd_orca::Vector2::new(p[0] as f32, p[1] as f32))
+                .collect();
+            herd_orca::add_obstacle(&mut s.orca, &v);
+            let wall = o.winding() == crate::sensing::Winding::Clockwise;
+            for (a, b) in o.edges() {
+                s.sfm.push([a[0], b[0], a[1], b[1]]);
+                s.segments.push((a, b, wall));
+            }
+        }
+        s
+    }
+
+    /// Whether the robot's disc, moving from `from` to `to` in a straight line, meets an
+    /// edge: `Some(true)` a wall's, `Some(false)` an obstacle's (walls first), `None` none.
+    fn hit(&self, from: &FullState, to: &FullState) -> Option<bool> {
+        let (p, q, r) = ([from.px, from.py], [to.px, to.py], from.radius);
+        let mut hit = None;
+        for &(a, b, wall) in &self.segments {
+            if segment_distance(p, q, a, b) < r {
+                if wall {
+                    return Some(true);
+                }
+                hit = Some(false);
+            }
+        }
+        hit
+    }
+}
+
+/// The distance between the segments `p`–`q` and `a`–`b` (0 when they cross).
+fn segment_distance(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let cross = |o: [f64; 2], u: [f64; 2], v: [f64; 2]| {
+        (u[0] - o[0]) * (v[1] - o[1]) - (u[1] - o[1]) * (v[0] - o[0])
+    };
+    let (d1, d2) = (cross(a, b, p), cross(a, b, q));
+    let (d3, d4) = (cross(p, q, a), cross(p, q, b));
+    if (d1 > 0.0) != (d2 > 0.0) && (d3 > 0.0) != (d4 > 0.0) && d1 != 0.0 && d3 != 0.0 {
+        return 0.0;
+    }
+    let d = |x: [f64; 2], s: [f64; 2], e: [f64; 2]| {
+        point_to_segment_dist(s[0], s[1], e[0], e[1], x[0], x[1])
+    };
+    d(p, a, b).min(d(q, a, b)).min(d(a, p, q)).min(d(b, p, q))
 }
 
 /// CrowdNav's `point_to_segment_dist`: distance from (x3, y3) to the segment (x1, y1)–(x2, y2).

@@ -56,6 +56,9 @@ pub enum HumanModel {
     /// PySocialForce's extended social force model ([`crate::extended_sfm`]), as a world
     /// uses it: see [`extended_sfm_agents`].
     ExtendedSfm,
+    /// Never moves: a world's static humans (`env.static_humans`), given by the world,
+    /// not by `env.human_model`.
+    Static,
 }
 
 impl HumanModel {
@@ -72,6 +75,7 @@ impl HumanModel {
             HumanModel::Orca => "orca",
             HumanModel::SocialForce => "social_force",
             HumanModel::ExtendedSfm => "extended_sfm",
+            HumanModel::Static => "static",
         }
     }
 }

@@ -46,8 +46,10 @@ pub mod env;
 pub mod error;
 pub mod evaluate;
 pub mod extended_sfm;
+pub mod goals;
 pub mod humans;
 pub mod kinematics;
+pub mod layout;
 pub mod metrics;
 pub mod observe;
 pub mod policy;
@@ -56,9 +58,11 @@ pub mod reward;
 pub mod rng;
 pub mod runner;
 pub mod scenario;
+pub mod scenarios;
 pub mod scene;
 pub mod sensing;
 pub mod social_force;
+pub mod spawn;
 pub mod state;
 
 pub use actions::ActionSpace;
@@ -72,7 +76,7 @@ pub use kinematics::{Kinematics, MAX_TURN};
 pub use metrics::{EpisodeSummary, Metrics};
 pub use policy::{LinearPolicy, OrcaPolicy, RandomPolicy, RobotPolicy};
 pub use record::{EpisodeRecord, Frame, StepAnnotation, StepRecord};
-pub use reward::{Event, Outcome};
+pub use reward::{Collider, Event, Outcome};
 pub use rng::Mt19937;
 pub use runner::{
     EpisodeObserver, GAMMA, Recorder, StepInfo, SummaryObserver, play_episode, run_episode,

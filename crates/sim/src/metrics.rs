@@ -7,11 +7,15 @@
 //! - `min_danger_distance`: mean of dmin over Danger steps (m);
 //! - `discounted_reward`: mean over episodes of `Σ_t γ^{t·dt·v_pref} r_t`, t = 0, 1, …
 //!   (sparse reward);
-//! - `path_length`: mean robot path length of successful episodes (m).
+//! - `path_length`: mean robot path length of successful episodes (m);
+//! - in worlds with obstacles, `collision_rate` split by what was hit:
+//!   `collision_human_rate`, `collision_obstacle_rate`, `collision_wall_rate` (they sum to
+//!   it; absent, and not written, in worlds without obstacles, whose collisions are all
+//!   with humans).
 
 use serde::{Deserialize, Serialize};
 
-use crate::reward::Outcome;
+use crate::reward::{Collider, Outcome};
 
 /// The summary of one episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -30,6 +34,12 @@ pub struct EpisodeSummary {
     /// Sum of dmin over Danger steps (m), for the mean.
     pub danger_dmin_sum: f64,
     pub path_length: f64,
+    /// What a collision was with, in a world with obstacles (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collider: Option<Collider>,
+    /// Whether the episode's world had obstacles (then the metrics split collisions).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub obstacle_world: bool,
 }
 
 /// Aggregated metrics. `None` fields are undefined (no successful episode, no Danger step),
@@ -47,6 +57,15 @@ pub struct Metrics {
     pub min_danger_distance: Option<f64>,
     pub discounted_reward: f64,
     pub path_length: Option<f64>,
+    /// Collisions with humans / episodes, in worlds with obstacles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collision_human_rate: Option<f64>,
+    /// Collisions with static obstacles / episodes, in worlds with obstacles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collision_obstacle_rate: Option<f64>,
+    /// Collisions with walls / episodes, in worlds with obstacles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collision_wall_rate: Option<f64>,
 }
 
 impl Metrics {
@@ -63,6 +82,15 @@ impl Metrics {
         let steps: u64 = eps.iter().map(|e| e.steps).sum();
         let danger: u64 = eps.iter().map(|e| e.danger_steps).sum();
         let rate = |x: f64| if k > 0.0 { x / k } else { 0.0 };
+        let obstacles = eps.iter().any(|e| e.obstacle_world);
+        let split = |c: Collider| {
+            obstacles.then(|| {
+                let hits = eps.iter().filter(|e| {
+                    e.outcome == Outcome::Collision && e.collider.unwrap_or(Collider::Human) == c
+                });
+                rate(hits.count() as f64)
+            })
+        };
         Metrics {
             episodes: eps.len() as u64,
             steps,
@@ -80,6 +108,9 @@ impl Metrics {
                 .then(|| eps.iter().map(|e| e.danger_dmin_sum).sum::<f64>() / danger as f64),
             discounted_reward: rate(eps.iter().map(|e| e.discounted_reward).sum()),
             path_length: mean(&mut success.iter().map(|e| e.path_length), success.len()),
+            collision_human_rate: split(Collider::Human),
+            collision_obstacle_rate: split(Collider::Obstacle),
+            collision_wall_rate: split(Collider::Wall),
         }
     }
 }

@@ -63,9 +63,10 @@ impl RobotPolicy for OrcaPolicy {
         let dt = env.config().time_step;
         let (vx, vy) = orca_velocity(
             env.robot(),
-            env.human_observables().iter(),
+            env.observed_humans().iter(),
             self.safety_space,
             dt,
+            env.orca_obstacles(),
             &mut self.scratch,
         );
         // A unicycle robot turns toward ORCA's velocity as far as it can (±π/4) and drives.

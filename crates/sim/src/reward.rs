@@ -1,6 +1,7 @@
 //! Events and rewards of one step (SPEC §3).
 //!
-//! Priority: Timeout (time before the step ≥ time_limit − 1) → 0; Collision → −0.25;
+//! Priority: Timeout (time before the step ≥ time_limit − 1) → 0; Collision (with a human,
+//! then with an obstacle or a wall: `CollisionObstacle`, `CollisionWall`) → −0.25;
 //! ReachGoal → +1; Danger (dmin < d_c) → `(dmin − d_c)·0.5·dt` (CrowdNav; the paper's text
 //! drops the `dt`, [`DiscomfortScale::Paper`]); otherwise 0. The shaped reward (paper eq. 6,
 //! training only) is Collision −1, ReachGoal +2, Danger as above, otherwise (Timeout included) `−α·‖p − g‖`
@@ -19,26 +20,60 @@ pub enum Event {
     Danger {
         dmin: f64,
     },
+    /// The robot ran into a human.
     Collision,
     ReachGoal,
     Timeout,
+    /// The robot's disc met a static obstacle's edge (an outcome of `Collision`, counted
+    /// apart in the metrics).
+    CollisionObstacle,
+    /// The robot's disc met a wall bounding the arena (as `CollisionObstacle`).
+    CollisionWall,
 }
 
 impl Event {
     /// Whether this event ends the episode.
     pub fn is_terminal(&self) -> bool {
-        matches!(self, Event::Collision | Event::ReachGoal | Event::Timeout)
+        matches!(
+            self,
+            Event::Collision
+                | Event::CollisionObstacle
+                | Event::CollisionWall
+                | Event::ReachGoal
+                | Event::Timeout
+        )
+    }
+
+    /// What the robot collided with, for a collision.
+    pub fn collider(&self) -> Option<Collider> {
+        match self {
+            Event::Collision => Some(Collider::Human),
+            Event::CollisionObstacle => Some(Collider::Obstacle),
+            Event::CollisionWall => Some(Collider::Wall),
+            _ => None,
+        }
     }
 
     /// The episode outcome, for a terminal event.
     pub fn outcome(&self) -> Option<Outcome> {
         match self {
-            Event::Collision => Some(Outcome::Collision),
+            Event::Collision | Event::CollisionObstacle | Event::CollisionWall => {
+                Some(Outcome::Collision)
+            }
             Event::ReachGoal => Some(Outcome::ReachGoal),
             Event::Timeout => Some(Outcome::Timeout),
             _ => None,
         }
     }
+}
+
+/// What a collision was with (HEIGHT splits them: human, obstacle, wall).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Collider {
+    Human,
+    Obstacle,
+    Wall,
 }
 
 /// How an episode ended.
@@ -64,7 +99,9 @@ impl RewardConfig {
     pub fn sparse(&self, event: &Event, time_step: f64) -> f64 {
         match *event {
             Event::Timeout | Event::Nothing => 0.0,
-            Event::Collision => self.collision_penalty,
+            Event::Collision | Event::CollisionObstacle | Event::CollisionWall => {
+                self.collision_penalty
+            }
             Event::ReachGoal => self.success_reward,
             Event::Danger { dmin } => self.discomfort(dmin, time_step),
         }
@@ -77,7 +114,9 @@ impl RewardConfig {
             return self.sparse(event, time_step);
         }
         match *event {
-            Event::Collision => self.shaped_collision_penalty,
+            Event::Collision | Event::CollisionObstacle | Event::CollisionWall => {
+                self.shaped_collision_penalty
+            }
             Event::ReachGoal => self.shaped_success_reward,
             Event::Danger { dmin } => self.discomfort(dmin, time_step),
             Event::Nothing | Event::Timeout => -self.shaping_alpha * goal_distance,

@@ -115,6 +115,8 @@ impl SummaryObserver {
                 danger_steps: 0,
                 danger_dmin_sum: 0.0,
                 path_length: 0.0,
+                collider: None,
+                obstacle_world: false,
             },
             dt: 0.0,
             v_pref: 0.0,
@@ -136,6 +138,7 @@ impl SummaryObserver {
         self.summary.seed = env.seed();
         self.dt = env.config().time_step;
         self.v_pref = env.robot().v_pref;
+        self.summary.obstacle_world = !env.obstacles().is_empty();
     }
 
     /// Adds one step (`env` is the world after it).
@@ -153,6 +156,7 @@ impl SummaryObserver {
         if let Some(outcome) = step.result.event.outcome() {
             s.outcome = outcome;
             s.time = env.global_time();
+            s.collider = step.result.event.collider().filter(|_| s.obstacle_world);
         }
     }
 }

@@ -12,9 +12,13 @@
 
 use serde::{Deserialize, Serialize};
 
+use rand_chacha::ChaCha8Rng;
+
 use crate::config::{EnvConfig, ScenarioKind};
 use crate::error::SimError;
+use crate::layout::{HumanSpawn, Placed, RobotSpawn};
 use crate::rng::Mt19937;
+use crate::spawn;
 use crate::state::{FullState, norm};
 
 /// Which set of episodes.
@@ -79,11 +83,16 @@ impl Phase {
     }
 }
 
-/// The robot and the humans at the start of an episode.
-#[derive(Clone, Debug, PartialEq)]
+/// The robot, the humans and the obstacles at the start of an episode.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Scene {
     pub robot: FullState,
+    /// The moving humans, then `static_humans` static ones.
     pub humans: Vec<FullState>,
+    /// How many of `humans`, the last ones, never move.
+    pub static_humans: usize,
+    /// The episode's obstacles and walls.
+    pub obstacles: Vec<Placed>,
 }
 
 /// Draws allowed per human within one attempt at a scene. CrowdNav redraws without limit
@@ -106,17 +115,7 @@ pub const RESTART_DRAWS: u32 = MAX_DRAWS / 100;
 /// Draws the scene of seed `seed` exactly as CrowdNav's `reset` does (see [`MAX_DRAWS`] and
 /// [`MAX_ATTEMPTS`] for what herd does where CrowdNav would hang).
 pub fn generate(cfg: &EnvConfig, seed: u64) -> Result<Scene, SimError> {
-    place(cfg, seed, MAX_DRAWS).map_err(|placed| {
-        SimError::invalid(
-            "env.humans",
-            cfg.humans,
-            &format!(
-                "small enough to place every human: in {MAX_ATTEMPTS} attempts, human \
-                 {placed} found no free spot (seed {seed}); lower env.humans or enlarge \
-                 env.circle_radius / env.square_width"
-            ),
-        )
-    })
+    place(cfg, seed, MAX_DRAWS).map_err(|placed| unplaced(cfg, seed, placed))
 }
 
 /// Test seeds a crowd is placed at by [`check_fits`] (the first test cases).
@@ -131,6 +130,8 @@ pub fn check_fits(cfg: &EnvConfig) -> Result<(), SimError> {
     let fits = |humans: usize| {
         let c = EnvConfig {
             humans,
+            min_humans: None,
+            min_static_humans: None,
             ..cfg.clone()
         };
         (0..PROBE_CASES).all(|k| place(&c, Phase::Test.seed(k), RESTART_DRAWS).is_ok())
@@ -138,35 +139,122 @@ pub fn check_fits(cfg: &EnvConfig) -> Result<(), SimError> {
     if fits(cfg.humans) {
         return Ok(());
     }
+    if let Err(ROBOT_UNPLACED) = place(cfg, Phase::Test.seed(0), RESTART_DRAWS) {
+        return Err(unplaced(cfg, Phase::Test.seed(0), ROBOT_UNPLACED));
+    }
     // The largest count that fits, by bisection (0 humans always fit).
     let (mut lo, mut hi) = (0, cfg.humans);
     while hi - lo > 1 {
         let mid = lo + (hi - lo) / 2;
         if fits(mid) { lo = mid } else { hi = mid }
     }
-    let (field, extent) = match cfg.scenario {
-        ScenarioKind::Circle => ("env.circle_radius", cfg.circle_radius),
-        ScenarioKind::Square => ("env.square_width", cfg.square_width),
-    };
+    let field = extent_hint(cfg);
     Err(SimError::invalid(
         "env.humans",
         cfg.humans,
         &format!(
             "at most {lo} to fit this world: {} humans cannot all be placed apart from each \
-             other, the robot and their goals ({field} = {extent}); lower env.humans or \
-             enlarge {field}",
+             other, the robot, their goals and the obstacles ({field}); lower env.humans \
+             or enlarge {field}",
             cfg.humans
         ),
     ))
 }
 
-/// Places the robot and `cfg.humans` humans from seed `seed`: [`MAX_ATTEMPTS`] attempts, the
-/// first of at most `first_draws` draws per human, the others of [`RESTART_DRAWS`]; `Err`
-/// gives how many humans the last attempt placed.
+/// The fields whose size bounds where humans can be placed, for error messages.
+fn extent_hint(cfg: &EnvConfig) -> String {
+    match (&cfg.spawn.humans, cfg.scenario) {
+        (HumanSpawn::Crowdnav, ScenarioKind::Circle) => {
+            format!("env.circle_radius = {}", cfg.circle_radius)
+        }
+        (HumanSpawn::Crowdnav, ScenarioKind::Square) => {
+            format!("env.square_width = {}", cfg.square_width)
+        }
+        _ => "the regions of env.spawn.humans".to_string(),
+    }
+}
+
+/// Places the robot and the episode's humans from seed `seed`: [`MAX_ATTEMPTS`] attempts,
+/// the first of at most `first_draws` draws per human, the others of [`RESTART_DRAWS`];
+/// `Err` gives how many humans the last attempt placed.
 fn place(cfg: &EnvConfig, seed: u64, first_draws: u32) -> Result<Scene, usize> {
+    let (moving, statics) = spawn::counts(cfg, seed);
+    let obstacles = spawn::obstacles(cfg, seed);
+    let mut stream = spawn::stream(seed);
+    let robot = match cfg.spawn.robot {
+        RobotSpawn::Crowdnav => crowdnav_robot(cfg),
+        ref rule => match spawn::robot(cfg, rule, &obstacles, &mut stream, RESTART_DRAWS) {
+            Some(robot) => robot,
+            None => return Err(ROBOT_UNPLACED),
+        },
+    };
+    let crowd = Crowd {
+        robot: &robot,
+        obstacles: &obstacles,
+        count: moving + statics,
+    };
     let mut rng = Mt19937::new(seed as u32);
+    let mut placed = 0;
+    for attempt in 0..MAX_ATTEMPTS {
+        let draws = if attempt == 0 {
+            first_draws
+        } else {
+            RESTART_DRAWS
+        };
+        let humans = match cfg.spawn.humans {
+            HumanSpawn::Crowdnav => place_humans(cfg, &mut rng, &crowd, draws),
+            _ => spawn_humans(cfg, &mut stream, &crowd, draws.min(RESTART_DRAWS)),
+        };
+        match humans {
+            Ok(mut humans) => {
+                for h in &mut humans[moving..] {
+                    (h.gx, h.gy) = (h.px, h.py);
+                }
+                return Ok(Scene {
+                    robot,
+                    humans,
+                    static_humans: statics,
+                    obstacles,
+                });
+            }
+            Err(n) => placed = n,
+        }
+    }
+    Err(placed)
+}
+
+/// What [`place`] returns when the robot itself cannot be placed.
+const ROBOT_UNPLACED: usize = usize::MAX;
+
+/// The error of a scene that cannot be placed: `placed` humans were (or the robot was not,
+/// [`ROBOT_UNPLACED`]).
+fn unplaced(cfg: &EnvConfig, seed: u64, placed: usize) -> SimError {
+    if placed == ROBOT_UNPLACED {
+        return SimError::invalid(
+            "env.spawn.robot",
+            format!("{:?}", cfg.spawn.robot),
+            &format!(
+                "a rule that places the robot's start and goal clear of the obstacles \
+                 (by its radius + {} m; seed {seed}): move them, or the obstacles",
+                spawn::OBSTACLE_MARGIN
+            ),
+        );
+    }
+    SimError::invalid(
+        "env.humans",
+        cfg.humans,
+        &format!(
+            "small enough to place every human: in {MAX_ATTEMPTS} attempts, human \
+             {placed} found no free spot (seed {seed}); lower env.humans or enlarge {}",
+            extent_hint(cfg)
+        ),
+    )
+}
+
+/// CrowdNav's robot: start `(0, −R)`, goal `(0, R)`, heading π/2.
+fn crowdnav_robot(cfg: &EnvConfig) -> FullState {
     let r = cfg.circle_radius;
-    let robot = FullState {
+    FullState {
         px: 0.0,
         py: -r,
         vx: 0.0,
@@ -177,39 +265,73 @@ fn place(cfg: &EnvConfig, seed: u64, first_draws: u32) -> Result<Scene, usize> {
         v_pref: cfg.robot_v_pref,
         theta: std::f64::consts::FRAC_PI_2,
         omega: 0.0,
-    };
-    let mut placed = 0;
-    for attempt in 0..MAX_ATTEMPTS {
-        let draws = if attempt == 0 {
-            first_draws
-        } else {
-            RESTART_DRAWS
-        };
-        match place_humans(cfg, &mut rng, &robot, draws) {
-            Ok(humans) => return Ok(Scene { robot, humans }),
-            Err(n) => placed = n,
+    }
+}
+
+/// What the humans are placed around: the robot, the obstacles, and how many to place.
+struct Crowd<'a> {
+    robot: &'a FullState,
+    obstacles: &'a [Placed],
+    count: usize,
+}
+
+/// The humans' attributes: the config's, or drawn from `draw` (`randomize_attributes`).
+fn attributes(cfg: &EnvConfig, draw: impl FnOnce() -> (f64, f64)) -> (f64, f64) {
+    if cfg.randomize_attributes {
+        draw()
+    } else {
+        (cfg.human_radius, cfg.human_v_pref)
+    }
+}
+
+/// One attempt with a rule of [`crate::spawn`] on its ChaCha8 stream.
+fn spawn_humans(
+    cfg: &EnvConfig,
+    rng: &mut ChaCha8Rng,
+    crowd: &Crowd,
+    draws: u32,
+) -> Result<Vec<FullState>, usize> {
+    use rand::RngExt;
+    let mut humans: Vec<FullState> = Vec::with_capacity(crowd.count);
+    for _ in 0..crowd.count {
+        let (radius, v_pref) = attributes(cfg, || {
+            let v = rng.random_range(0.5..1.5);
+            (rng.random_range(0.3..0.5), v)
+        });
+        let rule = &cfg.spawn.humans;
+        match spawn::human(
+            rule,
+            crowd.robot,
+            &humans,
+            crowd.obstacles,
+            radius,
+            rng,
+            draws,
+        ) {
+            Some((p, g)) => humans.push(human_state(p[0], p[1], g[0], g[1], radius, v_pref)),
+            None => return Err(humans.len()),
         }
     }
-    Err(placed)
+    Ok(humans)
 }
 
 /// One attempt: each human in turn, as CrowdNav draws them; `Err` gives how many were placed.
 fn place_humans(
     cfg: &EnvConfig,
     rng: &mut Mt19937,
-    robot: &FullState,
+    crowd: &Crowd,
     draws: u32,
 ) -> Result<Vec<FullState>, usize> {
-    let mut humans: Vec<FullState> = Vec::with_capacity(cfg.humans);
-    for _ in 0..cfg.humans {
-        let (mut radius, mut v_pref) = (cfg.human_radius, cfg.human_v_pref);
-        if cfg.randomize_attributes {
-            v_pref = rng.uniform(0.5, 1.5);
-            radius = rng.uniform(0.3, 0.5);
-        }
+    let mut humans: Vec<FullState> = Vec::with_capacity(crowd.count);
+    for _ in 0..crowd.count {
+        let (radius, v_pref) = attributes(cfg, || {
+            let v = rng.uniform(0.5, 1.5);
+            (rng.uniform(0.3, 0.5), v)
+        });
         let spot = Spot {
-            robot,
+            robot: crowd.robot,
             humans: &humans,
+            obstacles: crowd.obstacles,
             radius,
             v_pref,
             draws,
@@ -231,6 +353,9 @@ fn place_humans(
 struct Spot<'a> {
     robot: &'a FullState,
     humans: &'a [FullState],
+    /// The episode's obstacles: a spot in one (inflated) is redrawn; none in CrowdNav's
+    /// worlds, whose streams are then CrowdNav's.
+    obstacles: &'a [Placed],
     radius: f64,
     v_pref: f64,
     draws: u32,
@@ -239,6 +364,11 @@ struct Spot<'a> {
 impl Spot<'_> {
     fn agents(&self) -> impl Iterator<Item = &FullState> {
         std::iter::once(self.robot).chain(self.humans)
+    }
+
+    /// Whether `p` is clear of the obstacles (always, without any).
+    fn clear(&self, p: [f64; 2]) -> bool {
+        self.obstacles.is_empty() || spawn::clear_of(self.obstacles, p, self.radius)
     }
 }
 
@@ -255,7 +385,7 @@ fn circle_human(cfg: &EnvConfig, rng: &mut Mt19937, spot: &Spot) -> Option<(f64,
             let min_dist = spot.radius + a.radius + d_c;
             norm(px - a.px, py - a.py) < min_dist || norm(px - a.gx, py - a.gy) < min_dist
         });
-        if !collide {
+        if !collide && spot.clear([px, py]) && spot.clear([-px, -py]) {
             return Some((px, py, -px, -py));
         }
     }
@@ -274,7 +404,7 @@ fn square_human(cfg: &EnvConfig, rng: &mut Mt19937, spot: &Spot) -> Option<(f64,
         let collide = spot
             .agents()
             .any(|a| norm(px - a.px, py - a.py) < spot.radius + a.radius + d_c);
-        (!collide).then_some((px, py))
+        (!collide && spot.clear([px, py])).then_some((px, py))
     });
     let (px, py) = start?;
     let goal = (0..spot.draws).find_map(|_| {
@@ -283,7 +413,7 @@ fn square_human(cfg: &EnvConfig, rng: &mut Mt19937, spot: &Spot) -> Option<(f64,
         let collide = spot
             .agents()
             .any(|a| norm(gx - a.gx, gy - a.gy) < spot.radius + a.radius + d_c);
-        (!collide).then_some((gx, gy))
+        (!collide && spot.clear([gx, gy])).then_some((gx, gy))
     });
     let (gx, gy) = goal?;
     Some((px, py, gx, gy))

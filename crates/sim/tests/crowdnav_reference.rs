@@ -88,6 +88,7 @@ fn orca_predict_matches_crowdnav_on_every_vector() {
             humans.iter(),
             f(&p["safety_space"]),
             f(&p["time_step"]),
+            &[],
             &mut scratch,
         );
         let name = p["name"].as_str().unwrap();
@@ -209,6 +210,9 @@ fn the_three_trajectories_match_crowdnav_step_by_step() {
                 Event::Collision => "Collision",
                 Event::ReachGoal => "Reaching goal",
                 Event::Timeout => "Timeout",
+                Event::CollisionObstacle | Event::CollisionWall => {
+                    panic!("{tag}: CrowdNav's world has no obstacles")
+                }
             };
             assert_eq!(info, st["info"].as_str().unwrap(), "{tag}");
         }

@@ -112,6 +112,7 @@ fn robot_beside_a_human(visible: bool) -> CrowdEnv {
     env.set_scene(Scene {
         robot,
         humans: vec![human(0.0, 0.0, 0.0, 0.0, 0.0, 10.0)],
+        ..Scene::default()
     });
     env
 }
@@ -324,6 +325,7 @@ fn extended_sfm_beside_the_robot(visible: bool) -> CrowdEnv {
     let scene = Scene {
         robot: *env.robot(),
         humans: env.humans().to_vec(),
+        ..Scene::default()
     };
     env = CrowdEnv::new(cfg);
     env.set_scene(scene);
