@@ -64,12 +64,16 @@ pub struct RenderArgs {
     /// Milliseconds per frame (250 = real time at dt = 0.25 s).
     #[arg(long, default_value_t = 250)]
     pub frame_ms: u32,
+    /// Draw the lidar's rays (records of worlds with a lidar).
+    #[arg(long)]
+    pub lidar_rays: bool,
 }
 
 pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
     let rec = EpisodeRecord::load(&args.record)?;
     let opts = RenderOptions {
         frame_delay_ms: args.frame_ms,
+        lidar_rays: args.lidar_rays,
         ..RenderOptions::default()
     };
     let s = render_gif(&rec, &args.gif, &opts)?;

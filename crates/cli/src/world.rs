@@ -10,7 +10,7 @@ use herd_sim::{
     EnvConfig, EpisodeRecord, EpisodeSink, EpisodeSummary, HumanModels, Kinematics, Metrics,
     PerEpisodeLines, Phase, RecordDir, RobotPolicy, ScenarioKind, SimError,
 };
-use herd_viz::{FailureGallery, RenderCase};
+use herd_viz::{FailureGallery, RenderCase, RenderOptions};
 use serde::Serialize;
 
 use crate::progress;
@@ -140,6 +140,9 @@ pub struct OutputArgs {
     /// directory).
     #[arg(long, value_name = "CASE")]
     pub render: Option<u64>,
+    /// Draw the lidar's rays in the GIFs of --failures and --render (worlds with a lidar).
+    #[arg(long)]
+    pub lidar_rays: bool,
 }
 
 impl OutputArgs {
@@ -147,6 +150,14 @@ impl OutputArgs {
     /// attention weights and action values).
     pub fn records_anything(&self) -> bool {
         self.record.is_some() || self.failures.is_some() || self.render.is_some()
+    }
+
+    /// How the GIFs of --failures and --render are drawn.
+    fn gif_options(&self) -> RenderOptions {
+        RenderOptions {
+            lidar_rays: self.lidar_rays,
+            ..RenderOptions::default()
+        }
     }
 }
 
@@ -203,7 +214,10 @@ pub fn run_cases(
         sinks.push(Box::new(RecordDir { dir: dir.clone() }));
     }
     if let Some(dir) = &output.failures {
-        sinks.push(Box::new(FailureGallery { dir: dir.clone() }));
+        sinks.push(Box::new(FailureGallery {
+            dir: dir.clone(),
+            gif: output.gif_options(),
+        }));
     }
     let mut render = output.render.map(|case| RenderCase {
         case,
@@ -213,6 +227,7 @@ pub fn run_cases(
             .or(output.failures.as_ref())
             .cloned()
             .unwrap_or_else(|| PathBuf::from(".")),
+        gif: output.gif_options(),
         written: None,
     });
     let bar = progress::bar(cases.end - cases.start, policy.name());

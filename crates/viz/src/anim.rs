@@ -12,10 +12,12 @@ use crate::VizError;
 use crate::error::OrMsg;
 use crate::gifenc::GifWriter;
 use crate::style::{
-    FONT, GOAL_COLOUR, GRID_BOLD, GRID_LIGHT, HUMAN_COLOURS, ROBOT_EDGE, ROBOT_FILL, View, XyChart,
-    auto_view, draw_disc, ensure_fonts, ensure_parent, human_colour, star, tint, tstyle,
+    FONT, FOV_EDGE, FOV_FILL, GOAL_COLOUR, GRID_BOLD, GRID_LIGHT, HUMAN_COLOURS, LIDAR_RAY,
+    OBSTACLE_EDGE, OBSTACLE_FILL, ROBOT_EDGE, ROBOT_FILL, View, XyChart, auto_view, draw_disc,
+    draw_ring, ensure_fonts, ensure_parent, human_colour, star, tint, tstyle,
 };
 use crate::trajectory::{human_radius, record_points};
+use crate::world;
 
 /// Options of [`render_gif`] and [`render_frame_png`].
 #[derive(Clone, Debug, PartialEq)]
@@ -35,6 +37,9 @@ pub struct RenderOptions {
     pub annotations: bool,
     /// Title in the header; None uses the record's policy name, phase and case.
     pub title: Option<String>,
+    /// Draw the lidar's rays (a thin line from the robot to each range's end) in frames
+    /// whose record has lidar ranges (default false).
+    pub lidar_rays: bool,
 }
 
 impl Default for RenderOptions {
@@ -47,6 +52,7 @@ impl Default for RenderOptions {
             max_extent: 20.0,
             annotations: true,
             title: None,
+            lidar_rays: false,
         }
     }
 }
@@ -68,6 +74,8 @@ const BEST: RGBColor = RGBColor(220, 20, 60);
 const DANGER: RGBColor = RGBColor(230, 120, 0);
 const SUCCESS: RGBColor = RGBColor(20, 140, 40);
 const TEXT_GREY: RGBColor = RGBColor(90, 90, 90);
+/// How much of its colour the outline of a human the robot does not detect keeps.
+const UNSEEN_TINT: f64 = 0.45;
 
 /// The view and layout shared by every frame.
 struct Layout {
@@ -115,8 +123,10 @@ fn layout(rec: &EpisodeRecord, out: &Path, opts: &RenderOptions) -> Result<Layou
     })
 }
 
-/// The colours the frames are drawn with, kept exact in the GIF palettes.
-fn key_colours() -> Vec<[u8; 3]> {
+/// The colours the frames of `rec` are drawn with, kept exact in the GIF palettes; those of
+/// obstacles, the field of view, lidar rays and undetected humans only for a record that has
+/// them, so the palettes of other records stay as they were.
+fn key_colours(rec: &EpisodeRecord) -> Vec<[u8; 3]> {
     let mut v: Vec<RGBColor> = vec![
         WHITE,
         BLACK,
@@ -133,6 +143,10 @@ fn key_colours() -> Vec<[u8; 3]> {
     ];
     v.extend(HUMAN_COLOURS);
     v.extend(HUMAN_COLOURS.iter().map(|&c| tint(c, 0.25)));
+    if world::has_extras(rec) {
+        v.extend([OBSTACLE_FILL, OBSTACLE_EDGE, FOV_FILL, FOV_EDGE, LIDAR_RAY]);
+        v.extend(HUMAN_COLOURS.iter().map(|&c| tint(c, UNSEEN_TINT)));
+    }
     v.into_iter().map(|c| [c.0, c.1, c.2]).collect()
 }
 
@@ -161,7 +175,7 @@ pub fn render_gif(
         w as u16,
         h as u16,
         delay_cs,
-        &key_colours(),
+        &key_colours(record),
     )
     .map_err(gif_err)?;
     let mut buf = vec![0u8; w as usize * h as usize * 3];
@@ -346,6 +360,10 @@ fn draw_frame<DB: DrawingBackend>(
     let scale = pw as f64 / (view.x1 - view.x0);
     let cross = 0.15;
 
+    // The field of view under everything, then the obstacles.
+    world::draw_fov(&mut chart, &view, rec, f)?;
+    world::draw_obstacles(&mut chart, &view, &rec.obstacles)?;
+
     // Goals.
     for (i, g) in rec.human_goals.iter().enumerate() {
         let c = (g[0], g[1]);
@@ -403,8 +421,12 @@ fn draw_frame<DB: DrawingBackend>(
             .msg()?;
     }
 
+    if opts.lidar_rays {
+        world::draw_lidar(&mut chart, &view, f)?;
+    }
+
     // Humans: fill intensity ∝ attention (relative to the largest), number inside,
-    // attention weight beside.
+    // attention weight beside; a human the robot does not detect is a faded ring.
     let attention = annotation
         .map(|a| a.attention.as_slice())
         .filter(|a| !a.is_empty());
@@ -430,22 +452,34 @@ fn draw_frame<DB: DrawingBackend>(
             }
             _ => tint(col, 0.25),
         };
-        draw_disc(
-            &mut chart,
-            &view,
-            c,
-            r,
-            scale,
-            fill.filled(),
-            col.stroke_width(2),
-        )?;
+        let detected = f
+            .detected
+            .as_ref()
+            .and_then(|d| d.get(i))
+            .is_none_or(|&d| d);
+        if detected {
+            draw_disc(
+                &mut chart,
+                &view,
+                c,
+                r,
+                scale,
+                fill.filled(),
+                col.stroke_width(2),
+            )?;
+        } else {
+            let faded = tint(col, UNSEEN_TINT);
+            draw_ring(&mut chart, &view, c, r, scale, faded.stroke_width(2))?;
+        }
         if view.contains(c) {
+            let number = tstyle(12).pos(Pos::new(HPos::Center, VPos::Center));
+            let number = if detected {
+                number
+            } else {
+                number.color(&TEXT_GREY)
+            };
             chart
-                .draw_series(std::iter::once(Text::new(
-                    format!("{}", i + 1),
-                    c,
-                    tstyle(12).pos(Pos::new(HPos::Center, VPos::Center)),
-                )))
+                .draw_series(std::iter::once(Text::new(format!("{}", i + 1), c, number)))
                 .msg()?;
             if let Some(a) = att {
                 let p = view.clamp((c.0 + r * 0.8, c.1 + r * 0.8 + 0.1));

@@ -22,8 +22,8 @@ fn sim_error(e: VizError) -> SimError {
 }
 
 /// One failed episode into `dir`: `<phase>_<case>_<outcome>.json`, its trajectory figure
-/// (`.png`, `.svg`) and its animation (`.gif`).
-pub fn gallery_entry(rec: &EpisodeRecord, dir: &Path) -> Result<(), VizError> {
+/// (`.png`, `.svg`) and its animation (`.gif`, drawn with `gif`).
+pub fn gallery_entry(rec: &EpisodeRecord, dir: &Path, gif: &RenderOptions) -> Result<(), VizError> {
     let stem = dir.join(format!(
         "{}_{:04}_{}",
         rec.phase,
@@ -41,13 +41,15 @@ pub fn gallery_entry(rec: &EpisodeRecord, dir: &Path) -> Result<(), VizError> {
         &stem,
         &TrajectoryOptions::default(),
     )?;
-    render_gif(rec, &stem.with_extension("gif"), &RenderOptions::default())?;
+    render_gif(rec, &stem.with_extension("gif"), gif)?;
     Ok(())
 }
 
 /// Every Collision and Timeout episode into a gallery folder ([`gallery_entry`]).
 pub struct FailureGallery {
     pub dir: PathBuf,
+    /// How the GIFs are drawn.
+    pub gif: RenderOptions,
 }
 
 impl EpisodeSink for FailureGallery {
@@ -57,7 +59,7 @@ impl EpisodeSink for FailureGallery {
     fn episode(&mut self, s: &EpisodeSummary, rec: Option<&EpisodeRecord>) -> Result<(), SimError> {
         match rec {
             Some(rec) if s.outcome != Outcome::ReachGoal => {
-                gallery_entry(rec, &self.dir).map_err(sim_error)
+                gallery_entry(rec, &self.dir, &self.gif).map_err(sim_error)
             }
             _ => Ok(()),
         }
@@ -68,6 +70,8 @@ impl EpisodeSink for FailureGallery {
 pub struct RenderCase {
     pub case: u64,
     pub dir: PathBuf,
+    /// How the GIF is drawn.
+    pub gif: RenderOptions,
     /// The GIF written, once the case ran.
     pub written: Option<PathBuf>,
 }
@@ -81,7 +85,7 @@ impl EpisodeSink for RenderCase {
             return Ok(());
         };
         let path = self.dir.join(format!("{}_{:04}.gif", rec.phase, rec.case));
-        render_gif(rec, &path, &RenderOptions::default()).map_err(sim_error)?;
+        render_gif(rec, &path, &self.gif).map_err(sim_error)?;
         self.written = Some(path);
         Ok(())
     }

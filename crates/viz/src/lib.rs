@@ -17,6 +17,13 @@
 //!   [`herd_sim::StepAnnotation`]s), with [`RenderOptions`], returning a [`RenderSummary`];
 //!   [`render_frame_png`] writes one of its frames as a PNG.
 //!
+//! - **Worlds beyond the crowd**: a record's obstacles are drawn in both (solid polygons
+//!   grey with a darker outline, walls bounding an area as thick outlines, segments as thick
+//!   lines; the automatic view takes them in); an animation also draws the robot's field of
+//!   view as a light wedge (when its angle or range is limited), the humans it does not
+//!   detect as faded rings and, with [`RenderOptions::lidar_rays`], its lidar rays. A record
+//!   without obstacles, lidar or a sensor draws exactly as before.
+//!
 //! - **Galleries**: [`FailureGallery`] and [`RenderCase`] are `herd_sim::EpisodeSink`s: the
 //!   record, trajectory figure and GIF of every failed episode, and the GIF of one case, of
 //!   an evaluation.
@@ -36,6 +43,7 @@ mod gallery;
 mod gifenc;
 mod style;
 mod trajectory;
+mod world;
 
 pub use anim::{RenderOptions, RenderSummary, render_frame_png, render_frame_rgb, render_gif};
 pub use curves::{

@@ -62,6 +62,14 @@ pub(crate) const ROBOT_EDGE: RGBColor = RGBColor(0, 0, 0);
 pub(crate) const GOAL_COLOUR: RGBColor = RGBColor(220, 20, 60);
 pub(crate) const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
 pub(crate) const GRID_BOLD: RGBColor = RGBColor(205, 205, 205);
+/// A solid obstacle's fill (neutral grey) and the outline of obstacles, walls and segments.
+pub(crate) const OBSTACLE_FILL: RGBColor = RGBColor(172, 172, 172);
+pub(crate) const OBSTACLE_EDGE: RGBColor = RGBColor(64, 64, 64);
+/// The robot's field of view: a light gold wedge with a darker edge.
+pub(crate) const FOV_FILL: RGBColor = RGBColor(255, 240, 190);
+pub(crate) const FOV_EDGE: RGBColor = RGBColor(230, 190, 80);
+/// Lidar rays.
+pub(crate) const LIDAR_RAY: RGBColor = RGBColor(0, 190, 140);
 
 pub(crate) fn run_colour(i: usize) -> RGBColor {
     RUN_COLOURS[i % RUN_COLOURS.len()]
@@ -204,6 +212,42 @@ impl View {
         pieces
     }
 
+    /// A polygon clipped to the view (Sutherland–Hodgman): the vertices of its part inside,
+    /// empty when none is. Exact for convex polygons; a concave one may gain edges along the
+    /// border, which is what filling it needs.
+    pub fn clip_polygon(&self, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+        if points.iter().any(|p| !(p.0.is_finite() && p.1.is_finite())) {
+            return Vec::new();
+        }
+        let mut poly = points.to_vec();
+        // (axis, bound, keep the side above the bound)
+        for (axis, bound, above) in [
+            (0, self.x0, true),
+            (0, self.x1, false),
+            (1, self.y0, true),
+            (1, self.y1, false),
+        ] {
+            let coord = |p: (f64, f64)| if axis == 0 { p.0 } else { p.1 };
+            let inside = |p: (f64, f64)| (coord(p) >= bound) == above || coord(p) == bound;
+            let mut out = Vec::with_capacity(poly.len() + 4);
+            for (i, &b) in poly.iter().enumerate() {
+                let a = poly[(i + poly.len() - 1) % poly.len()];
+                if inside(b) != inside(a) {
+                    let t = (bound - coord(a)) / (coord(b) - coord(a));
+                    out.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+                }
+                if inside(b) {
+                    out.push(b);
+                }
+            }
+            poly = out;
+            if poly.is_empty() {
+                break;
+            }
+        }
+        poly.into_iter().map(|p| self.clamp(p)).collect()
+    }
+
     /// A circle as a closed polygon, clipped (by clamping its vertices) to the view; None when
     /// it does not reach into the view.
     pub fn circle(&self, c: (f64, f64), r: f64) -> Option<Vec<(f64, f64)>> {
@@ -266,6 +310,33 @@ pub(crate) fn draw_disc<DB: plotters::prelude::DrawingBackend>(
         chart
             .draw_series(std::iter::once(Polygon::new(poly.clone(), fill)))
             .msg()?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(poly, edge)))
+            .msg()?;
+    }
+    Ok(())
+}
+
+/// A circle's outline only (a hollow disc) of radius `r` (m) about `c`, drawn as
+/// [`draw_disc`] draws its edge.
+pub(crate) fn draw_ring<DB: plotters::prelude::DrawingBackend>(
+    chart: &mut XyChart<'_, DB>,
+    view: &View,
+    c: (f64, f64),
+    r: f64,
+    scale: f64,
+    edge: plotters::style::ShapeStyle,
+) -> Result<(), String> {
+    use crate::error::OrMsg;
+    use plotters::element::{Circle, PathElement};
+    let inside =
+        c.0 - r >= view.x0 && c.0 + r <= view.x1 && c.1 - r >= view.y0 && c.1 + r <= view.y1;
+    if inside && r.is_finite() {
+        let px = (r * scale).round().max(1.0) as u32;
+        chart
+            .draw_series(std::iter::once(Circle::new(c, px, edge)))
+            .msg()?;
+    } else if let Some(poly) = view.circle(c, r) {
         chart
             .draw_series(std::iter::once(PathElement::new(poly, edge)))
             .msg()?;
@@ -346,6 +417,32 @@ mod tests {
         assert_eq!(fmt_time(2.5), "2.5");
         let pieces = v.clip_path(&[(-2.0, 0.0), (0.0, 0.0), (0.0, 5.0), (0.5, 0.5), (0.6, 0.6)]);
         assert_eq!(pieces.len(), 2);
+    }
+
+    #[test]
+    fn clip_polygon_cuts_to_the_box() {
+        let v = View {
+            x0: -1.0,
+            x1: 1.0,
+            y0: -1.0,
+            y1: 1.0,
+        };
+        let inside = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)];
+        assert_eq!(v.clip_polygon(&inside), inside.to_vec());
+        assert!(
+            v.clip_polygon(&[(2.0, 2.0), (3.0, 2.0), (3.0, 3.0)])
+                .is_empty()
+        );
+        let big = v.clip_polygon(&[(-5.0, -5.0), (5.0, -5.0), (5.0, 5.0), (-5.0, 5.0)]);
+        let area: f64 = (0..big.len())
+            .map(|i| {
+                let (a, b) = (big[i], big[(i + 1) % big.len()]);
+                a.0 * b.1 - b.0 * a.1
+            })
+            .sum::<f64>()
+            / 2.0;
+        assert!((area - 4.0).abs() < 1e-12, "area {area} of {big:?}");
+        assert!(big.iter().all(|&p| v.contains(p)));
     }
 
     #[test]

@@ -80,7 +80,8 @@ pub(crate) fn human_radius(rec: &EpisodeRecord, i: usize) -> f64 {
         .unwrap_or(rec.env.human_radius)
 }
 
-/// Every agent position and goal of a record, with a radius, for automatic views.
+/// Every agent position and goal and every obstacle vertex of a record, with a radius, for
+/// automatic views.
 pub(crate) fn record_points(rec: &EpisodeRecord) -> impl Iterator<Item = (f64, f64, f64)> + '_ {
     let agents = rec.frames.iter().flat_map(move |f| {
         std::iter::once((f.robot[0], f.robot[1], rec.robot_radius)).chain(
@@ -92,7 +93,9 @@ pub(crate) fn record_points(rec: &EpisodeRecord) -> impl Iterator<Item = (f64, f
     });
     let goals = std::iter::once((rec.robot_goal[0], rec.robot_goal[1], 0.3))
         .chain(rec.human_goals.iter().map(|g| (g[0], g[1], 0.0)));
-    agents.chain(goals)
+    // Obstacles' vertices; none in worlds without obstacles, whose views stay as they were.
+    let obstacles = rec.obstacles.iter().flatten().map(|v| (v[0], v[1], 0.0));
+    agents.chain(goals).chain(obstacles)
 }
 
 /// Plots one panel per `(title, record)` side by side into `<out_stem>.png` and
@@ -313,6 +316,8 @@ fn draw_panel<DB: DrawingBackend>(
     let (pw, _) = chart.plotting_area().dim_in_pixel();
     let scale = pw as f64 / (view.x1 - view.x0);
     let n_humans = rec.frames.iter().map(|f| f.humans.len()).max().unwrap_or(0);
+
+    crate::world::draw_obstacles(&mut chart, &view, &rec.obstacles)?;
 
     // Paths.
     for i in 0..n_humans {

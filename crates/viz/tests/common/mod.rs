@@ -155,3 +155,21 @@ pub fn val_rows(n_train: u64, every: u64, seed: u64) -> Vec<ValRow> {
         })
         .collect()
 }
+
+/// An axis-aligned box [x0, x1] × [y0, y1] (m) as a counter-clockwise (solid) obstacle; its
+/// vertices reversed make walls around the box.
+pub fn box_obstacle(x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<[f64; 2]> {
+    vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+}
+
+/// `rec` with every frame's lidar reading `range` (m) on each of `rays` rays.
+pub fn with_lidar(mut rec: EpisodeRecord, rays: usize, range: f64) -> EpisodeRecord {
+    rec.env.sensor.lidar = Some(herd_sim::sensing::Rays {
+        rays: rays as u32,
+        range,
+    });
+    for f in &mut rec.frames {
+        f.lidar = Some(vec![range; rays]);
+    }
+    rec
+}
