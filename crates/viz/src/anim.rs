@@ -266,6 +266,8 @@ fn event_text(e: &Event) -> (String, RGBColor) {
         Event::Nothing => (String::new(), TEXT_GREY),
         Event::Danger { dmin } => (format!("Danger (dmin = {dmin:.2} m)"), DANGER),
         Event::Collision => ("Collision".into(), BEST),
+        Event::CollisionObstacle => ("Collision (obstacle)".into(), BEST),
+        Event::CollisionWall => ("Collision (wall)".into(), BEST),
         Event::ReachGoal => ("Reached goal".into(), SUCCESS),
         Event::Timeout => ("Timeout".into(), TEXT_GREY),
     }
