@@ -7,7 +7,10 @@ mod common;
 
 use std::path::Path;
 
-use herd_sim::{Action, ActionSpace, EpisodeRecord, Kinematics};
+use herd_sim::{
+    Action, ActionSpace, CrowdEnv, EnvConfig, EpisodeRecord, Kinematics, LinearPolicy, Phase,
+    run_episode,
+};
 use herd_viz::{
     RenderOptions, TrajectoryOptions, plot_trajectories, render_frame_png, render_frame_rgb,
     render_gif,
@@ -85,4 +88,20 @@ fn figures_without_obstacles_lidar_or_sensor_keep_their_bytes() {
     }
     let want = std::fs::read_to_string(&path).unwrap();
     assert_eq!(got, want, "a figure of a record without obstacles changed");
+}
+
+/// The records of CrowdNav's world (what results/ was drawn from) have none of what the
+/// figures draw only when a record has it, so they are drawn as the digests above pin.
+#[test]
+fn crowdnav_world_records_have_no_obstacles_lidar_or_detections() {
+    let mut env = CrowdEnv::new(EnvConfig::default());
+    let (_, rec) = run_episode(&mut env, &mut LinearPolicy, Phase::Test, 0, true).unwrap();
+    let rec = rec.unwrap();
+    assert!(rec.obstacles.is_empty());
+    assert!(rec.env.sensor.is_default());
+    assert!(
+        rec.frames
+            .iter()
+            .all(|f| f.lidar.is_none() && f.detected.is_none())
+    );
 }
