@@ -299,9 +299,13 @@ fn joint_observation(
         None => run.env.kinematics,
         Some("holonomic") => Kinematics::Holonomic,
         Some("unicycle") => Kinematics::Unicycle,
+        Some("dsrnn_unicycle") => Kinematics::DsrnnUnicycle,
+        Some("crowdnav_pp_unicycle") => Kinematics::CrowdnavPpUnicycle,
+        Some("turtlebot") => Kinematics::Turtlebot,
         Some(k) => {
             return Err(value_error(format!(
-                "kinematics = {k:?}: unknown (allowed: \"holonomic\", \"unicycle\")"
+                "kinematics = {k:?}: unknown (allowed: \"holonomic\", \"unicycle\", \
+                 \"dsrnn_unicycle\", \"crowdnav_pp_unicycle\", \"turtlebot\")"
             )));
         }
     };

@@ -152,8 +152,9 @@ fn parse_action_space(s: &str) -> PyResult<ActionSpace> {
         "paper" => Ok(ActionSpace::Paper),
         "crowdnav" => Ok(ActionSpace::Crowdnav),
         "crowdnav_unicycle" => Ok(ActionSpace::CrowdnavUnicycle),
+        "turtlebot" => Ok(ActionSpace::Turtlebot),
         _ => Err(value_error(format!(
-            "action_space = {s:?}: unknown (allowed: \"paper\", \"crowdnav\", \"crowdnav_unicycle\")"
+            "action_space = {s:?}: unknown (allowed: \"paper\", \"crowdnav\", \"crowdnav_unicycle\", \"turtlebot\")"
         ))),
     }
 }
@@ -505,16 +506,30 @@ impl PyWorlds {
 }
 
 /// The ORCA robot's action for `env` as a continuous command (the inverse of
-/// `herd_sim::batch::continuous_action`).
+/// `herd_sim::batch::continuous_action`), fitted to the robot first (a robot of changes
+/// gets the `Delta` its kinematics would make of ORCA's velocity).
 fn orca_command(orca: &mut herd_sim::OrcaPolicy, env: &mut herd_sim::CrowdEnv) -> (f32, f32) {
     use herd_sim::{Action, RobotPolicy};
-    let v_pref = env.robot().v_pref;
-    match orca.act(env) {
+    let robot = *env.robot();
+    let kinematics = env.config().kinematics;
+    let action = orca.act(env);
+    let v_pref = robot.v_pref;
+    match kinematics.fit_state(&action, &robot, env.config().time_step) {
         Action::XY { vx, vy } => ((vx / v_pref) as f32, (vy / v_pref) as f32),
         Action::Rot { v, r } => (
             (2.0 * v / v_pref - 1.0) as f32,
             (r / herd_sim::MAX_TURN) as f32,
         ),
+        Action::Delta { dv, dr } => {
+            let l = kinematics
+                .delta_limits()
+                .unwrap_or(herd_sim::kinematics::DeltaLimits {
+                    dv: (-1.0, 1.0),
+                    dr: 1.0,
+                });
+            let a0 = if dv >= 0.0 { dv / l.dv.1 } else { -dv / l.dv.0 };
+            (a0 as f32, (dr / l.dr) as f32)
+        }
     }
 }
 

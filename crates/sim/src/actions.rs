@@ -7,6 +7,14 @@
 //!   `build_action_space` iterates `for rotation … for speed …`), 81 in all.
 //! - CrowdNav unicycle: `Rot(0, 0)`, then the same 5 speeds × 16 turns
 //!   `linspace(−π/4, π/4, 16)` (endpoints included), rotation-major: 81 in all.
+//! - TurtleBot (HEIGHT's `action_convert`): 9 changes `Delta { dv, dr: Δω }`, Δv-major in
+//!   HEIGHT's order, `(Δv, Δω) ∈ {+0.05, 0, −0.05} m/s × {+0.1, 0, −0.1} rad/s`: index
+//!   `3·i + j` for the i-th Δv and the j-th Δω, so `(0, 0)` (keep the present motion) is
+//!   index 4 and no action stops the robot at once.
+//!
+//! DS-RNN's and CrowdNav++'s unicycles have no discrete set: both act continuously
+//! (`batch::continuous_action`), and a grid of their changes would put Δθ = 0 in it, which
+//! by their quirk ([`crate::kinematics::DSRNN_STILL_TURN`]) holds the robot still.
 //!
 //! Each set is made for one kinematics ([`ActionSpace::kinematics`]); a config that pairs a
 //! set with a robot of the other kinematics is refused ([`ActionSpace::check`]).
@@ -26,7 +34,15 @@ pub enum ActionSpace {
     Crowdnav,
     /// CrowdNav's 81 unicycle actions (turn, then drive).
     CrowdnavUnicycle,
+    /// HEIGHT's 9 TurtleBot actions (changes of speed and angular velocity).
+    Turtlebot,
 }
+
+/// HEIGHT's TurtleBot speed changes (m/s), in its order.
+pub const TURTLEBOT_DV: [f64; 3] = [0.05, 0.0, -0.05];
+
+/// HEIGHT's TurtleBot angular-velocity changes (rad/s), in its order.
+pub const TURTLEBOT_DOMEGA: [f64; 3] = [0.1, 0.0, -0.1];
 
 impl ActionSpace {
     /// The name used in configs.
@@ -35,6 +51,7 @@ impl ActionSpace {
             ActionSpace::Paper => "paper",
             ActionSpace::Crowdnav => "crowdnav",
             ActionSpace::CrowdnavUnicycle => "crowdnav_unicycle",
+            ActionSpace::Turtlebot => "turtlebot",
         }
     }
 
@@ -43,6 +60,7 @@ impl ActionSpace {
         match self {
             ActionSpace::Paper | ActionSpace::Crowdnav => Kinematics::Holonomic,
             ActionSpace::CrowdnavUnicycle => Kinematics::Unicycle,
+            ActionSpace::Turtlebot => Kinematics::Turtlebot,
         }
     }
 
@@ -53,10 +71,17 @@ impl ActionSpace {
             return Ok(());
         }
         let fix = match kinematics {
-            Kinematics::Unicycle => "use \"crowdnav_unicycle\"",
-            Kinematics::Holonomic => {
-                "use \"paper\" or \"crowdnav\", or set env.kinematics = \"unicycle\""
-            }
+            Kinematics::Unicycle => "use \"crowdnav_unicycle\"".to_string(),
+            Kinematics::Turtlebot => "use \"turtlebot\"".to_string(),
+            Kinematics::Holonomic => format!(
+                "use \"paper\" or \"crowdnav\", or set env.kinematics = \"{}\"",
+                self.kinematics().as_str()
+            ),
+            Kinematics::DsrnnUnicycle | Kinematics::CrowdnavPpUnicycle => format!(
+                "it has no discrete action set: use continuous commands (Python: \
+                 continuous=True), or set env.kinematics = \"{}\"",
+                self.kinematics().as_str()
+            ),
         };
         Err(format!(
             "{field} = \"{}\" is a {} action set but env.kinematics = \"{}\": {fix}",
@@ -66,17 +91,23 @@ impl ActionSpace {
         ))
     }
 
-    /// The stop action of the set's kinematics.
+    /// The stop action of the set's kinematics. A TurtleBot cannot stop within a step: its
+    /// stop is [`Action::STOP`], which its kinematics fits to braking at its limits
+    /// ([`Kinematics::fit_state`]); it is not one of the set's actions.
     pub fn stop(self) -> Action {
         match self.kinematics() {
-            Kinematics::Holonomic => Action::STOP,
             Kinematics::Unicycle => Action::Rot { v: 0.0, r: 0.0 },
+            _ => Action::STOP,
         }
     }
 
-    /// The actions for a robot of preferred speed `v_pref` (m/s), stop first.
+    /// The actions for a robot of preferred speed `v_pref` (m/s), stop first (the
+    /// TurtleBot's 9 changes in HEIGHT's order, which do not depend on `v_pref`).
     pub fn build(self, v_pref: f64) -> Vec<Action> {
-        let mut actions = vec![self.stop()];
+        let mut actions = match self {
+            ActionSpace::Turtlebot => Vec::with_capacity(9),
+            _ => vec![self.stop()],
+        };
         match self {
             ActionSpace::Paper => {
                 for k in 0..8 {
@@ -110,6 +141,13 @@ impl ActionSpace {
                     let r = if k == 15 { hi } else { lo + k as f64 * step };
                     for &v in &speeds {
                         actions.push(Action::Rot { v, r });
+                    }
+                }
+            }
+            ActionSpace::Turtlebot => {
+                for dv in TURTLEBOT_DV {
+                    for dr in TURTLEBOT_DOMEGA {
+                        actions.push(Action::Delta { dv, dr });
                     }
                 }
             }

@@ -539,7 +539,11 @@ impl Worlds {
 /// The longest holonomic command kept as it is (see the module doc).
 pub const MAX_COMMAND: f64 = 1.01;
 
-/// A continuous command `[a₀, a₁] ∈ [−1, 1]²` as an action (see the module doc).
+/// A continuous command `[a₀, a₁] ∈ [−1, 1]²` as an action (see the module doc). For the
+/// robots of changes (DS-RNN's and CrowdNav++'s unicycles, the TurtleBot) it is
+/// `Delta { dv, dr }` scaled to their limits ([`Kinematics::delta_limits`]): `dr = a₁·dr_max`,
+/// `dv = a₀·dv_max` for `a₀ ≥ 0` and `−a₀·dv_min` below, so 0 is no change even where the
+/// range is not symmetric (CrowdNav++'s `[−0.1, 0.087]`).
 pub fn continuous_action(kinematics: Kinematics, v_pref: f64, a0: f32, a1: f32) -> Action {
     let a0 = a0.clamp(-1.0, 1.0) as f64;
     let a1 = a1.clamp(-1.0, 1.0) as f64;
@@ -556,6 +560,13 @@ pub fn continuous_action(kinematics: Kinematics, v_pref: f64, a0: f32, a1: f32) 
             v: (a0 + 1.0) / 2.0 * v_pref,
             r: a1 * MAX_TURN,
         },
+        Kinematics::DsrnnUnicycle | Kinematics::CrowdnavPpUnicycle | Kinematics::Turtlebot => {
+            let Some(l) = kinematics.delta_limits() else {
+                return Action::Delta { dv: 0.0, dr: 0.0 };
+            };
+            let dv = if a0 >= 0.0 { a0 * l.dv.1 } else { -a0 * l.dv.0 };
+            Action::Delta { dv, dr: a1 * l.dr }
+        }
     }
 }
 

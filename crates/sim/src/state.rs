@@ -17,7 +17,7 @@ pub struct FullState {
     pub gy: f64,
     /// Preferred speed (m/s).
     pub v_pref: f64,
-    /// Heading (rad); only unicycle kinematics uses it.
+    /// Heading (rad); every kinematics but the holonomic one moves along it.
     pub theta: f64,
     /// Angular velocity (rad/s): the state of kinematics that steer by changing it (HEIGHT's
     /// TurtleBot); 0 for every other agent, and then not written, so records and
@@ -103,17 +103,25 @@ impl Observation {
 ///
 /// `XY` is a holonomic velocity command (m/s, world frame). `Rot` is the unicycle command of
 /// CrowdNav's `ActionRot`: speed `v` (m/s) along the heading after turning by `r` (rad).
+/// `Delta` is a change of the robot's present motion: of its signed speed by `dv` (m/s) and,
+/// by kinematics, of its heading by `dr` (Δθ, rad: DS-RNN's and CrowdNav++'s unicycles) or of
+/// its angular velocity by `dr` (Δω, rad/s: HEIGHT's TurtleBot); see [`crate::kinematics`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Action {
     XY { vx: f64, vy: f64 },
     Rot { v: f64, r: f64 },
+    Delta { dv: f64, dr: f64 },
 }
 
 impl Action {
     /// The stop action.
     pub const STOP: Action = Action::XY { vx: 0.0, vy: 0.0 };
 
-    /// The world-frame velocity this action gives an agent of heading `theta`.
+    /// The world-frame velocity this action gives an agent of heading `theta`. A `Delta`
+    /// changes a motion that the heading alone does not tell: this is the velocity it gives
+    /// an agent at rest, `dv` along `θ + dr` (`dr` read as a turn);
+    /// [`Action::velocity_from`] starts from the agent's speed, and the velocity a robot
+    /// ends its step with, within its limits, is [`crate::Kinematics::propagate`]'s.
     pub fn velocity(&self, theta: f64) -> (f64, f64) {
         match *self {
             Action::XY { vx, vy } => (vx, vy),
@@ -121,6 +129,24 @@ impl Action {
                 let th = theta + r;
                 (v * th.cos(), v * th.sin())
             }
+            Action::Delta { dv, dr } => {
+                let th = theta + dr;
+                (dv * th.cos(), dv * th.sin())
+            }
+        }
+    }
+
+    /// The world-frame velocity this action gives `agent`: [`Action::velocity`] of its
+    /// heading for `XY` and `Rot`; for `Delta`, speed `s + dv` along `θ + dr`, with `s` the
+    /// agent's signed speed `vx·cos θ + vy·sin θ` (no limits, `dr` read as a turn).
+    pub fn velocity_from(&self, agent: &FullState) -> (f64, f64) {
+        match *self {
+            Action::Delta { dv, dr } => {
+                let v = crate::kinematics::signed_speed(agent) + dv;
+                let th = agent.theta + dr;
+                (v * th.cos(), v * th.sin())
+            }
+            a => a.velocity(agent.theta),
         }
     }
 
@@ -129,6 +155,7 @@ impl Action {
         match *self {
             Action::XY { vx, vy } => vx.is_finite() && vy.is_finite(),
             Action::Rot { v, r } => v.is_finite() && r.is_finite(),
+            Action::Delta { dv, dr } => dv.is_finite() && dr.is_finite(),
         }
     }
 }

@@ -678,6 +678,7 @@ fn action_label(a: &Action) -> String {
             vy.atan2(vx).to_degrees().rem_euclid(360.0)
         ),
         Action::Rot { v, r } => format!("v {v:.2}, turn {:+.0}°", r.to_degrees()),
+        Action::Delta { dv, dr } => format!("Δv {dv:+.2}, Δ {dr:+.2}"),
     }
 }
 
