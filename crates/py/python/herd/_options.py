@@ -9,8 +9,14 @@ Every ``[env]`` field of a herd run config is an option with the same name and d
   ``humans × 13``), ``"rows"`` (the same as ``(humans, 13)``) or ``"dict"`` (the world-frame
   state as float64: ``robot`` ``(9,)``, ``humans`` ``(humans, 5)``);
 - ``action_space``: ``"paper"`` (9 actions, the default for a holonomic robot),
-  ``"crowdnav"`` (81) or ``"crowdnav_unicycle"`` (81, the default for a unicycle robot);
-- ``continuous=True``: a ``Box(-1, 1, (2,))`` command scaled to v_pref instead of an index.
+  ``"crowdnav"`` (81), ``"crowdnav_unicycle"`` (81, the default for a unicycle robot) or
+  ``"turtlebot"`` (HEIGHT's 9 changes of speed and angular velocity, the default for
+  ``kinematics="turtlebot"``); DS-RNN's and CrowdNav++'s unicycles
+  (``kinematics="dsrnn_unicycle"``, ``"crowdnav_pp_unicycle"``) have no discrete set and
+  need ``continuous=True``;
+- ``continuous=True``: a ``Box(-1, 1, (2,))`` command scaled to v_pref instead of an index
+  (for the robots that steer by changes: the change of speed and of heading or angular
+  velocity, scaled to their limits).
   A command outside the box is clipped to it, value by value (what Gymnasium's ``ClipAction``
   does); a holonomic command longer than 1 is then scaled to length 1. NaN or ∞ is an error.
 """
@@ -24,6 +30,8 @@ from typing import Any
 from . import _herd
 
 OBS_MODES = ("flat", "rows", "dict")
+_DEFAULT_SPACES = {"unicycle": "crowdnav_unicycle", "turtlebot": "turtlebot"}
+_CONTINUOUS_ONLY = ("dsrnn_unicycle", "crowdnav_pp_unicycle")
 _DEFAULT_ENV: dict[str, Any] = json.loads(_herd.default_env())
 
 
@@ -66,7 +74,13 @@ def resolve(options: dict[str, Any]) -> WorldOptions:
         if space is not None:
             raise ValueError("herd/CrowdNav-v0: continuous=True takes no action_space")
     elif space is None:
-        space = "crowdnav_unicycle" if env.get("kinematics") == "unicycle" else "paper"
+        kinematics = env.get("kinematics")
+        if kinematics in _CONTINUOUS_ONLY:
+            raise ValueError(
+                f"herd/CrowdNav-v0: kinematics={kinematics!r} has no discrete action set: "
+                "pass continuous=True"
+            )
+        space = _DEFAULT_SPACES.get(kinematics, "paper")
     try:
         env_json = json.dumps(env, allow_nan=False)
     except (TypeError, ValueError) as e:
