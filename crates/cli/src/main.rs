@@ -54,6 +54,12 @@ enum Command {
     Render(figures::RenderArgs),
     /// Table finished run folders over seeds: a row each, then mean ± 95% interval.
     Summarise(summarise::SummariseArgs),
+    /// List the built-in scenarios (`--scenario NAME`), one line each; with a name or a
+    /// file, print that scenario's resolved world as TOML.
+    Scenarios {
+        /// A built-in scenario's name or a scenario file to resolve.
+        scenario: Option<String>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -70,6 +76,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => done(figures::run_plot(args)),
         Command::Render(args) => done(figures::run_render(args)),
         Command::Summarise(args) => done(summarise::run(args)),
+        Command::Scenarios { scenario } => done(scenarios(scenario.as_deref())),
     };
     match result {
         Ok(code) => code,
@@ -87,6 +94,22 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
         c.downcast_ref::<std::io::Error>()
             .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
     })
+}
+
+fn scenarios(which: Option<&str>) -> anyhow::Result<()> {
+    use herd_sim::scenarios;
+    let Some(name) = which else {
+        let all = scenarios::builtin();
+        let width = all.iter().map(|s| s.name.len()).max().unwrap_or(0);
+        for s in &all {
+            world::print_line(&format!("{:width$}  {}", s.name, s.description))?;
+        }
+        return Ok(());
+    };
+    let cfg = scenarios::env_config(name, &toml::Table::new())?;
+    let mut table = toml::Table::new();
+    table.insert("env".into(), toml::Value::try_from(&cfg)?);
+    world::print_line(toml::to_string(&table)?.trim_end())
 }
 
 fn orca(scene: &std::path::Path) -> anyhow::Result<()> {

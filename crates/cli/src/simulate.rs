@@ -57,14 +57,14 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             args.safety_space
         );
     }
-    let mut cfg = args.world.apply(EnvConfig::default());
+    let mut base = EnvConfig::default();
     let mut policy: Box<dyn RobotPolicy> = match args.policy {
         PolicyKind::Learned => {
             let Some(dir) = &args.model else {
                 bail!("--policy learned needs --model RUN_DIR (a folder written by `herd train`)");
             };
             let (run, mut p) = herd_learn::load_policy(dir)?;
-            cfg = args.world.apply(run.env);
+            base = run.env;
             p.annotate = args.output.records_anything();
             Box::new(p)
         }
@@ -79,6 +79,6 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             args.seed,
         )),
     };
-    cfg.validate()?;
+    let cfg = args.world.apply(base)?;
     run_cases(cfg, policy.as_mut(), &args.world, &args.output)
 }

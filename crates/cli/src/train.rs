@@ -161,7 +161,6 @@ pub struct TestArgs {
 pub fn run_test(args: TestArgs) -> anyhow::Result<()> {
     let (run, mut policy) = load_policy_with(&args.model, &args.sets)?;
     policy.annotate = args.output.records_anything();
-    let env = args.world.apply(run.env);
-    env.validate()?;
+    let env = args.world.apply(run.env)?;
     run_cases(env, &mut policy, &args.world, &args.output)
 }

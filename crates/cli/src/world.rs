@@ -38,12 +38,6 @@ pub enum KinematicsArg {
     Unicycle,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum ScenarioArg {
-    Circle,
-    Square,
-}
-
 /// The world and case selection, shared by every command that runs episodes.
 #[derive(Args, Debug, Clone)]
 pub struct WorldArgs {
@@ -59,9 +53,12 @@ pub struct WorldArgs {
     /// Number of humans.
     #[arg(long)]
     pub humans: Option<usize>,
-    /// Scenario.
-    #[arg(long, value_enum)]
-    pub scenario: Option<ScenarioArg>,
+    /// The world: a built-in scenario (`herd scenarios` lists them: circle_crossing,
+    /// square_crossing, dsrnn, crowdnav_pp, height, hallway, doorway, lounge; circle and
+    /// square are CrowdNav's placements in the given world) or a scenario file (.toml).
+    /// The other options apply on top of it.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub scenario: Option<String>,
     /// Humans see the robot (default: invisible robot, the paper's setting).
     #[arg(long)]
     pub visible: bool,
@@ -78,16 +75,21 @@ pub struct WorldArgs {
 }
 
 impl WorldArgs {
-    /// Applies the options to an environment configuration.
-    pub fn apply(&self, mut cfg: EnvConfig) -> EnvConfig {
+    /// Applies the options to an environment configuration: `--scenario` first (a
+    /// scenario file's world replaces `cfg`; circle and square only set its placement),
+    /// then the others on top. The result is validated.
+    pub fn apply(&self, mut cfg: EnvConfig) -> anyhow::Result<EnvConfig> {
+        match self.scenario.as_deref() {
+            Some("circle" | "circle_crossing") => cfg.scenario = ScenarioKind::Circle,
+            Some("square" | "square_crossing") => cfg.scenario = ScenarioKind::Square,
+            Some(s) => cfg = herd_sim::scenarios::env_config(s, &toml::Table::new())?,
+            None => {}
+        }
         if let Some(h) = self.humans {
             cfg.humans = h;
-        }
-        if let Some(s) = self.scenario {
-            cfg.scenario = match s {
-                ScenarioArg::Circle => ScenarioKind::Circle,
-                ScenarioArg::Square => ScenarioKind::Square,
-            };
+            if cfg.min_humans.is_some_and(|m| m > h) {
+                cfg.min_humans = Some(h);
+            }
         }
         if let Some(k) = self.kinematics {
             cfg.kinematics = match k {
@@ -100,7 +102,8 @@ impl WorldArgs {
         }
         cfg.robot_visible |= self.visible;
         cfg.randomize_attributes |= self.randomize_attributes;
-        cfg
+        cfg.validate()?;
+        Ok(cfg)
     }
 
     /// The case range, checked against the phase's capacity.
@@ -266,6 +269,16 @@ fn print_table(name: &str, phase: Phase, m: &Metrics, wall: f64) {
     println!("policy {name}, {phase} phase, {} episodes", m.episodes);
     println!("  success            {:.3}", m.success_rate);
     println!("  collision          {:.3}", m.collision_rate);
+    let split = [
+        ("with humans", m.collision_human_rate),
+        ("with obstacles", m.collision_obstacle_rate),
+        ("with walls", m.collision_wall_rate),
+    ];
+    for (what, rate) in split {
+        if let Some(r) = rate {
+            println!("    {what:<16} {r:.3}");
+        }
+    }
     println!("  timeout            {:.3}", m.timeout_rate);
     println!("  navigation time    {}", opt(m.nav_time, " s"));
     println!("  danger / episode   {:.2}", m.danger_per_episode);

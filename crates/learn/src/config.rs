@@ -230,6 +230,10 @@ impl RunConfig {
                 message: m,
             })?;
         }
+        // `[env] scenario = "height"` (or a file): the scenario's world under the run's fields.
+        if let Some(toml::Value::Table(env)) = value.get_mut("env") {
+            herd_sim::scenarios::resolve_env_table(env).map_err(|e| err(e.to_string()))?;
+        }
         // Runs from before the network family have a [model] table without a kind: SARL's.
         if let Some(toml::Value::Table(model)) = value.get_mut("model") {
             model
