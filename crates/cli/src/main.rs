@@ -55,7 +55,7 @@ enum Command {
     /// Table finished run folders over seeds: a row each, then mean ± 95% interval.
     Summarise(summarise::SummariseArgs),
     /// List the built-in scenarios (`--scenario NAME`), one line each; with a name or a
-    /// file, print that scenario's resolved world as TOML.
+    /// file, print that scenario with every field of its world, as a scenario file.
     Scenarios {
         /// A built-in scenario's name or a scenario file to resolve.
         scenario: Option<String>,
@@ -106,8 +106,12 @@ fn scenarios(which: Option<&str>) -> anyhow::Result<()> {
         }
         return Ok(());
     };
-    let cfg = scenarios::env_config(name, &toml::Table::new())?;
+    let scenario = scenarios::load(name)?;
+    let mut cfg = scenario.world(&toml::Table::new())?;
+    cfg.name = None;
     let mut table = toml::Table::new();
+    table.insert("name".into(), scenario.name.into());
+    table.insert("description".into(), scenario.description.into());
     table.insert("env".into(), toml::Value::try_from(&cfg)?);
     world::print_line(toml::to_string(&table)?.trim_end())
 }

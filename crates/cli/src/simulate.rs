@@ -25,6 +25,8 @@ pub enum ActionsArg {
     Crowdnav,
     /// CrowdNav's 81 unicycle actions (needs --kinematics unicycle).
     CrowdnavUnicycle,
+    /// HEIGHT's 9 TurtleBot changes of speed and turn rate (needs --kinematics turtlebot).
+    Turtlebot,
 }
 
 #[derive(Args, Debug)]
@@ -75,6 +77,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
                 ActionsArg::Paper => ActionSpace::Paper,
                 ActionsArg::Crowdnav => ActionSpace::Crowdnav,
                 ActionsArg::CrowdnavUnicycle => ActionSpace::CrowdnavUnicycle,
+                ActionsArg::Turtlebot => ActionSpace::Turtlebot,
             },
             args.seed,
         )),

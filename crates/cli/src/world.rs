@@ -36,6 +36,9 @@ impl From<PhaseArg> for Phase {
 pub enum KinematicsArg {
     Holonomic,
     Unicycle,
+    DsrnnUnicycle,
+    CrowdnavPpUnicycle,
+    Turtlebot,
 }
 
 /// The world and case selection, shared by every command that runs episodes.
@@ -95,6 +98,9 @@ impl WorldArgs {
             cfg.kinematics = match k {
                 KinematicsArg::Holonomic => Kinematics::Holonomic,
                 KinematicsArg::Unicycle => Kinematics::Unicycle,
+                KinematicsArg::DsrnnUnicycle => Kinematics::DsrnnUnicycle,
+                KinematicsArg::CrowdnavPpUnicycle => Kinematics::CrowdnavPpUnicycle,
+                KinematicsArg::Turtlebot => Kinematics::Turtlebot,
             };
         }
         if let Some(m) = &self.human_model {
