@@ -1,6 +1,7 @@
 //! How humans' goals change during an episode (`[env.goals]`, WORLDS.md §5), after everyone
 //! has moved (the successors' step order: observe, then change goals):
-//! - **random**: at every step that reaches a multiple of `random_every` seconds (or, with
+//! - **random**: at every step that reaches a multiple of `random_every` seconds (counted
+//!   in steps, k·dt, so the clock's rounding cannot skip one; or, with
 //!   `exact_time_quirk`, only when `t % every == 0` holds exactly in floats, which with
 //!   dt = 0.1 it never does), each moving human draws a new goal with probability
 //!   `random_p`;
@@ -72,13 +73,14 @@ impl GoalChanges {
     }
 
     /// The changes after a step that ended at time `t` (s); `humans` are the moving ones,
-    /// `actions` their velocities of the step.
+    /// `actions` their velocities of the step; a replacement keeps clear of `robot` too.
     pub fn apply(
         &mut self,
         cfg: &EnvConfig,
         t: f64,
         humans: &mut [FullState],
         actions: &[(f64, f64)],
+        robot: &FullState,
     ) {
         let g = &cfg.goals;
         self.steps += 1;
@@ -90,8 +92,10 @@ impl GoalChanges {
             if g.exact_time_quirk {
                 t % every == 0.0
             } else {
-                let dt = cfg.time_step;
-                (t / every).floor() > ((t - dt) / every + 1e-9).floor()
+                // By the step count, which does not drift as the summed clock does.
+                let per = every / cfg.time_step;
+                let k = self.steps as f64;
+                (k / per + 1e-9).floor() > ((k - 1.0) / per + 1e-9).floor()
             }
         });
         let unstick_now = g.unstick && self.steps.is_multiple_of(UNSTICK_EVERY);
@@ -101,13 +105,13 @@ impl GoalChanges {
             let random = random_now && self.rng.random::<f64>() < g.random_p;
             let stuck = unstick_now && self.mean_speed(i) < UNSTICK_SPEED;
             if arrived && g.at_goal == AtGoal::Replace {
-                if let Some((p, goal)) = self.draw(cfg, humans, i, true) {
+                if let Some((p, goal)) = self.draw(cfg, humans, i, Some(robot)) {
                     let hu = &mut humans[i];
                     (hu.px, hu.py, hu.vx, hu.vy) = (p[0], p[1], 0.0, 0.0);
                     (hu.gx, hu.gy) = (goal[0], goal[1]);
                 }
             } else if random || stuck || (arrived && g.at_goal == AtGoal::NewGoal) {
-                if let Some((_, goal)) = self.draw(cfg, humans, i, false) {
+                if let Some((_, goal)) = self.draw(cfg, humans, i, None) {
                     (humans[i].gx, humans[i].gy) = (goal[0], goal[1]);
                 }
             }
@@ -123,26 +127,34 @@ impl GoalChanges {
         seen.iter().sum::<f64>() / seen.len().max(1) as f64
     }
 
-    /// A start (when `fresh`) and a goal for human `i` by the spawn rule, clear of the
-    /// others' positions and goals.
+    /// A goal for human `i` by the spawn rule, clear of the others' goals; with `fresh`
+    /// (a replacement, given the robot) a start too, clear of every agent's position.
     fn draw(
         &mut self,
         cfg: &EnvConfig,
         humans: &[FullState],
         i: usize,
-        fresh: bool,
+        fresh: Option<&FullState>,
     ) -> Option<([f64; 2], [f64; 2])> {
         let me = humans[i];
         let gap = cfg.reward.discomfort_dist;
         (0..GOAL_DRAWS).find_map(|_| {
             let (start, goal) = self.by_rule(cfg, &me);
-            let p = if fresh { start } else { [me.px, me.py] };
-            let clear = humans.iter().enumerate().all(|(j, o)| {
+            let p = if fresh.is_some() {
+                start
+            } else {
+                [me.px, me.py]
+            };
+            let apart = |o: &FullState, pos: bool| {
                 let min = me.radius + o.radius + gap;
-                j == i
-                    || (norm(goal[0] - o.gx, goal[1] - o.gy) >= min
-                        && (!fresh || norm(p[0] - o.px, p[1] - o.py) >= min))
-            });
+                norm(goal[0] - o.gx, goal[1] - o.gy) >= min
+                    && (!pos || norm(p[0] - o.px, p[1] - o.py) >= min)
+            };
+            let clear = humans
+                .iter()
+                .enumerate()
+                .all(|(j, o)| j == i || apart(o, fresh.is_some()))
+                && fresh.is_none_or(|r| apart(r, true));
             clear.then_some((p, goal))
         })
     }

@@ -287,3 +287,76 @@ fn unknown_scenarios_name_the_built_ins() {
     assert!(e.contains("height") && e.contains("lounge"), "{e}");
     let _: Vec<Scenario> = scenarios::builtin();
 }
+
+/// A world of `n` humans on the default circle with these goal changes, robot parked far
+/// away so it never ends the episode early.
+fn goal_world(goals: &str, dt: f64) -> CrowdEnv {
+    let text = format!(
+        "name = \"g\"\ndescription = \"goals\"\n[env]\ntime_step = {dt}\ntime_limit = 200.0\n\
+         humans = 4\n[env.spawn.robot]\nrule = \"fixed\"\nstart = [30.0, 30.0]\ngoal = [60.0, 60.0]\n\
+         [env.goals]\n{goals}\n"
+    );
+    let cfg = scenarios::parse(&text, "goals.toml").unwrap().world(&toml::Table::new()).unwrap();
+    let mut env = CrowdEnv::new(cfg);
+    env.reset(Phase::Test, 0).unwrap();
+    env
+}
+
+fn goals(env: &CrowdEnv) -> Vec<(f64, f64)> {
+    env.humans().iter().map(|h| (h.gx, h.gy)).collect()
+}
+
+/// The steps (1-based) after which some goal changed, in `steps` steps.
+fn changes(env: &mut CrowdEnv, steps: usize) -> Vec<usize> {
+    let mut at = Vec::new();
+    for k in 1..=steps {
+        let before = goals(env);
+        env.step(&herd_sim::Action::STOP);
+        if goals(env) != before {
+            at.push(k);
+        }
+    }
+    at
+}
+
+#[test]
+fn random_goal_changes_fire_only_at_multiples_of_the_period() {
+    let mut env = goal_world("random_every = 5.0\nrandom_p = 1.0", 0.25);
+    let at = changes(&mut env, 100);
+    assert_eq!(at, [20, 40, 60, 80, 100], "every 5 s at dt 0.25");
+    let mut env = goal_world("random_every = 5.0\nrandom_p = 1.0", 0.1);
+    assert_eq!(changes(&mut env, 100), [50, 100], "every 5 s at dt 0.1");
+    // The successors' float test t % 5 == 0 never holds with dt = 0.1 (WORLDS.md §5).
+    let mut env = goal_world("random_every = 5.0\nrandom_p = 1.0\nexact_time_quirk = true", 0.1);
+    assert_eq!(changes(&mut env, 100), Vec::<usize>::new());
+    let mut env = goal_world("random_every = 5.0\nrandom_p = 0.0", 0.25);
+    assert_eq!(changes(&mut env, 100), Vec::<usize>::new(), "p = 0 never changes");
+}
+
+#[test]
+fn a_human_at_its_goal_gets_a_new_one_or_is_replaced_or_stays() {
+    let walk = |rule: &str| {
+        let mut env = goal_world(&format!("at_goal = \"{rule}\""), 0.25);
+        let start: Vec<_> = env.humans().iter().map(|h| (h.px, h.py)).collect();
+        let first = goals(&env);
+        let mut jumps = 0;
+        for _ in 0..200 {
+            let before: Vec<_> = env.humans().iter().map(|h| (h.px, h.py)).collect();
+            env.step(&herd_sim::Action::STOP);
+            for (b, h) in before.iter().zip(env.humans()) {
+                if (h.px - b.0).hypot(h.py - b.1) > 1.0 {
+                    jumps += 1;
+                }
+            }
+        }
+        (start, first, goals(&env), jumps)
+    };
+    let (_, first, last, jumps) = walk("stay");
+    assert_eq!(first, last);
+    assert_eq!(jumps, 0);
+    let (_, first, last, jumps) = walk("new_goal");
+    assert_ne!(first, last, "arrivals got new goals");
+    assert_eq!(jumps, 0, "nobody teleports");
+    let (_, _, _, jumps) = walk("replace");
+    assert!(jumps > 0, "an arrival is replaced by a human elsewhere");
+}
