@@ -91,6 +91,9 @@ pub struct CrowdEnv {
     sees_robot: Vec<bool>,
     /// The robot's sensing of the present state.
     sensed: Sensed,
+    /// Whether the sensor is the default one, which sees every human and has no lidar
+    /// (`cfg.sensor.is_default()`, asked once: the config never changes).
+    sees_all: bool,
     /// Goal changes during the episode ([`crate::layout::GoalChange`]).
     goal_changes: GoalChanges,
 }
@@ -129,6 +132,7 @@ impl CrowdEnv {
             ..cfg.clone()
         };
         let scene = generate(&empty, 0).expect("a scene with no humans always exists");
+        let sees_all = cfg.sensor.is_default();
         let mut env = CrowdEnv {
             cfg,
             robot: scene.robot,
@@ -148,6 +152,7 @@ impl CrowdEnv {
             static_from: 0,
             sees_robot: Vec::new(),
             sensed: Sensed::default(),
+            sees_all,
             goal_changes: GoalChanges::default(),
         };
         env.set_scene(scene);
@@ -212,14 +217,15 @@ impl CrowdEnv {
 
     /// The robot's sensors on the present state (`reset`: the first reading of an episode).
     fn sense(&mut self, reset: bool) {
-        let pose = self.pose();
-        let cfg = &self.cfg.sensor;
         let s = &mut self.sensed;
-        if cfg.is_default() {
+        if self.sees_all {
             s.detected.clear();
             s.lidar.clear();
             return;
         }
+        let pose = self.pose();
+        let cfg = &self.cfg.sensor;
+        let s = &mut self.sensed;
         sensing::sense(
             &pose,
             &self.observables,
@@ -311,7 +317,7 @@ impl CrowdEnv {
     /// else the detected ones (in human order) or, with `unseen = "last_seen"`, every
     /// human's last seen state extrapolated; with noise when the sensor has it.
     pub fn observed_humans(&self) -> &[ObservableState] {
-        if self.cfg.sensor.is_default() {
+        if self.sees_all {
             &self.observables
         } else {
             &self.sensed.observed
@@ -425,7 +431,14 @@ impl CrowdEnv {
     /// see [`crate::Kinematics::fit`]) leading the robot to `next`, from the current state.
     fn evaluate(&self, action: &Action, next: &FullState) -> StepResult {
         let dt = self.cfg.time_step;
-        let (avx, avy) = action.velocity(self.robot.theta);
+        let (avx, avy) = match action {
+            // A change of motion: the chord the robot moves along this step.
+            Action::Delta { .. } => (
+                (next.px - self.robot.px) / dt,
+                (next.py - self.robot.py) / dt,
+            ),
+            a => a.velocity(self.robot.theta),
+        };
         let mut dmin = f64::INFINITY;
         let mut collision = false;
         for h in &self.humans {
@@ -485,6 +498,7 @@ impl CrowdEnv {
                 self.global_time,
                 &mut self.humans[..self.static_from],
                 &self.human_actions,
+                &self.robot,
             );
             self.refresh_observables();
         }
@@ -566,11 +580,20 @@ impl Statics {
 
     /// Whether the robot's disc, moving from `from` to `to` in a straight line, meets an
     /// edge: `Some(true)` a wall's, `Some(false)` an obstacle's (walls first), `None` none.
+    /// Edges whose bounding box lies beyond the path's grown by r + [`HIT_MARGIN`] are
+    /// skipped unmeasured (they are farther than r).
     fn hit(&self, from: &FullState, to: &FullState) -> Option<bool> {
         let (p, q, r) = ([from.px, from.py], [to.px, to.py], from.radius);
+        let reach = r + HIT_MARGIN;
+        let lo = [p[0].min(q[0]) - reach, p[1].min(q[1]) - reach];
+        let hi = [p[0].max(q[0]) + reach, p[1].max(q[1]) + reach];
         let mut hit = None;
         for &(a, b, wall) in &self.segments {
-            if segment_distance(p, q, a, b) < r {
+            let apart = a[0].max(b[0]) < lo[0]
+                || a[0].min(b[0]) > hi[0]
+                || a[1].max(b[1]) < lo[1]
+                || a[1].min(b[1]) > hi[1];
+            if !apart && segment_distance(p, q, a, b) < r {
                 if wall {
                     return Some(true);
                 }
@@ -580,6 +603,12 @@ impl Statics {
         hit
     }
 }
+
+/// How much farther than the robot's radius (m) an edge's bounding box must be from the
+/// robot's path's for [`Statics::hit`] to skip the edge: an edge that far is more than
+/// r + 1e-6 m away, and [`segment_distance`] errs by ~1e-14 m in an arena of tens of
+/// metres, so a skipped edge never was a hit.
+const HIT_MARGIN: f64 = 1e-6;
 
 /// The distance between the segments `p`–`q` and `a`–`b` (0 when they cross).
 fn segment_distance(p: [f64; 2], q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
