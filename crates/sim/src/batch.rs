@@ -15,6 +15,16 @@
 //! the maximum speed by up to ~0.2 %, and the ORCA robot driven through these commands must
 //! drive exactly as in `herd simulate`); unicycle `v = v_pref·(a₀ + 1)/2` and turn `a₁·π/4`.
 //!
+//! Worlds whose crowd varies (`min_humans`, static humans) or whose robot senses part of it
+//! (`[env.sensor]`) are observed padded to [`EnvConfig::max_humans`] humans: the joint
+//! layout's human `k` is row `k` as the robot's sensor gives it
+//! ([`CrowdEnv::observed_humans`]), zeros where the human is absent this episode or not
+//! detected, with a mask ([`ObsOut::JointSensed`], [`Worlds::masked`]) saying which rows are
+//! real, detected humans; SARL's rows are the observed humans' rows followed by rows of the
+//! placeholder human the value networks score an empty world with (at rest, 10 m behind
+//! the robot, away from its goal, radius 0.3 m: [`padding_human`]). CrowdNav's own worlds
+//! have every human in every row and keep their observations' bytes.
+//!
 //! `seed → Worlds::reset → (Worlds::step(commands) → observations, rewards, ends)*`.
 
 use crate::actions::ActionSpace;
@@ -22,13 +32,16 @@ use crate::config::EnvConfig;
 use crate::env::{CrowdEnv, StepResult};
 use crate::error::SimError;
 use crate::kinematics::{Kinematics, MAX_TURN};
+use crate::layout::{HumanSpawn, RobotSpawn};
 use crate::metrics::EpisodeSummary;
 use crate::observe::{ROW, rotate_into};
 use crate::policy::mix;
 use crate::reward::Event;
 use crate::runner::{GAMMA, Recorder, StepInfo, SummaryObserver};
 use crate::scenario::Phase;
+use crate::sensing::{NEVER_SEEN, Unseen};
 use crate::state::Action;
+use crate::state::{FullState, ObservableState};
 
 /// Values of the robot in the joint layout: `px, py, vx, vy, radius, gx, gy, v_pref, θ`.
 pub const JOINT_ROBOT: usize = 9;
@@ -82,13 +95,15 @@ impl std::str::FromStr for Autoreset {
 }
 
 /// The event codes of [`StepOut::event`].
-pub const EVENT_NAMES: [&str; 6] = [
+pub const EVENT_NAMES: [&str; 8] = [
     "Nothing",
     "Danger",
     "ReachGoal",
     "Collision",
     "Timeout",
     "Reset",
+    "CollisionObstacle",
+    "CollisionWall",
 ];
 
 fn event_code(e: &Event) -> u8 {
@@ -98,6 +113,8 @@ fn event_code(e: &Event) -> u8 {
         Event::ReachGoal => 2,
         Event::Collision => 3,
         Event::Timeout => 4,
+        Event::CollisionObstacle => 6,
+        Event::CollisionWall => 7,
     }
 }
 
@@ -114,7 +131,8 @@ struct World {
     actions_v_pref: f64,
 }
 
-/// Where observations are written: one world's after another.
+/// Where observations are written: one world's after another (`humans` is
+/// [`EnvConfig::max_humans`]).
 pub enum ObsOut<'a> {
     /// [`ObsLayout::Rows`]: `humans × 13` values per world.
     Rows(&'a mut [f32]),
@@ -122,6 +140,15 @@ pub enum ObsOut<'a> {
     Joint {
         robot: &'a mut [f64],
         humans: &'a mut [f64],
+    },
+    /// [`ObsOut::Joint`] and what worlds beyond CrowdNav's add: `humans` mask values per world
+    /// (true: a real human the robot's sensor gives; empty where [`Worlds::masked`] is false)
+    /// and the lidar's ranges (m, [`Worlds::lidar`]'s rays per world; empty without a lidar).
+    JointSensed {
+        robot: &'a mut [f64],
+        humans: &'a mut [f64],
+        mask: &'a mut [bool],
+        lidar: &'a mut [f64],
     },
 }
 
@@ -163,6 +190,8 @@ pub struct Worlds {
     bounds: Bounds,
     /// Actions of the discrete set (0 when continuous), counted once.
     n_actions: usize,
+    /// Whether joint observations carry a humans mask (see [`Worlds::masked`]).
+    masked: bool,
 }
 
 /// Finite bounds of every observed value (see [`Worlds::bounds`]).
@@ -194,7 +223,7 @@ impl Worlds {
         if n == 0 || n > 1 << 20 {
             return Err(SimError::invalid("num_envs", n, "1 to 1048576"));
         }
-        if layout == ObsLayout::Rows && cfg.humans == 0 {
+        if layout == ObsLayout::Rows && cfg.max_humans() == 0 {
             return Err(SimError::invalid(
                 "humans",
                 0,
@@ -231,6 +260,7 @@ impl Worlds {
                 Command::Discrete(space) => space.build(1.0).len(),
                 Command::Continuous => 0,
             },
+            masked: !cfg.is_crowdnav_world(),
         })
     }
 
@@ -285,17 +315,20 @@ impl Worlds {
             w.recorder = on.then(Recorder::new);
         }
     }
-    /// Values per world's observation (rows), or the robot's and the humans' (joint).
+    /// Values per world's observation (rows), or the robot's and the humans' (joint), for
+    /// [`EnvConfig::max_humans`] humans.
     pub fn obs_len(&self) -> (usize, usize) {
-        let h = self.config().humans;
+        let h = self.config().max_humans();
         match self.layout {
             ObsLayout::Rows => (h * ROW, 0),
             ObsLayout::Joint => (JOINT_ROBOT, h * JOINT_HUMAN),
         }
     }
     /// Finite bounds that every observed value lies within: positions within the start
-    /// area grown by the fastest agent's path over the time limit, speeds within the
-    /// fastest v_pref (1 % over, for ORCA's f32 overshoot), radii within the largest.
+    /// area (the scenario's extents: spawn rules, walls and obstacles; CrowdNav's circle or
+    /// square in its worlds) grown by 1 m and the fastest agent's path over the time limit,
+    /// speeds within the fastest v_pref (1 % over, for ORCA's f32 overshoot), radii within
+    /// the largest (the padding human's included where rows may be padded).
     /// Rows: 13 per value of a row; joint: 9 of the robot, then 5 of a human.
     pub fn bounds(&self) -> &Bounds {
         &self.bounds
@@ -303,6 +336,17 @@ impl Worlds {
     /// The number of actions of the discrete action set (0 when continuous).
     pub fn n_actions(&self) -> usize {
         self.n_actions
+    }
+    /// Whether joint observations carry a humans mask ([`ObsOut::JointSensed`]): in every
+    /// world that is not CrowdNav's ([`EnvConfig::is_crowdnav_world`]), where rows may be
+    /// absent or undetected humans. CrowdNav's worlds have a real human in every row.
+    pub fn masked(&self) -> bool {
+        self.masked
+    }
+    /// The robot's lidar: `(rays, range in m)`, `None` without one.
+    pub fn lidar(&self) -> Option<(usize, f64)> {
+        let l = self.config().sensor.lidar?;
+        Some((l.rays as usize, l.range))
     }
 
     /// Reseeds world `i` with `seed` (its next reset without a case plays its first case).
@@ -347,42 +391,26 @@ impl Worlds {
     pub fn observe(&mut self, i: usize, out: &mut ObsOut<'_>) {
         let env = &self.worlds[i].env;
         let b = &self.bounds;
+        let h = env.config().max_humans();
+        let slot = |i: usize, per: usize| i * per..(i + 1) * per;
         match out {
-            ObsOut::Rows(buf) => {
-                self.rows.clear();
-                let r = env.robot();
-                let unicycle = env.config().kinematics == Kinematics::Unicycle;
-                rotate_into(
-                    r,
-                    (r.gx, r.gy),
-                    env.human_observables(),
-                    unicycle,
-                    &mut self.rows,
-                );
-                let n = self.rows.len();
-                let rows = buf[i * n..(i + 1) * n].chunks_exact_mut(ROW);
-                for (o, v) in rows.zip(self.rows.chunks_exact(ROW)) {
-                    for c in 0..ROW {
-                        o[c] = v[c].clamp(b.lo32[c], b.hi32[c]);
-                    }
-                }
-            }
+            ObsOut::Rows(buf) => write_rows(env, b, &mut self.rows, &mut buf[slot(i, h * ROW)]),
             ObsOut::Joint { robot, humans } => {
-                let r = env.robot();
-                let vals = [
-                    r.px, r.py, r.vx, r.vy, r.radius, r.gx, r.gy, r.v_pref, r.theta,
-                ];
-                let slot = &mut robot[i * JOINT_ROBOT..(i + 1) * JOINT_ROBOT];
-                for (c, (o, v)) in slot.iter_mut().zip(vals).enumerate() {
-                    *o = v.clamp(b.lo[c], b.hi[c]);
-                }
-                let h = env.human_observables();
-                let n = h.len() * JOINT_HUMAN;
-                let slot = &mut humans[i * n..(i + 1) * n];
-                for (o, s) in slot.chunks_exact_mut(JOINT_HUMAN).zip(h) {
-                    let vals = [s.px, s.py, s.vx, s.vy, s.radius];
-                    for (c, (o, v)) in o.iter_mut().zip(vals).enumerate() {
-                        *o = v.clamp(b.lo[JOINT_ROBOT + c], b.hi[JOINT_ROBOT + c]);
+                write_robot(env, b, &mut robot[slot(i, JOINT_ROBOT)]);
+                write_humans(env, b, &mut humans[slot(i, h * JOINT_HUMAN)], None);
+            }
+            ObsOut::JointSensed {
+                robot,
+                humans,
+                mask,
+                lidar,
+            } => {
+                write_robot(env, b, &mut robot[slot(i, JOINT_ROBOT)]);
+                let mask = (!mask.is_empty()).then(|| &mut mask[slot(i, h)]);
+                write_humans(env, b, &mut humans[slot(i, h * JOINT_HUMAN)], mask);
+                if let (Some(ranges), Some((n, range))) = (env.lidar(), self.lidar()) {
+                    for (o, v) in lidar[slot(i, n)].iter_mut().zip(ranges) {
+                        *o = v.clamp(0.0, range);
                     }
                 }
             }
@@ -536,6 +564,92 @@ impl Worlds {
     }
 }
 
+/// SARL's rows of the humans `env`'s robot observes, then [`padding_human`]'s rows up to
+/// `slot`'s length, clamped to `b` (`rows`: scratch).
+fn write_rows(env: &CrowdEnv, b: &Bounds, rows: &mut Vec<f32>, slot: &mut [f32]) {
+    rows.clear();
+    let r = env.robot();
+    let goal = (r.gx, r.gy);
+    let unicycle = env.config().kinematics == Kinematics::Unicycle;
+    rotate_into(r, goal, env.observed_humans(), unicycle, rows);
+    if rows.len() < slot.len() {
+        let pad = padding_human(r, goal);
+        while rows.len() < slot.len() {
+            rotate_into(r, goal, &[pad], unicycle, rows);
+        }
+    }
+    for (o, v) in slot.chunks_exact_mut(ROW).zip(rows.chunks_exact(ROW)) {
+        for c in 0..ROW {
+            o[c] = v[c].clamp(b.lo32[c], b.hi32[c]);
+        }
+    }
+}
+
+/// The robot's joint values, clamped to `b`.
+fn write_robot(env: &CrowdEnv, b: &Bounds, slot: &mut [f64]) {
+    let r = env.robot();
+    let vals = [
+        r.px, r.py, r.vx, r.vy, r.radius, r.gx, r.gy, r.v_pref, r.theta,
+    ];
+    for (c, (o, v)) in slot.iter_mut().zip(vals).enumerate() {
+        *o = v.clamp(b.lo[c], b.hi[c]);
+    }
+}
+
+/// Human `k`'s joint values in row `k` as the robot's sensor gives them (clamped to `b`),
+/// zeros for the rows of humans absent or not detected; `mask` says which rows are real.
+fn write_humans(env: &CrowdEnv, b: &Bounds, slot: &mut [f64], mut mask: Option<&mut [bool]>) {
+    slot.fill(0.0);
+    if let Some(m) = mask.as_deref_mut() {
+        m.fill(false);
+    }
+    let truth = env.human_observables().len();
+    let seen = env.observed_humans();
+    // The sensor gives every human (all seen, or their last seen states), or only the
+    // detected ones, in human order.
+    let detected = env.detected().filter(|_| seen.len() != truth);
+    let mut next = seen.iter();
+    for k in 0..truth {
+        if detected.is_some_and(|d| !d[k]) {
+            continue;
+        }
+        let Some(s) = next.next() else { break };
+        let vals = [s.px, s.py, s.vx, s.vy, s.radius];
+        let row = &mut slot[k * JOINT_HUMAN..(k + 1) * JOINT_HUMAN];
+        for (c, (o, v)) in row.iter_mut().zip(vals).enumerate() {
+            *o = v.clamp(b.lo[JOINT_ROBOT + c], b.hi[JOINT_ROBOT + c]);
+        }
+        if let Some(m) = mask.as_deref_mut() {
+            m[k] = true;
+        }
+    }
+}
+
+/// Distance (m) of [`padding_human`] from the robot: learn's `PLACEHOLDER_DISTANCE`.
+pub const PADDING_DISTANCE: f64 = 10.0;
+/// Radius (m) of [`padding_human`], as learn's placeholder.
+pub const PADDING_RADIUS: f64 = 0.3;
+
+/// The human of SARL's padding rows: at rest, [`PADDING_DISTANCE`] behind `robot` (away from
+/// `goal`; below it when the robot is at its goal), radius 0.3 m — the placeholder with which
+/// the value networks score a world without humans (`herd_learn::encoder::placeholder`).
+pub fn padding_human(robot: &FullState, goal: (f64, f64)) -> ObservableState {
+    let (gx, gy) = (goal.0 - robot.px, goal.1 - robot.py);
+    let d = crate::state::norm(gx, gy);
+    let (ux, uy) = if d > 0.0 {
+        (gx / d, gy / d)
+    } else {
+        (0.0, 1.0)
+    };
+    ObservableState {
+        px: robot.px - PADDING_DISTANCE * ux,
+        py: robot.py - PADDING_DISTANCE * uy,
+        vx: 0.0,
+        vy: 0.0,
+        radius: PADDING_RADIUS,
+    }
+}
+
 /// The longest holonomic command kept as it is (see the module doc).
 pub const MAX_COMMAND: f64 = 1.01;
 
@@ -578,13 +692,17 @@ fn bounds(cfg: &EnvConfig, layout: ObsLayout) -> Bounds {
         cfg.human_v_pref
     };
     let v = cfg.robot_v_pref.max(human_v) * MAX_COMMAND;
-    let r = if cfg.randomize_attributes {
+    let mut r = if cfg.randomize_attributes {
         0.5f64
     } else {
         cfg.human_radius
     }
     .max(cfg.robot_radius);
-    let p = cfg.circle_radius.max(cfg.square_width) + 1.0 + v * cfg.time_limit;
+    if !cfg.is_crowdnav_world() {
+        // Rows of absent or undetected humans hold the padding human.
+        r = r.max(PADDING_RADIUS);
+    }
+    let p = extent(cfg) + 1.0 + v * cfg.time_limit;
     let d = 2.0 * std::f64::consts::SQRT_2 * p;
     let turn = 4.0 * std::f64::consts::PI;
     let (lo, hi): (Vec<f64>, Vec<f64>) = match layout {
@@ -629,4 +747,49 @@ fn bounds(cfg: &EnvConfig, layout: ObsLayout) -> Bounds {
     let lo32 = lo.iter().map(|&x| x as f32).collect();
     let hi32 = hi.iter().map(|&x| x as f32).collect();
     Bounds { lo, hi, lo32, hi32 }
+}
+
+/// How far (m, per axis) from the origin anything of `cfg` starts, aims or is observed at
+/// the start: CrowdNav's `circle_radius.max(square_width)` where a spawn rule is CrowdNav's
+/// (all of it in CrowdNav's worlds, so their bounds keep their bytes), and beyond it the
+/// scenario's own extents: a spawn circle's radius and noise, spawn rectangles, the robot's
+/// square or fixed points, every wall, polygon and box (random boxes: their corners' range
+/// and largest side), DS-RNN's never-seen humans ([`NEVER_SEEN`]) and 5σ of sensor noise.
+fn extent(cfg: &EnvConfig) -> f64 {
+    let far = |p: &[f64]| p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let s = &cfg.spawn;
+    let mut e: f64 = 0.0;
+    if s.humans == HumanSpawn::Crowdnav || s.robot == RobotSpawn::Crowdnav {
+        e = cfg.circle_radius.max(cfg.square_width);
+    }
+    match &s.humans {
+        HumanSpawn::Crowdnav => {}
+        HumanSpawn::Circle { radius, noise, .. } => e = e.max(radius.abs() + noise.abs()),
+        HumanSpawn::Regions { starts, goals, .. } => {
+            e = starts.iter().chain(goals).fold(e, |e, r| e.max(far(r)));
+        }
+    }
+    match &s.robot {
+        RobotSpawn::Crowdnav => {}
+        RobotSpawn::Random { half_width, .. } => e = e.max(half_width.abs()),
+        RobotSpawn::Fixed { start, goal, .. } => e = e.max(far(start)).max(far(goal)),
+    }
+    let o = &cfg.obstacles;
+    if let Some(w) = &o.walls {
+        e = e.max(far(w));
+    }
+    e = o.polygons.iter().flatten().fold(e, |e, v| e.max(far(v)));
+    e = o.boxes.iter().fold(e, |e, b| e.max(far(b)));
+    if let Some(r) = &o.random_boxes {
+        e = e
+            .max(r.corner_min.abs())
+            .max(r.corner_max.abs() + r.side_max);
+    }
+    if !cfg.sensor.is_default() {
+        if cfg.sensor.unseen == Unseen::LastSeen {
+            e = e.max(NEVER_SEEN.px.abs()).max(NEVER_SEEN.py.abs());
+        }
+        e += 5.0 * cfg.sensor.noise_std;
+    }
+    e
 }

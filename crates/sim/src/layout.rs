@@ -102,7 +102,8 @@ pub enum RobotSpawn {
     Random {
         half_width: f64,
         min_dist: f64,
-        #[serde(default = "infinite")]
+        /// m; not written while infinite (the default), which JSON cannot hold.
+        #[serde(default = "infinite", skip_serializing_if = "is_infinite")]
         max_dist: f64,
         #[serde(default)]
         random_heading: bool,
@@ -126,6 +127,9 @@ fn quarter() -> f64 {
 }
 fn infinite() -> f64 {
     f64::INFINITY
+}
+fn is_infinite(x: &f64) -> bool {
+    *x == f64::INFINITY
 }
 
 /// `[env.obstacles]`: the world's static obstacles and walls.
