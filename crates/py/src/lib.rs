@@ -3,7 +3,8 @@
 //! Principal types: [`worlds::PyWorlds`] (N crowd worlds over `herd_sim::Worlds`, the core of
 //! the Gymnasium env and vector env written in Python), [`policy::PyPolicy`] (a trained run's
 //! `LookaheadPolicy`, acting on all worlds in one call), [`run`]'s `train`/`test` and
-//! [`crowd`]'s `crowd_rollout` (a crowd stepped alone, behind `herd.crowd.rollout`). The
+//! [`crowd`]'s `crowd_rollout` (a crowd stepped alone, behind `herd.crowd.rollout`) and
+//! [`scenarios`]' built-in worlds and `scenario=` option. The
 //! Gymnasium classes themselves live in `python/herd` (the checker and Stable-Baselines3 need
 //! real Python subclasses); this module only moves numbers.
 //!
@@ -25,6 +26,7 @@ use std::sync::{Mutex, MutexGuard, TryLockError};
 pub mod crowd;
 pub mod policy;
 pub mod run;
+pub mod scenarios;
 pub mod worlds;
 
 /// Any error as a `ValueError` with its message.
@@ -76,6 +78,8 @@ fn _herd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(worlds::rust_step_rate, m)?)?;
     m.add_function(wrap_pyfunction!(policy::rust_policy_rate, m)?)?;
     m.add_function(wrap_pyfunction!(crowd::crowd_rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(scenarios::scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(scenarios::scenario_env, m)?)?;
     m.add("EVENT_NAMES", herd_sim::batch::EVENT_NAMES.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

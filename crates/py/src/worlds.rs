@@ -2,7 +2,9 @@
 //!
 //! Every call that steps or resets writes into freshly allocated numpy arrays with the GIL
 //! released, and returns them: observations `(n, humans·13)` f32 (rows) or `(n, 9)` and
-//! `(n, humans, 5)` f64 (dict), rewards, terminated, truncated, event codes and dmin.
+//! `(n, humans, 5)` f64 with the humans mask `(n, humans)` bool and the lidar `(n, rays)` f64
+//! where the world has them, else None (dict), rewards, terminated, truncated, event codes
+//! and dmin. `humans` is the most an episode can have (`EnvConfig::max_humans`).
 
 use herd_sim::batch::{Bounds, JOINT_HUMAN, JOINT_ROBOT};
 use herd_sim::observe::ROW;
@@ -15,6 +17,7 @@ use numpy::{
     PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadwriteArray2,
     PyReadwriteArray3, PyUntypedArrayMethods,
 };
+use pyo3::types::PyNone;
 use std::sync::{Mutex, MutexGuard};
 
 use pyo3::exceptions::PyTypeError;
@@ -32,11 +35,14 @@ use crate::{guard, try_lock, value_error};
 pub struct PyWorlds {
     /// The worlds themselves.
     inner: Mutex<Worlds>,
-    /// Their fixed facts, read from them once: how many worlds, humans per world, actions
-    /// (0 when continuous), the robot's kinematics, the resolved `[env]` as JSON, and the
-    /// observation bounds `(lo, hi)` (m, m/s, rad as each value is).
+    /// Their fixed facts, read from them once: how many worlds, humans per world (the most
+    /// an episode can have), whether dict observations carry a humans mask, the lidar
+    /// (rays, range in m), actions (0 when continuous), the robot's kinematics, the resolved
+    /// `[env]` as JSON, and the observation bounds `(lo, hi)` (m, m/s, rad as each value is).
     num_envs: usize,
     humans: usize,
+    masked: bool,
+    lidar: Option<(usize, f64)>,
     n_actions: usize,
     kinematics: &'static str,
     config_json: String,
@@ -53,22 +59,34 @@ struct ObsArrays<'py> {
     rows: Option<Bound<'py, PyArray2<f32>>>,
     robot: Option<Bound<'py, PyArray2<f64>>>,
     humans: Option<Bound<'py, PyArray3<f64>>>,
+    mask: Option<Bound<'py, PyArray2<bool>>>,
+    lidar: Option<Bound<'py, PyArray2<f64>>>,
 }
 
 impl<'py> ObsArrays<'py> {
     fn new(py: Python<'py>, w: &Worlds) -> Self {
         let n = w.len();
-        let h = w.config().humans;
+        let h = w.config().max_humans();
+        let none = ObsArrays {
+            rows: None,
+            robot: None,
+            humans: None,
+            mask: None,
+            lidar: None,
+        };
         match w.layout() {
             ObsLayout::Rows => ObsArrays {
                 rows: Some(PyArray2::zeros(py, [n, h * ROW], false)),
-                robot: None,
-                humans: None,
+                ..none
             },
             ObsLayout::Joint => ObsArrays {
-                rows: None,
                 robot: Some(PyArray2::zeros(py, [n, JOINT_ROBOT], false)),
                 humans: Some(PyArray3::zeros(py, [n, h, JOINT_HUMAN], false)),
+                mask: w.masked().then(|| PyArray2::zeros(py, [n, h], false)),
+                lidar: w
+                    .lidar()
+                    .map(|(rays, _)| PyArray2::zeros(py, [n, rays], false)),
+                ..none
             },
         }
     }
@@ -79,14 +97,26 @@ impl<'py> ObsArrays<'py> {
             rows: self.rows.as_ref().map(|a| a.readwrite()),
             robot: self.robot.as_ref().map(|a| a.readwrite()),
             humans: self.humans.as_ref().map(|a| a.readwrite()),
+            mask: self.mask.as_ref().map(|a| a.readwrite()),
+            lidar: self.lidar.as_ref().map(|a| a.readwrite()),
         }
     }
 
+    /// The rows, or `(robot, humans, mask or None, lidar or None)`.
     fn into_py(self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let opt = |a: Option<Bound<'py, PyAny>>| {
+            a.unwrap_or_else(|| PyNone::get(py).to_owned().into_any())
+        };
         match (self.rows, self.robot, self.humans) {
             (Some(rows), _, _) => Ok(rows.into_any()),
             (None, Some(r), Some(h)) => {
-                Ok(PyTuple::new(py, [r.into_any(), h.into_any()])?.into_any())
+                let items = [
+                    r.into_any(),
+                    h.into_any(),
+                    opt(self.mask.map(Bound::into_any)),
+                    opt(self.lidar.map(Bound::into_any)),
+                ];
+                Ok(PyTuple::new(py, items)?.into_any())
             }
             _ => unreachable!("ObsArrays::new fills one layout"),
         }
@@ -98,15 +128,25 @@ struct Borrowed<'py> {
     rows: Option<PyReadwriteArray2<'py, f32>>,
     robot: Option<PyReadwriteArray2<'py, f64>>,
     humans: Option<PyReadwriteArray3<'py, f64>>,
+    mask: Option<PyReadwriteArray2<'py, bool>>,
+    lidar: Option<PyReadwriteArray2<'py, f64>>,
 }
 
 impl Borrowed<'_> {
     fn out(&mut self) -> PyResult<ObsOut<'_>> {
         match (&mut self.rows, &mut self.robot, &mut self.humans) {
             (Some(rows), _, _) => Ok(ObsOut::Rows(rows.as_slice_mut().map_err(value_error)?)),
-            (None, Some(r), Some(h)) => Ok(ObsOut::Joint {
+            (None, Some(r), Some(h)) => Ok(ObsOut::JointSensed {
                 robot: r.as_slice_mut().map_err(value_error)?,
                 humans: h.as_slice_mut().map_err(value_error)?,
+                mask: match &mut self.mask {
+                    Some(m) => m.as_slice_mut().map_err(value_error)?,
+                    None => &mut [],
+                },
+                lidar: match &mut self.lidar {
+                    Some(l) => l.as_slice_mut().map_err(value_error)?,
+                    None => &mut [],
+                },
             }),
             _ => unreachable!("ObsArrays::new fills one layout"),
         }
@@ -128,7 +168,23 @@ pub(crate) fn summary_dict<'py>(
     d.set_item("danger_steps", s.danger_steps)?;
     d.set_item("danger_dmin_sum", s.danger_dmin_sum)?;
     d.set_item("path_length", s.path_length)?;
+    // Only in worlds with obstacles, as in the summary's JSON (so herd.metrics splits the
+    // collision rate by what was hit there, and today's summaries keep their keys).
+    if s.obstacle_world {
+        d.set_item("obstacle_world", true)?;
+        d.set_item("collider", s.collider.map(collider_name))?;
+    }
     Ok(d)
+}
+
+/// What a collision was with, as the summaries' JSON names it.
+fn collider_name(c: herd_sim::Collider) -> &'static str {
+    use herd_sim::Collider;
+    match c {
+        Collider::Human => "human",
+        Collider::Obstacle => "obstacle",
+        Collider::Wall => "wall",
+    }
 }
 
 pub(crate) fn parse_env(env_json: &str) -> PyResult<EnvConfig> {
@@ -201,9 +257,20 @@ impl PyWorlds {
     fn num_envs(&self) -> usize {
         self.num_envs
     }
+    /// Humans per world's observation: the most an episode can have.
     #[getter]
     fn humans(&self) -> usize {
         self.humans
+    }
+    /// Whether dict observations carry a humans mask (worlds beyond CrowdNav's).
+    #[getter]
+    fn masked(&self) -> bool {
+        self.masked
+    }
+    /// The robot's lidar `(rays, range in m)`, None without one.
+    #[getter]
+    fn lidar(&self) -> Option<(usize, f64)> {
+        self.lidar
     }
     #[getter]
     fn n_actions(&self) -> usize {
@@ -341,10 +408,12 @@ impl PyWorlds {
                 o.dmin[0],
             );
             let obs = obs.into_py(py)?;
-            let first = |a: Bound<'py, PyAny>| a.get_item(0);
+            let first = |a: Bound<'py, PyAny>| {
+                if a.is_none() { Ok(a) } else { a.get_item(0) }
+            };
             let obs = match obs.cast::<PyTuple>() {
-                Ok(pair) => {
-                    PyTuple::new(py, [first(pair.get_item(0)?)?, first(pair.get_item(1)?)?])?
+                Ok(parts) => {
+                    PyTuple::new(py, parts.iter().map(first).collect::<PyResult<Vec<_>>>()?)?
                         .into_any()
                 }
                 Err(_) => first(obs)?,
@@ -374,15 +443,25 @@ impl PyWorlds {
 
     /// The summaries of the episodes that ended in the last step, as arrays over all worlds
     /// (zeros, and outcome code 0, where none ended): `{key: array}` with `outcome` as codes
-    /// into `("", "ReachGoal", "Collision", "Timeout")`.
+    /// into `("", "ReachGoal", "Collision", "Timeout")`; in worlds with obstacles also
+    /// `obstacle_world` and `collider`, codes into `("", "human", "obstacle", "wall")`.
     fn ended_summaries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let w = self.lock()?;
         let n = w.len();
         let mut ints: [Vec<u64>; 4] = std::array::from_fn(|_| vec![0; n]); // case, seed, steps, danger_steps
         let mut floats: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; n]); // time, reward, dmin sum, path
         let mut outcome = vec![0u8; n];
+        let mut collider = vec![0u8; n];
+        let mut obstacle_world = vec![false; n];
         for i in 0..n {
             if let Some(s) = w.ended_summary(i) {
+                obstacle_world[i] = s.obstacle_world;
+                collider[i] = match s.collider {
+                    None => 0,
+                    Some(herd_sim::Collider::Human) => 1,
+                    Some(herd_sim::Collider::Obstacle) => 2,
+                    Some(herd_sim::Collider::Wall) => 3,
+                };
                 for (v, x) in ints
                     .iter_mut()
                     .zip([s.case, s.seed, s.steps, s.danger_steps])
@@ -422,6 +501,10 @@ impl PyWorlds {
             d.set_item(k, PyArray1::from_vec(py, v))?;
         }
         d.set_item("outcome", PyArray1::from_vec(py, outcome))?;
+        if w.config().obstacles.any() {
+            d.set_item("obstacle_world", PyArray1::from_vec(py, obstacle_world))?;
+            d.set_item("collider", PyArray1::from_vec(py, collider))?;
+        }
         Ok(d)
     }
 
@@ -555,7 +638,9 @@ impl From<Worlds> for PyWorlds {
         let Bounds { lo, hi, .. } = w.bounds().clone();
         PyWorlds {
             num_envs: w.len(),
-            humans: w.config().humans,
+            humans: w.config().max_humans(),
+            masked: w.masked(),
+            lidar: w.lidar(),
             n_actions: w.n_actions(),
             kinematics: w.config().kinematics.as_str(),
             config_json: serde_json::to_string(w.config()).expect("serialisable"),

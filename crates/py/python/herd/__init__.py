@@ -2,7 +2,9 @@
 
 - ``gymnasium.make("herd/CrowdNav-v0", **options)`` — CrowdNav's world (exact RVO2 ORCA
   humans) as a Gymnasium env (:class:`herd.CrowdNavEnv`); ``gymnasium.make_vec(...,
-  num_envs=N)`` steps N worlds in one native call (:class:`herd.CrowdNavVectorEnv`).
+  num_envs=N)`` steps N worlds in one native call (:class:`herd.CrowdNavVectorEnv`);
+  ``scenario=`` names another world (:func:`herd.scenarios` lists the built-ins) or a
+  scenario file, with every other option on top.
 - :class:`herd.Policy` — a trained run (SARL, CADRL, LSTM-RL, OM-SARL) acting on those envs;
   :class:`herd.OrcaPolicy` — CrowdNav's ORCA robot.
 - :func:`herd.train`, :func:`herd.test`, :func:`herd.metrics` — ``herd train`` / ``herd test``.
@@ -23,6 +25,13 @@ from .vector import CrowdNavVectorEnv
 __version__: str = _herd.__version__
 ENV_ID = "herd/CrowdNav-v0"
 
+
+def scenarios() -> list[tuple[str, str]]:
+    """The built-in scenarios as ``(name, description)``: the names ``scenario=`` takes
+    besides a scenario file's path (``herd scenarios`` lists the same)."""
+    return _herd.scenarios()
+
+
 if ENV_ID not in _gym.registry:
     _gym.register(
         id=ENV_ID,
@@ -41,6 +50,7 @@ __all__ = [
     "__version__",
     "crowd",
     "metrics",
+    "scenarios",
     "test",
     "train",
 ]

@@ -3,11 +3,24 @@
 Every ``[env]`` field of a herd run config is an option with the same name and default
 (``humans=5``, ``scenario="circle"``, ``robot_visible=False``, ``kinematics="holonomic"``, …;
 ``reward`` takes a dict of ``[env.reward]`` fields, ``reward_shaping=True`` is short for
-``reward={"shaping": True}``). Besides them:
+``reward={"shaping": True}``; the tables of worlds beyond CrowdNav's, ``sensor``, ``spawn``,
+``obstacles``, ``goals``, take dicts too). ``scenario`` is one of CrowdNav's placements
+(``"circle"``, ``"square"``), a built-in scenario (``herd.scenarios()``: ``"height"``,
+``"hallway"``, …) or the path of a scenario file; every other option is then put on top of the
+scenario's fields, as a run's ``[env]`` is on top of its ``scenario`` (dicts merge key by key):
+``gym.make("herd/CrowdNav-v0", scenario="height", humans=6)``. Besides them:
 
 - ``obs``: ``"flat"`` (default: SARL's robot-centric rows, one float32 vector of
   ``humans × 13``), ``"rows"`` (the same as ``(humans, 13)``) or ``"dict"`` (the world-frame
-  state as float64: ``robot`` ``(9,)``, ``humans`` ``(humans, 5)``);
+  state as float64: ``robot`` ``(9,)``, ``humans`` ``(humans, 5)``). ``humans`` is the most
+  an episode can have (``humans + static_humans``). In worlds beyond CrowdNav's (spawn rules,
+  obstacles, crowd ranges, sensors: every scenario but circle and square crossing) ``dict``
+  adds ``humans_mask`` ``(humans,)`` bool, true for a real human that the robot's sensor gives
+  (row k is human k; absent or undetected humans' rows are zeros), and ``lidar`` ``(rays,)``
+  (ranges, m) for a robot with one; CrowdNav's own worlds, whose every row is a real human,
+  have no mask, so their observations keep their keys and bytes. The rows (``flat``,
+  ``rows``) are those of the observed humans, then rows of the placeholder human the value
+  networks score an empty world with (at rest, 10 m behind the robot, radius 0.3 m);
 - ``action_space``: ``"paper"`` (9 actions, the default for a holonomic robot),
   ``"crowdnav"`` (81), ``"crowdnav_unicycle"`` (81, the default for a unicycle robot) or
   ``"turtlebot"`` (HEIGHT's 9 changes of speed and angular velocity, the default for
@@ -24,6 +37,7 @@ Every ``[env]`` field of a herd run config is an option with the same name and d
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +47,21 @@ OBS_MODES = ("flat", "rows", "dict")
 _DEFAULT_SPACES = {"unicycle": "crowdnav_unicycle", "turtlebot": "turtlebot"}
 _CONTINUOUS_ONLY = ("dsrnn_unicycle", "crowdnav_pp_unicycle")
 _DEFAULT_ENV: dict[str, Any] = json.loads(_herd.default_env())
+#: The ``[env]`` fields that the default world leaves out of its config (scenario worlds'):
+#: options too, checked by the Rust core like every other field.
+_WORLD_FIELDS = frozenset(
+    {
+        "sensor",
+        "min_humans",
+        "static_humans",
+        "min_static_humans",
+        "robot_visible_p",
+        "goal_radius",
+        "spawn",
+        "obstacles",
+        "goals",
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -61,15 +90,15 @@ def resolve(options: dict[str, Any]) -> WorldOptions:
         reward = dict(opts.get("reward") or {})
         reward["shaping"] = True
         opts["reward"] = reward
-    unknown = sorted(set(opts) - set(_DEFAULT_ENV))
+    unknown = sorted(set(opts) - set(_DEFAULT_ENV) - _WORLD_FIELDS)
     if unknown:
-        allowed = sorted(set(_DEFAULT_ENV) | {"obs", "continuous", "action_space", "reward_shaping"})
+        allowed = sorted(
+            set(_DEFAULT_ENV) | _WORLD_FIELDS | {"obs", "continuous", "action_space", "reward_shaping"}
+        )
         raise ValueError(
             f"herd/CrowdNav-v0: unknown option {unknown[0]!r} (allowed: {', '.join(allowed)})"
         )
-    env = {**_DEFAULT_ENV, **opts}
-    if isinstance(env.get("reward"), dict):
-        env["reward"] = {**_DEFAULT_ENV["reward"], **env["reward"]}
+    env_json, env = _world(opts)
     if continuous:
         if space is not None:
             raise ValueError("herd/CrowdNav-v0: continuous=True takes no action_space")
@@ -80,9 +109,31 @@ def resolve(options: dict[str, Any]) -> WorldOptions:
                 f"herd/CrowdNav-v0: kinematics={kinematics!r} has no discrete action set: "
                 "pass continuous=True"
             )
-        space = _DEFAULT_SPACES.get(kinematics, "paper")
+        space = _DEFAULT_SPACES.get(str(kinematics), "paper")
+    return WorldOptions(env_json=env_json, env=env, obs=obs, action_space=None if continuous else space)
+
+
+def _dumps(env: dict[str, Any]) -> str:
     try:
-        env_json = json.dumps(env, allow_nan=False)
+        return json.dumps(env, allow_nan=False)
     except (TypeError, ValueError) as e:
         raise ValueError(f"herd/CrowdNav-v0: an option is not a finite number, string or bool: {e}") from None
-    return WorldOptions(env_json=env_json, env=env, obs=obs, action_space=None if continuous else space)
+
+
+def _world(opts: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """The world's ``[env]`` as JSON and as a dict: the options on top of SPEC's defaults, or,
+    with ``scenario``, on top of that scenario's fields (resolved by the Rust core, whose
+    errors name the scenario's file, the field and what is allowed)."""
+    scenario = opts.pop("scenario", None)
+    if scenario is None:
+        env = {**_DEFAULT_ENV, **opts}
+        if isinstance(env.get("reward"), dict):
+            env["reward"] = {**_DEFAULT_ENV["reward"], **env["reward"]}
+        return _dumps(env), env
+    if not isinstance(scenario, (str, os.PathLike)):
+        raise TypeError(
+            f"herd/CrowdNav-v0: scenario must be a name or a path, not {scenario!r} (names: herd.scenarios())"
+        )
+    env_json = _herd.scenario_env(os.fspath(scenario), _dumps(opts))
+    world: dict[str, Any] = json.loads(env_json)
+    return env_json, world

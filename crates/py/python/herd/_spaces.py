@@ -14,8 +14,9 @@ from . import _herd
 from ._options import WorldOptions
 
 #: One world's observation: SARL's rows as float32 (``obs="flat"`` or ``"rows"``), or the
-#: world-frame state ``{"robot": (9,), "humans": (N, 5)}`` as float64 (``obs="dict"``).
-Observation: TypeAlias = npt.NDArray[np.float32] | dict[str, npt.NDArray[np.float64]]
+#: world-frame state ``{"robot": (9,), "humans": (N, 5)}`` as float64 (``obs="dict"``), with
+#: ``humans_mask`` ``(N,)`` bool and ``lidar`` ``(rays,)`` float64 where the world has them.
+Observation: TypeAlias = npt.NDArray[np.float32] | dict[str, npt.NDArray[np.float64] | npt.NDArray[np.bool_]]
 #: One world's action: an index into the action set, or a continuous command ``(2,)``.
 Action: TypeAlias = int | np.integer[Any] | npt.NDArray[np.floating[Any]] | Sequence[float]
 #: The vector env's: indices ``(n,)`` or commands ``(n, 2)``.
@@ -23,13 +24,21 @@ Actions: TypeAlias = npt.NDArray[np.integer[Any]] | npt.NDArray[np.floating[Any]
 
 
 def observation_space(worlds: _herd.Worlds, obs: str) -> spaces.Space[Any]:
-    """The single-world observation space of ``worlds`` in mode ``obs``."""
+    """The single-world observation space of ``worlds`` in mode ``obs`` (``N`` humans: the
+    most an episode can have)."""
     lo, hi = (np.asarray(b, dtype=np.float64) for b in worlds.bounds)
     n = worlds.humans
     if obs == "dict":
-        robot = spaces.Box(lo[:9], hi[:9], dtype=np.float64)
-        humans = spaces.Box(np.tile(lo[9:], (n, 1)), np.tile(hi[9:], (n, 1)), dtype=np.float64)
-        return spaces.Dict({"robot": robot, "humans": humans})
+        parts: dict[str, spaces.Space[Any]] = {
+            "robot": spaces.Box(lo[:9], hi[:9], dtype=np.float64),
+            "humans": spaces.Box(np.tile(lo[9:], (n, 1)), np.tile(hi[9:], (n, 1)), dtype=np.float64),
+        }
+        if worlds.masked:
+            parts["humans_mask"] = spaces.MultiBinary(n)
+        if worlds.lidar is not None:
+            rays, reach = worlds.lidar
+            parts["lidar"] = spaces.Box(0.0, reach, (rays,), dtype=np.float64)
+        return spaces.Dict(parts)
     low = np.tile(lo, (n, 1)).astype(np.float32)
     high = np.tile(hi, (n, 1)).astype(np.float32)
     if obs == "flat":
@@ -53,8 +62,13 @@ def make_worlds(options: WorldOptions, num_envs: int, autoreset: str, record: bo
 def as_observation(raw: Any, obs: str, lead: tuple[int, ...], humans: int) -> Any:
     """The env's observation from the arrays ``Worlds`` returned (``lead``: the batch shape)."""
     if obs == "dict":
-        robot, people = raw
-        return {"robot": robot, "humans": people}
+        robot, people, mask, lidar = raw
+        out = {"robot": robot, "humans": people}
+        if mask is not None:
+            out["humans_mask"] = mask
+        if lidar is not None:
+            out["lidar"] = lidar
+        return out
     if obs == "rows":
         return raw.reshape(*lead, humans, 13)
     return raw

@@ -9,10 +9,13 @@ One world of the Rust core (``herd._herd.Worlds``): each ``step`` is one call in
   for train) and leaves the training sequence where it was.
 - ``terminated`` on ReachGoal or Collision, ``truncated`` on Timeout (the world's own time
   limit: no ``TimeLimit`` wrapper is needed). ``info`` has ``event`` (``"Nothing"``,
-  ``"Danger"``, ``"ReachGoal"``, ``"Collision"``, ``"Timeout"``) and ``min_dist`` (the
-  smallest boundary distance to a human during the step, m), and at the end ``herd``: the
-  episode's summary (outcome, steps, time, discounted reward, Danger steps, path length),
-  what ``herd.metrics`` aggregates into ``herd test``'s numbers. ``info["episode"]`` is left
+  ``"Danger"``, ``"ReachGoal"``, ``"Collision"``, ``"Timeout"``, and in worlds with obstacles
+  ``"CollisionObstacle"``, ``"CollisionWall"``) and ``min_dist`` (the smallest boundary
+  distance to a human during the step, m), and at the end ``herd``: the episode's summary
+  (outcome, steps, time, discounted reward, Danger steps, path length; in worlds with
+  obstacles ``obstacle_world`` and ``collider``: ``"human"``, ``"obstacle"``, ``"wall"`` or
+  None), what ``herd.metrics`` aggregates into ``herd test``'s numbers (with
+  ``collision_human_rate`` / ``collision_obstacle_rate`` / ``collision_wall_rate`` there). ``info["episode"]`` is left
   to Gymnasium's ``RecordEpisodeStatistics`` (and SB3's and CleanRL's loggers), whose key it is.
 - ``continuous=True``: the action is a ``Box(-1, 1, (2,))`` command; values outside the box
   are clipped to it (as ``gymnasium.wrappers.ClipAction`` would), NaN or ∞ is a ``ValueError``.
@@ -90,7 +93,8 @@ class CrowdNavEnv(_spaces.WorldsBacked, gym.Env[Observation, Action]):
         self._w.reset(0, phase, case)
         obs = self._w.observe()
         phase_now, case_now = self._w.episode(0)
-        return self._obs(obs[0] if not isinstance(obs, tuple) else (obs[0][0], obs[1][0])), {
+        first = obs[0] if not isinstance(obs, tuple) else tuple(None if a is None else a[0] for a in obs)
+        return self._obs(first), {
             "phase": phase_now,
             "case": case_now,
         }

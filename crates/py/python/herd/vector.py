@@ -12,8 +12,9 @@ declared in ``metadata["autoreset_mode"]``):
   mask ``info["_final_obs"]``) holds the ended episode's last observation;
 - ``DISABLED``: an ended world must be reset with ``reset(options={"reset_mask": mask})``.
 
-``info`` per step: ``event`` (names), ``min_dist`` (m), and for the worlds whose episode
-ended, ``herd`` (the summaries, as arrays, mask ``_herd``); every key has Gymnasium's
+``info`` per step: ``event`` (names, ``herd.EVENTS``), ``min_dist`` (m), and for the worlds
+whose episode ended, ``herd`` (the summaries, as arrays, mask ``_herd``; in worlds with
+obstacles with ``obstacle_world`` and ``collider``, as ``herd.env`` describes); every key has Gymnasium's
 ``_key`` mask of the worlds it holds values for. ``info["episode"]`` is left to
 ``gymnasium.wrappers.vector.RecordEpisodeStatistics``, whose key it is (it counts SAME_STEP
 episodes right from Gymnasium 1.4 on; earlier versions count them as NEXT_STEP ones).
@@ -38,6 +39,7 @@ from .env import EVENTS, check_reset_options
 _EVENTS = np.array(EVENTS)
 _VECTOR_OPTION_KEYS = frozenset({"phase", "case", "reset_mask"})
 _OUTCOMES = np.array([None, "ReachGoal", "Collision", "Timeout"], dtype=object)
+_COLLIDERS = np.array([None, "human", "obstacle", "wall"], dtype=object)
 
 
 def _mode(mode: AutoresetMode | str) -> AutoresetMode:
@@ -152,6 +154,8 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv[Observation, 
     def _summaries(self, ended: np.ndarray) -> dict[str, np.ndarray]:
         out = self._w.ended_summaries()
         out["outcome"] = _OUTCOMES[out["outcome"]]
+        if "collider" in out:
+            out["collider"] = _COLLIDERS[out["collider"]]
         for k in list(out):
             out["_" + k] = ended
         return out
