@@ -110,10 +110,10 @@ impl GoalChanges {
                     (hu.px, hu.py, hu.vx, hu.vy) = (p[0], p[1], 0.0, 0.0);
                     (hu.gx, hu.gy) = (goal[0], goal[1]);
                 }
-            } else if random || stuck || (arrived && g.at_goal == AtGoal::NewGoal) {
-                if let Some((_, goal)) = self.draw(cfg, humans, i, None) {
-                    (humans[i].gx, humans[i].gy) = (goal[0], goal[1]);
-                }
+            } else if (random || stuck || (arrived && g.at_goal == AtGoal::NewGoal))
+                && let Some((_, goal)) = self.draw(cfg, humans, i, None)
+            {
+                (humans[i].gx, humans[i].gy) = (goal[0], goal[1]);
             }
         }
     }

@@ -296,7 +296,10 @@ fn goal_world(goals: &str, dt: f64) -> CrowdEnv {
          humans = 4\n[env.spawn.robot]\nrule = \"fixed\"\nstart = [30.0, 30.0]\ngoal = [60.0, 60.0]\n\
          [env.goals]\n{goals}\n"
     );
-    let cfg = scenarios::parse(&text, "goals.toml").unwrap().world(&toml::Table::new()).unwrap();
+    let cfg = scenarios::parse(&text, "goals.toml")
+        .unwrap()
+        .world(&toml::Table::new())
+        .unwrap();
     let mut env = CrowdEnv::new(cfg);
     env.reset(Phase::Test, 0).unwrap();
     env
@@ -327,10 +330,17 @@ fn random_goal_changes_fire_only_at_multiples_of_the_period() {
     let mut env = goal_world("random_every = 5.0\nrandom_p = 1.0", 0.1);
     assert_eq!(changes(&mut env, 100), [50, 100], "every 5 s at dt 0.1");
     // The successors' float test t % 5 == 0 never holds with dt = 0.1 (WORLDS.md §5).
-    let mut env = goal_world("random_every = 5.0\nrandom_p = 1.0\nexact_time_quirk = true", 0.1);
+    let mut env = goal_world(
+        "random_every = 5.0\nrandom_p = 1.0\nexact_time_quirk = true",
+        0.1,
+    );
     assert_eq!(changes(&mut env, 100), Vec::<usize>::new());
     let mut env = goal_world("random_every = 5.0\nrandom_p = 0.0", 0.25);
-    assert_eq!(changes(&mut env, 100), Vec::<usize>::new(), "p = 0 never changes");
+    assert_eq!(
+        changes(&mut env, 100),
+        Vec::<usize>::new(),
+        "p = 0 never changes"
+    );
 }
 
 #[test]
