@@ -31,6 +31,8 @@ def test_scenarios_lists_the_builtins_with_their_descriptions():
 def test_check_env_passes_for_every_scenario(scenario, mode):
     # pytest runs with warnings as errors (pyproject.toml), so any checker warning fails.
     check_env(gym.make("herd/CrowdNav-v0", scenario=scenario, **mode).unwrapped)
+    if not mode:
+        check_env(gym.make("herd/CrowdNav-v0", scenario=scenario, render_mode="rgb_array").unwrapped)
 
 
 def _same(a, b) -> None:
