@@ -321,3 +321,22 @@ def test_bad_scenarios_raise_naming_the_scenario_the_file_and_the_field(tmp_path
     )
     env = herd.CrowdNavEnv(scenario=good, obs="dict")
     assert env.options.env["name"] == "corridor" and env.observation_space["humans_mask"].n == 2
+
+
+def test_last_seen_humans_fill_every_row_and_never_seen_ones_stand_at_15_15():
+    # DS-RNN's unseen = "last_seen": the sensor gives every human (last seen, extrapolated;
+    # never seen: (15, 15) at rest), so every row is real and the bounds hold (15, 15).
+    env = herd.CrowdNavEnv(scenario="dsrnn", obs="dict", sensor={"range": 0.5, "unseen": "last_seen"})
+    saw_never_seen = False
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(10):
+            assert obs["humans_mask"].all() and env.observation_space.contains(obs)
+            never = (obs["humans"][:, 0] == 15.0) & (obs["humans"][:, 1] == 15.0)
+            assert (obs["humans"][never, 2:4] == 0).all()
+            saw_never_seen |= bool(never.any())
+            obs, _, te, tr, _ = env.step(0)
+            if te or tr:
+                break
+    assert saw_never_seen
+    assert env.observation_space["humans"].high[0, 0] > 15.0
