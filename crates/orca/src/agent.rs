@@ -215,7 +215,8 @@ pub fn compute_new_velocity(
 /// RVO2's `insertAgentNeighbor` applied to candidates in the given order: keeps the
 /// `max_neighbors` nearest with `distSq < neighbor_dist²` (strict), ascending by distance,
 /// ties to the candidate offered first. `range_sq` shrinks once the list is full.
-#[inline]
+/// Always inlined: it runs once per candidate, and its callers' loops are the hot path.
+#[inline(always)]
 pub fn insert_neighbor(
     list: &mut Vec<(f32, usize)>,
     max_neighbors: usize,

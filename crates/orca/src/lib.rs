@@ -27,6 +27,8 @@ pub use agent::{
     nearest_neighbors,
 };
 pub use lp::{Line, RVO_EPSILON, linear_program1, linear_program2, linear_program3};
-pub use obstacle::{Obstacle, add_obstacle, obstacle_lines, obstacle_neighbors};
+pub use obstacle::{
+    Obstacle, add_obstacle, obstacle_lines, obstacle_neighbors, obstacle_neighbors_into,
+};
 pub use simulator::{Agent, Simulator};
 pub use vector::{Vector2, det, left_of};

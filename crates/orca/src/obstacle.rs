@@ -70,34 +70,57 @@ fn dist_sq_point_segment(a: Vector2, b: Vector2, c: Vector2) -> f32 {
 
 /// The obstacle edges near `position` that the agent sees from outside, sorted ascending by
 /// squared distance (`< range_sq`, with `range_sq = (τo·maxSpeed + r)²`), into `out`.
+/// Allocates its keys; [`obstacle_neighbors_into`] reuses a buffer.
 pub fn obstacle_neighbors(
     position: Vector2,
     range_sq: f32,
     obstacles: &[Obstacle],
     out: &mut Vec<usize>,
 ) {
+    obstacle_neighbors_into(position, range_sq, obstacles, out, &mut Vec::new());
+}
+
+/// [`obstacle_neighbors`] with `keys` (each neighbour's squared distance, in `out`'s order)
+/// as a reusable buffer, so that it allocates nothing once warm. The same edges in the same
+/// order: RVO2's tests and f32 arithmetic, with the one-sidedness test (no division)
+/// before the distance to the line (which has one).
+pub fn obstacle_neighbors_into(
+    position: Vector2,
+    range_sq: f32,
+    obstacles: &[Obstacle],
+    out: &mut Vec<usize>,
+    keys: &mut Vec<f32>,
+) {
     out.clear();
-    let mut keys: Vec<f32> = Vec::new();
+    keys.clear();
     for (i, o1) in obstacles.iter().enumerate() {
         let o2 = &obstacles[o1.next];
         let agent_left_of_line = left_of(o1.point, o2.point, position);
-        let dist_sq_line = agent_left_of_line * agent_left_of_line / (o2.point - o1.point).abs_sq();
-        if dist_sq_line < range_sq && agent_left_of_line < 0.0 {
-            let dist_sq = dist_sq_point_segment(o1.point, o2.point, position);
-            if dist_sq < range_sq {
-                out.push(i);
-                keys.push(dist_sq);
-                let mut k = out.len() - 1;
-                while k != 0 && dist_sq < keys[k - 1] {
-                    out[k] = out[k - 1];
-                    keys[k] = keys[k - 1];
-                    k -= 1;
+        if agent_left_of_line < 0.0 {
+            let dist_sq_line =
+                agent_left_of_line * agent_left_of_line / (o2.point - o1.point).abs_sq();
+            if dist_sq_line < range_sq {
+                let dist_sq = dist_sq_point_segment(o1.point, o2.point, position);
+                if dist_sq < range_sq {
+                    insert_sorted(out, keys, i, dist_sq);
                 }
-                out[k] = i;
-                keys[k] = dist_sq;
             }
         }
     }
+}
+
+/// Inserts edge `i` at squared distance `dist_sq` after every key ≤ it (RVO2's insertion).
+fn insert_sorted(out: &mut Vec<usize>, keys: &mut Vec<f32>, i: usize, dist_sq: f32) {
+    out.push(i);
+    keys.push(dist_sq);
+    let mut k = out.len() - 1;
+    while k != 0 && dist_sq < keys[k - 1] {
+        out[k] = out[k - 1];
+        keys[k] = keys[k - 1];
+        k -= 1;
+    }
+    out[k] = i;
+    keys[k] = dist_sq;
 }
 
 #[inline]

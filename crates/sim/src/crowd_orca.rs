@@ -13,7 +13,7 @@
 
 use herd_orca::{
     AgentParams, Neighbor, Obstacle, Scratch, Vector2, compute_new_velocity, insert_neighbor,
-    obstacle_neighbors,
+    obstacle_neighbors_into,
 };
 
 use crate::state::{FullState, ObservableState, norm};
@@ -34,6 +34,8 @@ pub struct OrcaScratch {
     list: Vec<(f32, usize)>,
     neighbors: Vec<Neighbor>,
     obstacle_neighbors: Vec<usize>,
+    /// The obstacle neighbours' squared distances (the sort's keys).
+    obstacle_keys: Vec<f32>,
     solver: Scratch,
 }
 
@@ -88,8 +90,7 @@ pub fn orca_velocity<'a>(
     let pref = pref_velocity(me);
     scratch.obstacle_neighbors.clear();
     if !obstacles.is_empty() {
-        let range = params.time_horizon_obst * params.max_speed + params.radius;
-        obstacle_neighbors(p, range * range, obstacles, &mut scratch.obstacle_neighbors);
+        near_obstacles(p, &params, obstacles, scratch);
     }
     let nv = compute_new_velocity(
         p,
@@ -106,6 +107,26 @@ pub fn orca_velocity<'a>(
     all.clear();
     scratch.neighbors = all;
     (nv.x as f64, nv.y as f64)
+}
+
+/// The obstacle edges within RVO2's obstacle range of `p` (`(τo·maxSpeed + r)²`), into
+/// `scratch.obstacle_neighbors`. Kept out of line, so that the loop of [`orca_velocity`]
+/// stays small in worlds without obstacles (CrowdNav's).
+#[inline(never)]
+fn near_obstacles(
+    p: Vector2,
+    params: &AgentParams,
+    obstacles: &[Obstacle],
+    scratch: &mut OrcaScratch,
+) {
+    let range = params.time_horizon_obst * params.max_speed + params.radius;
+    obstacle_neighbors_into(
+        p,
+        range * range,
+        obstacles,
+        &mut scratch.obstacle_neighbors,
+        &mut scratch.obstacle_keys,
+    );
 }
 
 /// CrowdNav's preferred velocity: `g − p`, clipped to norm 1, in f64, rounded to f32.
