@@ -3,7 +3,7 @@
 use std::io::BufWriter;
 use std::path::Path;
 
-use herd_sim::{Action, ActionSpace, EpisodeRecord, Event, Kinematics, StepAnnotation};
+use herd_sim::{Action, ActionSpace, EpisodeRecord, Event, StepAnnotation};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -510,8 +510,8 @@ fn draw_frame<DB: DrawingBackend>(
         ROBOT_EDGE.stroke_width(2),
     )?;
 
-    // A unicycle robot's heading: a radius drawn from its centre.
-    if rec.env.kinematics == Kinematics::Unicycle && view.contains(rc) {
+    // A robot with a heading (every kinematics but the holonomic): a radius from its centre.
+    if rec.env.kinematics.has_heading() && view.contains(rc) {
         let th = f.robot_theta;
         let tip = (
             rc.0 + rec.robot_radius * th.cos(),
