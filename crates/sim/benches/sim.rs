@@ -77,6 +77,96 @@ fn worlds_256_random_steps(bencher: divan::Bencher) {
         });
 }
 
+/// The built-in scenarios (`crates/sim/scenarios`), as the episode benches step them.
+const SCENARIOS: [&str; 8] = [
+    "circle_crossing",
+    "square_crossing",
+    "dsrnn",
+    "crowdnav_pp",
+    "height",
+    "hallway",
+    "doorway",
+    "lounge",
+];
+
+/// Steps per iteration of [`scenario_1000_steps_fixed_command`].
+const EPISODE_STEPS: usize = 1000;
+
+/// A built-in scenario's world, as `herd` loads it (no overrides).
+fn scenario_config(name: &str) -> EnvConfig {
+    herd_sim::scenarios::env_config(name, &toml::Table::new()).expect("built-in scenario")
+}
+
+/// The fixed robot command of the scenario benches: the continuous command (0, 0) of the
+/// vector env (`batch::continuous_action`), which leaves a holonomic robot or a robot of
+/// changes (DS-RNN's, CrowdNav++'s, the TurtleBot) at rest and drives a unicycle straight at
+/// v_pref / 2. Episodes end by a human's collision with the robot or the time limit.
+fn fixed_command(cfg: &EnvConfig) -> herd_sim::Action {
+    herd_sim::batch::continuous_action(cfg.kinematics, cfg.robot_v_pref, 0.0, 0.0)
+}
+
+/// Whole episodes of each built-in scenario under the fixed command, 1,000 steps per
+/// iteration, resetting to the next test case when an episode ends (resets included in
+/// the time); the counter gives world steps/s on one thread.
+#[divan::bench(args = SCENARIOS, sample_count = 20)]
+fn scenario_1000_steps_fixed_command(bencher: divan::Bencher, name: &str) {
+    let mut env = CrowdEnv::new(scenario_config(name));
+    let action = fixed_command(env.config());
+    let mut case = 0;
+    env.reset(Phase::Test, case).unwrap();
+    bencher
+        .counter(divan::counter::ItemsCount::new(EPISODE_STEPS))
+        .bench_local(|| {
+            for _ in 0..EPISODE_STEPS {
+                if env.step(&action).done {
+                    case = (case + 1) % Phase::Test.capacity();
+                    env.reset(Phase::Test, case).unwrap();
+                }
+            }
+        });
+}
+
+/// The vector env's loop (`herd_sim::Worlds::step`, what `herd.vector`'s step calls with
+/// the GIL released) over 16 worlds of a scenario: the fixed continuous command (0, 0),
+/// the world-frame joint observation written, next-step autoreset to each world's next
+/// training case. The target for `height`: ≥ 100,000 world steps/s on one core.
+#[divan::bench(args = ["circle_crossing", "height"], sample_count = 20, sample_size = 50)]
+fn worlds_16_scenario_steps(bencher: divan::Bencher, name: &str) {
+    use herd_sim::batch::{JOINT_HUMAN, JOINT_ROBOT};
+    use herd_sim::{Autoreset, Command, Commands, ObsLayout, ObsOut, Worlds};
+    let n = 16;
+    let cfg = scenario_config(name);
+    let mut w = Worlds::new(
+        &cfg,
+        n,
+        ObsLayout::Joint,
+        Command::Continuous,
+        Autoreset::NextStep,
+    )
+    .unwrap();
+    for i in 0..n {
+        w.seed(i, i as u64);
+        w.reset(i, None).unwrap();
+    }
+    // Room for every world's largest crowd (moving and static humans).
+    let humans = cfg.max_humans();
+    let (mut robot, mut obs) = (
+        vec![0f64; n * JOINT_ROBOT],
+        vec![0f64; n * humans * JOINT_HUMAN],
+    );
+    let commands = vec![0f32; 2 * n];
+    bencher
+        .counter(divan::counter::ItemsCount::new(n))
+        .bench_local(|| {
+            let mut out = ObsOut::Joint {
+                robot: &mut robot,
+                humans: &mut obs,
+            };
+            w.step(Commands::Continuous(&commands), &mut out, None)
+                .unwrap();
+        });
+}
+
 /// PySocialForce's extended social force model: 100 steps of 20 agents crossing a circle in a
 /// 12 m box of four walls, two groups (`python -m herd.bench`'s scene, `sfm_scene`; its
 /// table sets herd's rollout beside pysocialforce's `Simulator.step`).
