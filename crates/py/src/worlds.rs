@@ -541,7 +541,7 @@ impl PyWorlds {
             let opts = herd_viz::RenderOptions {
                 width,
                 height,
-                extent: Some(w.config().circle_radius.max(w.config().square_width / 2.0) + 2.0),
+                extent: Some(w.config().view_extent()),
                 ..Default::default()
             };
             let last = rec.frames.len() - 1;

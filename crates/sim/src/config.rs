@@ -271,6 +271,39 @@ impl EnvConfig {
         crate::scenario::check_fits(self)
     }
 
+    /// The half-width (m) of a square view about the origin that shows the world: CrowdNav's
+    /// `max(circle_radius, square_width / 2) + 2` in its worlds; else the walls (+ 0.5), or
+    /// without walls the farthest spawn, goal or obstacle coordinate (+ 2).
+    pub fn view_extent(&self) -> f64 {
+        use crate::layout::{HumanSpawn, RobotSpawn};
+        if self.spawn.is_crowdnav() && !self.obstacles.any() {
+            return self.circle_radius.max(self.square_width / 2.0) + 2.0;
+        }
+        let far = |p: &[f64]| p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if let Some(w) = &self.obstacles.walls {
+            return far(w) + 0.5;
+        }
+        let mut e = match &self.spawn.humans {
+            HumanSpawn::Crowdnav => self.circle_radius.max(self.square_width / 2.0),
+            HumanSpawn::Circle { radius, noise, .. } => radius.abs() + noise.abs(),
+            HumanSpawn::Regions { starts, goals, .. } => {
+                starts.iter().chain(goals).fold(0.0f64, |e, r| e.max(far(r)))
+            }
+        };
+        e = match &self.spawn.robot {
+            RobotSpawn::Crowdnav => e.max(self.circle_radius),
+            RobotSpawn::Random { half_width, .. } => e.max(half_width.abs()),
+            RobotSpawn::Fixed { start, goal, .. } => e.max(far(start)).max(far(goal)),
+        };
+        let o = &self.obstacles;
+        e = o.polygons.iter().flatten().fold(e, |e, v| e.max(far(v)));
+        e = o.boxes.iter().fold(e, |e, b| e.max(far(b)));
+        if let Some(r) = &o.random_boxes {
+            e = e.max(r.corner_min.abs()).max(r.corner_max.abs() + r.side_max);
+        }
+        e + 2.0
+    }
+
     /// The most humans an episode can have (moving and static): what observations pad to.
     pub fn max_humans(&self) -> usize {
         self.humans + self.static_humans

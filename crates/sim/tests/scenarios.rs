@@ -370,3 +370,13 @@ fn a_human_at_its_goal_gets_a_new_one_or_is_replaced_or_stays() {
     let (_, _, _, jumps) = walk("replace");
     assert!(jumps > 0, "an arrival is replaced by a human elsewhere");
 }
+
+/// The bug: Python's `render()` framed every world by CrowdNav's circle (± 6 m), cutting
+/// the hallway's ends and HEIGHT's walls off.
+#[test]
+fn the_view_extent_shows_the_walls_and_keeps_crowdnavs_frame() {
+    assert_eq!(EnvConfig::default().view_extent(), 6.0);
+    assert_eq!(world("hallway").view_extent(), 7.5);
+    assert_eq!(world("height").view_extent(), 6.5);
+    assert!(world("crowdnav_pp").view_extent() >= 8.49 + 2.0);
+}
