@@ -371,11 +371,11 @@ fn a_human_at_its_goal_gets_a_new_one_or_is_replaced_or_stays() {
     assert!(jumps > 0, "an arrival is replaced by a human elsewhere");
 }
 
-/// The bug: Python's `render()` framed every world by CrowdNav's circle (± 6 m), cutting
+/// The bug: Python's `render()` framed every world by CrowdNav's frame (± 7 m), cutting
 /// the hallway's ends and HEIGHT's walls off.
 #[test]
 fn the_view_extent_shows_the_walls_and_keeps_crowdnavs_frame() {
-    assert_eq!(EnvConfig::default().view_extent(), 6.0);
+    assert_eq!(EnvConfig::default().view_extent(), 7.0, "max(4, 10 / 2) + 2, as before");
     assert_eq!(world("hallway").view_extent(), 7.5);
     assert_eq!(world("height").view_extent(), 6.5);
     assert!(world("crowdnav_pp").view_extent() >= 8.49 + 2.0);
