@@ -147,7 +147,7 @@ impl PyPolicy {
                 )));
             }
             let n = worlds.len();
-            let (n_actions, humans) = (worlds.n_actions(), worlds.config().humans);
+            let (n_actions, humans) = (worlds.n_actions(), worlds.config().max_humans());
             let mut idx = vec![0i64; n];
             let mut values = vec![f32::NAN; if annotate { n * n_actions } else { 0 }];
             let mut attention = vec![f32::NAN; if annotate { n * humans } else { 0 }];
@@ -251,7 +251,7 @@ pub fn rust_policy_rate(
         let p = &mut *p;
         p.annotate = false;
         py.detach(|| {
-            let mut rows = vec![0f32; num_envs * w.config().humans * herd_sim::observe::ROW];
+            let mut rows = vec![0f32; num_envs * w.config().max_humans() * herd_sim::observe::ROW];
             let mut idx = vec![0i64; num_envs];
             let mut obs = Observation::empty(0.25, Kinematics::Holonomic);
             for i in 0..num_envs {

@@ -759,7 +759,7 @@ pub fn rust_step_rate(
         .map_err(value_error)?;
         py.detach(|| {
             let n_actions = w.n_actions() as u64;
-            let mut obs = vec![0f32; num_envs * cfg.humans * ROW];
+            let mut obs = vec![0f32; num_envs * cfg.max_humans() * ROW];
             let mut actions = vec![0i64; num_envs];
             for i in 0..num_envs {
                 w.seed(i, seed + i as u64);

@@ -3,7 +3,8 @@ Rust-only rate of the same work measured in the same run (one thread).
 
 Rows: ``gymnasium.make`` single env (with Gymnasium's checker and order wrappers), the raw
 single env, the vector env with N worlds (256 by default), all with uniformly random actions
-of the paper's 9-action set, and ``Policy.act`` batched over N worlds (decisions per second;
+of the paper's 9-action set, the vector env in other scenarios (``--scenarios``; HEIGHT's
+world by default, with its 9 TurtleBot actions; its anchor is HEIGHT's own simulator), and ``Policy.act`` batched over N worlds (decisions per second;
 its Rust-only reference is the same decisions made by ``herd_learn`` without Python). Anchors:
 CrowdNav's Python env does 5,200–9,300 steps/s on this project's machine, and its SARL
 decides in 7.2 ms.
@@ -33,6 +34,10 @@ from . import CrowdNavEnv, CrowdNavVectorEnv, Policy, _herd, crowd
 
 #: CrowdNav's Python env with 5 ORCA humans (``shared/anchors/crowdnav-speed.md``).
 CROWDNAV_STEPS_PER_S = (5200.0, 9300.0)
+#: What the scenarios' own simulators log in training (``shared/spec/PROTOCOLS.md``,
+#: "Training time"): HEIGHT's PyBullet world 925–1,700 steps/s, DS-RNN's about 1,000,
+#: CrowdNav++'s 175–204. The ``× CrowdNav`` column of a scenario's row is against these.
+SCENARIO_ANCHORS = {"height": (925.0, 1700.0), "dsrnn": (1000.0, 1000.0), "crowdnav_pp": (175.0, 204.0)}
 #: CrowdNav's SARL decision over 9 actions, 7.2 ms (the same file), as decisions per second.
 CROWDNAV_SARL_DECISIONS_PER_S = (1 / 7.2e-3, 1 / 7.2e-3)
 
@@ -49,7 +54,8 @@ def _single(env: gym.Env[Any, Any], steps: int, seed: int = 0) -> tuple[int, flo
 
 
 def _vector(envs: CrowdNavVectorEnv, steps: int, seed: int = 0) -> tuple[int, float]:
-    actions = np.random.default_rng(seed).integers(0, 9, (steps, envs.num_envs))
+    n_actions = int(envs.single_action_space.n)  # type: ignore[attr-defined]
+    actions = np.random.default_rng(seed).integers(0, n_actions, (steps, envs.num_envs))
     envs.reset(seed=seed)
     t = time.perf_counter()
     for a in actions:
@@ -132,6 +138,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument(
         "--policy", default="results/table1/rl-her-cl-seed0", help="run folder for the Policy.act row ('' to skip)"
     )
+    ap.add_argument(
+        "--scenarios",
+        nargs="*",
+        default=["height"],
+        help="built-in scenarios with a vector-env row each (HEIGHT's world by default)",
+    )
     ap.add_argument("--sfm-agents", type=int, default=20, help="agents of the extended SFM row")
     ap.add_argument("--sfm-steps", type=int, default=100, help="steps of the extended SFM row's rollouts")
     ap.add_argument("--sfm-only", action="store_true", help="run only the extended SFM table")
@@ -181,6 +193,16 @@ def env_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
     rows.append(("raw single env (herd.CrowdNavEnv)", *raw, CROWDNAV_STEPS_PER_S))
     vec = pair(lambda: _vector(CrowdNavVectorEnv(num_envs=n), vec_steps), rust_steps(n, vec_steps))
     rows.append((f"vector env, {n} worlds", *vec, CROWDNAV_STEPS_PER_S))
+    for scenario in args.scenarios:
+        envs = CrowdNavVectorEnv(num_envs=n, scenario=scenario)
+        space = envs.options.action_space or "paper"
+        sjson = envs.options.env_json
+        world = pair(
+            lambda: _vector(envs, vec_steps),
+            lambda: _herd.rust_step_rate(sjson, n, vec_steps, space),  # noqa: B023 (called at once)
+        )
+        anchor = SCENARIO_ANCHORS.get(scenario, CROWDNAV_STEPS_PER_S)
+        rows.append((f"vector env, {n} worlds of {scenario}", *world, anchor))
     if args.policy:
         policy = Policy.load(args.policy)
         envs = CrowdNavVectorEnv(num_envs=n, **policy.env_options())
