@@ -34,6 +34,7 @@ pub mod logs;
 pub mod memory;
 pub mod model;
 pub mod policy;
+pub mod ppo;
 pub mod reproduce;
 pub mod run;
 pub mod trainer;

@@ -1,0 +1,121 @@
+//! The actor-critic seam ([`PolicyNet`]) and its first network, [`MlpActorCritic`].
+//!
+//! A policy network maps a batch of observations to the head's inputs (logits or the
+//! Gaussian's mean) and a value per row, and backpropagates `∂L/∂outputs` given by the
+//! learner (the loss lives in [`super::loss`]). Recurrent and attention networks (DS-RNN,
+//! CrowdNav++, HEIGHT) are other implementations: they will add their hidden state and
+//! whole-sequence minibatches behind the same outputs.
+
+use herd_nn::layers::{Layer, Linear, ParamGrad, Params, Tanh, backward_all, forward_all};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// What a forward pass gives, per row of the batch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NetOut {
+    /// The head's inputs, `[batch, head_dim]`: logits (categorical) or mean (Gaussian).
+    pub head: Vec<f32>,
+    /// `V(s)`, `[batch]`, in the units of the return.
+    pub value: Vec<f32>,
+}
+
+/// An actor-critic network a PPO learner trains.
+pub trait PolicyNet: Params {
+    /// Values per observation row.
+    fn obs_dim(&self) -> usize;
+    /// Values per row of [`NetOut::head`].
+    fn head_dim(&self) -> usize;
+    /// The outputs of `batch` observations `[batch, obs_dim]`, caching what
+    /// [`PolicyNet::backward`] needs.
+    fn forward(&mut self, obs: &[f32], batch: usize) -> NetOut;
+    /// Given `∂L/∂head` `[batch, head_dim]` and `∂L/∂value` `[batch]` for the last forward,
+    /// adds `∂L/∂θ` into the gradients.
+    fn backward(&mut self, d_head: &[f32], d_value: &[f32]);
+}
+
+/// Two MLPs over the observation, actor `obs → h₁ → … → head_dim` and critic
+/// `obs → h₁ → … → 1`, tanh after every hidden layer (SB3's `MlpPolicy`). Initialisation:
+/// PyTorch's default per [`Linear`] from one ChaCha8 stream (the actor's layers, then the
+/// critic's), then the actor's last layer scaled by 0.01 so the first policy is nearly
+/// uniform / centred (SB3's and CleanRL's small output gain).
+pub struct MlpActorCritic {
+    obs_dim: usize,
+    head_dim: usize,
+    actor: Vec<Box<dyn Layer>>,
+    critic: Vec<Box<dyn Layer>>,
+}
+
+/// The scale of the actor's last layer at initialisation.
+pub const ACTOR_OUT_SCALE: f32 = 0.01;
+
+fn tower(inp: usize, hidden: &[usize], out: usize, rng: &mut ChaCha8Rng) -> Vec<Box<dyn Layer>> {
+    let mut layers: Vec<Box<dyn Layer>> = Vec::new();
+    let mut w = inp;
+    for &h in hidden {
+        layers.push(Box::new(Linear::from_rng(w, h, rng)));
+        layers.push(Box::new(Tanh::new(h)));
+        w = h;
+    }
+    layers.push(Box::new(Linear::from_rng(w, out, rng)));
+    layers
+}
+
+impl MlpActorCritic {
+    /// An MLP actor-critic for `obs_dim` inputs and `head_dim` head values, hidden widths
+    /// `hidden`, initialised from `ChaCha8Rng::seed_from_u64(seed)`.
+    pub fn new(obs_dim: usize, head_dim: usize, hidden: &[usize], seed: u64) -> MlpActorCritic {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut actor = tower(obs_dim, hidden, head_dim, &mut rng);
+        let critic = tower(obs_dim, hidden, 1, &mut rng);
+        if let Some(last) = actor.last_mut() {
+            for p in last.params_and_grads() {
+                p.value.iter_mut().for_each(|v| *v *= ACTOR_OUT_SCALE);
+            }
+        }
+        MlpActorCritic {
+            obs_dim,
+            head_dim,
+            actor,
+            critic,
+        }
+    }
+}
+
+impl Params for MlpActorCritic {
+    fn params_and_grads(&mut self) -> Vec<ParamGrad<'_>> {
+        let mut ps = Vec::new();
+        for l in self.actor.iter_mut().chain(self.critic.iter_mut()) {
+            ps.extend(l.params_and_grads());
+        }
+        ps
+    }
+    fn zero_grad(&mut self) {
+        for l in self.actor.iter_mut().chain(self.critic.iter_mut()) {
+            l.zero_grad();
+        }
+    }
+}
+
+impl PolicyNet for MlpActorCritic {
+    fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    fn head_dim(&self) -> usize {
+        self.head_dim
+    }
+    fn forward(&mut self, obs: &[f32], batch: usize) -> NetOut {
+        assert_eq!(
+            obs.len(),
+            batch * self.obs_dim,
+            "MlpActorCritic: obs length"
+        );
+        NetOut {
+            head: forward_all(&mut self.actor, obs, batch),
+            value: forward_all(&mut self.critic, obs, batch),
+        }
+    }
+    fn backward(&mut self, d_head: &[f32], d_value: &[f32]) {
+        backward_all(&mut self.actor, d_head);
+        backward_all(&mut self.critic, d_value);
+    }
+}
