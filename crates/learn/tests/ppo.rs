@@ -364,3 +364,27 @@ fn config_errors_name_the_field() {
     );
     assert_eq!((d.adam_eps, d.max_grad_norm), (1e-5, 0.5));
 }
+
+#[test]
+fn the_deterministic_policy_is_the_argmax_or_the_mean() {
+    let logits = [0.1, 2.0, 2.0, -1.0, 5.0, 0.0, 0.0, 0.0];
+    let cat = Head::Categorical { n: 4 };
+    assert_eq!(cat.mode(&logits, 2), Actions::Discrete(vec![1, 0]));
+    let gauss = Head::Gaussian(DiagGaussian::new(2, 0.5));
+    let mean = [0.3, -0.7, 1.5, 0.0];
+    assert_eq!(gauss.mode(&mean, 2), Actions::Continuous(mean.to_vec()));
+}
+
+#[test]
+fn the_linear_learning_rate_decays_from_lr_to_lr_over_updates() {
+    let mut cfg = small(4, None);
+    cfg.lr = 1e-3;
+    assert_eq!(cfg.updates(), 4);
+    assert_eq!(cfg.lr_at(3), 1e-3);
+    cfg.lr_schedule = herd_learn::ppo::LrSchedule::Linear;
+    let lrs: Vec<f32> = (0..4).map(|u| cfg.lr_at(u)).collect();
+    assert_eq!(lrs, vec![1e-3, 7.5e-4, 5e-4, 2.5e-4]);
+    let run = train(&cfg, &empty_arena()).unwrap();
+    let logged: Vec<f32> = run.stats.iter().map(|s| s.lr).collect();
+    assert_eq!(logged, lrs);
+}

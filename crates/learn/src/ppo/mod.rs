@@ -22,8 +22,10 @@
 //!
 //! Rollout: `T = n_steps` steps of `N = n_envs` worlds; at each step one forward pass over
 //! the N observations gives `z` (logits or mean) and `V(s)`; `a ~ π(·|s)`, `log π_old(a)`
-//! and `V_old(s)` are stored. An episode that ends is reset in the same step (the next row
-//! of that world is the new episode's first observation).
+//! and `V_old(s)` are stored. A Gaussian's sample is stored and scored as drawn; the world
+//! clips the command to `[−1, 1]²` (`herd_sim::batch::continuous_action`). An episode that
+//! ends is reset in the same step (the next row of that world is the new episode's first
+//! observation).
 //!
 //! GAE(λ), without time-limit bootstrapping: `d_t = 1` for every end, a timeout included
 //! (as the protocols' implementation, `bad_masks` unused), so a timeout is treated as
