@@ -32,14 +32,20 @@ struct Case {
     ret: Vec<f32>,
 }
 
-fn case(mut head: Head, batch: usize, seed: u64) -> Case {
+fn case(head: Head, batch: usize, seed: u64) -> Case {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let dim = head.dim();
     let out: Vec<f32> = (0..batch * dim)
         .map(|_| rng.random_range(-1.0f32..1.0))
         .collect();
     let value: Vec<f32> = (0..batch).map(|_| rng.random_range(-1.0f32..1.0)).collect();
-    let (actions, _) = head.sample(&out, batch, &mut rng);
+    case_at(head, out, value, &mut rng)
+}
+
+/// A minibatch for the outputs `out`, `value` (the rollout's values fixed around them).
+fn case_at(mut head: Head, out: Vec<f32>, value: Vec<f32>, rng: &mut ChaCha8Rng) -> Case {
+    let batch = value.len();
+    let (actions, _) = head.sample(&out, batch, rng);
     let (logp, _) = head.log_prob_entropy(&out, batch, &actions);
     // log-ratio offsets: inside the clip (ratio 0.905, 1.105) and outside (0.61, 1.65).
     let offsets = [0.1f32, -0.1, 0.5, -0.5];
@@ -387,4 +393,64 @@ fn the_linear_learning_rate_decays_from_lr_to_lr_over_updates() {
     let run = train(&cfg, &empty_arena()).unwrap();
     let logged: Vec<f32> = run.stats.iter().map(|s| s.lr).collect();
     assert_eq!(logged, lrs);
+}
+
+/// The whole chain — MLP forward, the loss, the head's backward, the MLP's backward —
+/// against finite differences of the loss in every weight of a small network.
+#[test]
+fn ppo_loss_gradient_wrt_the_mlp_weights_matches_finite_differences() {
+    use herd_learn::ppo::{MlpActorCritic, PolicyNet};
+    let (obs_dim, batch) = (4, 16);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let obs: Vec<f32> = (0..batch * obs_dim)
+        .map(|_| rng.random_range(-1.0f32..1.0))
+        .collect();
+    for head in [
+        Head::Categorical { n: 3 },
+        Head::Gaussian(DiagGaussian::new(3, -0.2)),
+    ] {
+        let mut net = MlpActorCritic::new(obs_dim, 3, &[8], 5);
+        // Tensors: actor weight, bias, weight, bias; then the critic's. Undo the actor
+        // output's 0.01 scale so the head's inputs are not all near 0.
+        for p in net.params_and_grads().iter_mut().skip(2).take(2) {
+            p.value.iter_mut().for_each(|v| *v *= 100.0);
+        }
+        let o = net.forward(&obs, batch);
+        let c = case_at(head.clone(), o.head, o.value, &mut rng);
+        let loss = |net: &mut MlpActorCritic| {
+            let o = net.forward(&obs, batch);
+            let mut h = head.clone();
+            let t = Targets {
+                actions: &c.actions,
+                old_logp: &c.old_logp,
+                old_value: &c.old_value,
+                adv: &c.adv,
+                ret: &c.ret,
+            };
+            let (parts, grad) = ppo_loss(&COEFS, &mut h, &o.head, &o.value, &t);
+            (parts.total, grad)
+        };
+        net.zero_grad();
+        let (_, grad) = loss(&mut net);
+        net.backward(&grad.head, &grad.value);
+        let analytic: Vec<Vec<f32>> = net
+            .params_and_grads()
+            .iter()
+            .map(|p| p.grad.to_vec())
+            .collect();
+        assert_eq!(analytic.len(), 8);
+        let h = 2e-3f32;
+        for (k, g) in analytic.iter().enumerate() {
+            for (i, &gi) in g.iter().enumerate() {
+                let mut at = |d: f32| {
+                    net.params_and_grads()[k].value[i] += d;
+                    let l = loss(&mut net).0;
+                    net.params_and_grads()[k].value[i] -= d;
+                    l
+                };
+                let want = (at(h) - at(-h)) / (2.0 * h);
+                close(&format!("tensor {k} [{i}]"), gi, want);
+            }
+        }
+    }
 }
