@@ -128,7 +128,9 @@ pub fn linear_program3(
             // The result does not satisfy line i by more than the current worst violation.
             proj.clear();
             proj.extend_from_slice(&lines[..num_obstacle_lines]);
-            for lj in &lines[num_obstacle_lines..i] {
+            // RVO2's `for (j = numObstLines; j < i; ++j)`: no agent line before an
+            // obstacle line (i < numObstLines when LP2 failed on an obstacle line).
+            for lj in &lines[num_obstacle_lines.min(i)..i] {
                 let determinant = det(li.direction, lj.direction);
                 let point = if determinant.abs() <= RVO_EPSILON {
                     if li.direction.dot(lj.direction) > 0.0 {

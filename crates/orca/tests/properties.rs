@@ -243,3 +243,31 @@ fn rvo2_f32_overshoots_max_speed_when_nearly_parallel_lines_meet_far_away() {
     assert_eq!(speed, 0.300_137_43);
     assert!(speed - 0.3 < 1e-3);
 }
+
+/// Issue 19's panic (`slice index starts at 3 but ends at 2` in `linear_program3`, seen in
+/// the lounge scenario): when the obstacle lines alone leave no velocity within the max
+/// speed, LP2 fails on an obstacle line, LP3 starts below `num_obstacle_lines`, and RVO2's
+/// `for (j = numObstLines; j < i; ++j)` adds no agent line where herd sliced
+/// `lines[num_obstacle_lines..i]`. RVO2 then projects on the obstacle lines only, which
+/// fails again, and keeps LP2's result.
+#[test]
+fn lp3_starting_on_an_obstacle_line_keeps_rvo2s_result() {
+    use herd_orca::{Line, linear_program2, linear_program3};
+    let lines = [
+        // Obstacle line: x ≥ 2 (the valid side is left of the direction), beyond speed 1.
+        Line {
+            point: Vector2::new(2.0, 0.0),
+            direction: Vector2::new(0.0, -1.0),
+        },
+        // Agent line: y ≥ 0.5.
+        Line {
+            point: Vector2::new(0.0, 0.5),
+            direction: Vector2::new(1.0, 0.0),
+        },
+    ];
+    let mut result = Vector2::ZERO;
+    let fail = linear_program2(&lines, 1.0, Vector2::ZERO, false, &mut result);
+    assert_eq!(fail, 0, "LP2 fails on the obstacle line");
+    linear_program3(&lines, 1, fail, 1.0, &mut result, &mut Vec::new());
+    assert_eq!(result, Vector2::ZERO);
+}
