@@ -4,7 +4,10 @@
 //!
 //! A trace of T steps holds the joint states `J_0 … J_T` (world frame, so they can be turned
 //! into robot-centric rows for any goal), the T training rewards and events. Transition t is
-//! `(J_t, r_t, J_{t+1}, done = t == T−1)`.
+//! `(J_t, r_t, J_{t+1}, done = t == T−1)`. The humans of each state are those the robot
+//! observed then (`CrowdEnv::observed_humans`, what the policy decided from), so their
+//! number may change from step to step in a world with a sensor or a varying crowd; the
+//! encoder pads them ([`crate::encoder::Padded`]).
 //!
 //! HER ('final' strategy): a Timeout episode gets the goal `g' =` the robot's final position;
 //! every state is recomputed with g'; the first step whose end position is within r of g'
@@ -32,9 +35,12 @@ use herd_sim::{CrowdEnv, EpisodeObserver, FullState, ObservableState, RobotPolic
 pub struct Trace {
     /// Robot state at each time 0..=T.
     pub robots: Vec<FullState>,
-    /// Humans at each time 0..=T, `humans` per time, flattened.
+    /// The observed humans at each time 0..=T, flattened: time t's are
+    /// `humans[starts[t]..starts[t + 1]]`.
     pub humans: Vec<ObservableState>,
-    pub n_humans: usize,
+    /// Where each time's humans begin in `humans`, and one past the last time's end (T + 2
+    /// entries once a state is recorded).
+    pub starts: Vec<usize>,
     /// Training reward of each step (shaped if shaping is on).
     pub rewards: Vec<f64>,
     /// Sparse reward of each step (for the metrics).
@@ -48,7 +54,6 @@ impl Trace {
     /// An empty trace starting from the current state of `env`.
     pub fn start(env: &CrowdEnv) -> Trace {
         let mut t = Trace {
-            n_humans: env.human_observables().len(),
             goal: (env.robot().gx, env.robot().gy),
             ..Trace::default()
         };
@@ -56,10 +61,20 @@ impl Trace {
         t
     }
 
-    /// Appends the current state of `env` (after a step).
+    /// Appends the current state of `env` (after a step): the robot and the humans it
+    /// observes.
     pub fn record_state(&mut self, env: &CrowdEnv) {
-        self.robots.push(*env.robot());
-        self.humans.extend_from_slice(env.human_observables());
+        self.push_state(env.robot(), env.observed_humans());
+    }
+
+    /// Appends a state: the robot and the humans observed.
+    pub fn push_state(&mut self, robot: &FullState, humans: &[ObservableState]) {
+        if self.starts.is_empty() {
+            self.starts.push(self.humans.len());
+        }
+        self.robots.push(*robot);
+        self.humans.extend_from_slice(humans);
+        self.starts.push(self.humans.len());
     }
 
     /// Number of steps T.
@@ -69,7 +84,7 @@ impl Trace {
 
     /// The humans at time `t`.
     pub fn humans_at(&self, t: usize) -> &[ObservableState] {
-        &self.humans[t * self.n_humans..(t + 1) * self.n_humans]
+        &self.humans[self.starts[t]..self.starts[t + 1]]
     }
 
     /// The outcome (the last event), if the episode ended.
@@ -130,8 +145,8 @@ impl Trace {
         })?;
         let mut out = Trace {
             robots: self.robots[..k + 2].to_vec(),
-            humans: self.humans[..(k + 2) * self.n_humans].to_vec(),
-            n_humans: self.n_humans,
+            humans: self.humans[..self.starts[k + 2]].to_vec(),
+            starts: self.starts[..k + 3].to_vec(),
             rewards: self.rewards[..k + 1].to_vec(),
             sparse_rewards: self.sparse_rewards[..k + 1].to_vec(),
             events: self.events[..k + 1].to_vec(),

@@ -211,13 +211,11 @@ fn walking_trace(steps: usize, human_x: f64) -> Trace {
         radius: 0.3,
     };
     let mut tr = Trace {
-        n_humans: 1,
         goal: (0.0, 4.0),
         ..Trace::default()
     };
     for t in 0..=steps {
-        tr.robots.push(robot(t));
-        tr.humans.push(human);
+        tr.push_state(&robot(t), &[human]);
     }
     for t in 0..steps {
         tr.rewards.push(if t == 2 { -0.01 } else { 0.0 });
