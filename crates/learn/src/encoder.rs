@@ -19,10 +19,26 @@
 //! [`PLACEHOLDER_DISTANCE`] behind the robot (away from the goal, radius 0.3): every network
 //! needs at least one row per sample, and a distant human is the in-distribution way of
 //! saying "nobody near".
+//!
+//! **Padding** lives in one place, the [`Padded`] wrapper, which [`for_world`] puts around a
+//! kind's encoder (`ModelConfig::world_encoder`) for the run's world; the policy acts and the
+//! trainer fills its memory through that one encoder. In a world whose observed crowd can be
+//! smaller than [`EnvConfig::max_humans`] (a crowd drawn from `min_humans..=humans`, static
+//! humans, a sensor that misses some, anything that is not
+//! [`EnvConfig::is_crowdnav_world`]), every joint state's humans are padded to
+//! `max_humans()` with copies of the [`placeholder`] of the (robot, goal) being encoded,
+//! appended after the observed humans, before the kind's encoder sees them: the padded rows
+//! are exactly the rows of those humans plus placeholders (for LSTM-RL sorted among them by
+//! distance, for OM-SARL in their maps as any human is). Being computed at encode time from
+//! (robot, goal), they stay a pure function of the joint state, so HER re-encodes a trace
+//! for a new goal with placeholders behind the robot for that goal; and the replay memory
+//! holds `max_humans()` rows per state ([`Encoder::rows`]). A state with as many humans as
+//! that or more is passed through unchanged. The paper's worlds are not padded (their crowd
+//! is fixed), so they keep their bytes.
 
 use herd_sim::observe::{ROW, rotate_into};
 use herd_sim::state::norm;
-use herd_sim::{FullState, Kinematics, ObservableState, Observation};
+use herd_sim::{EnvConfig, FullState, Kinematics, ObservableState, Observation};
 
 /// Distance (m) of the placeholder human used when the world has no humans.
 pub const PLACEHOLDER_DISTANCE: f64 = 10.0;
@@ -31,6 +47,12 @@ pub const PLACEHOLDER_DISTANCE: f64 = 10.0;
 pub trait Encoder: Send + Sync + std::fmt::Debug {
     /// Values per row.
     fn row_dim(&self) -> usize;
+
+    /// Rows of a joint state with `humans` humans (at least 1: a world without humans has
+    /// its placeholder).
+    fn rows(&self, humans: usize) -> usize {
+        humans.max(1)
+    }
 
     /// The rows of (robot, humans) for `goal`, appended to `out`; returns the number of rows
     /// (at least 1).
@@ -90,6 +112,89 @@ pub fn placeholder(robot: &FullState, goal: (f64, f64)) -> ObservableState {
         vx: 0.0,
         vy: 0.0,
         radius: 0.3,
+    }
+}
+
+/// A kind's encoder for `world`: [`Padded`] to `world.max_humans()` unless the world is one
+/// of the paper's ([`EnvConfig::is_crowdnav_world`]: a fixed crowd, all seen).
+pub fn for_world(inner: Box<dyn Encoder>, world: &EnvConfig) -> Box<dyn Encoder> {
+    if world.is_crowdnav_world() {
+        inner
+    } else {
+        Box::new(Padded {
+            inner,
+            humans: world.max_humans(),
+        })
+    }
+}
+
+/// An encoder whose joint states have at least `humans` humans: fewer are padded with
+/// [`placeholder`]s of the (robot, goal) encoded, after the observed ones (module doc).
+#[derive(Debug)]
+pub struct Padded {
+    pub inner: Box<dyn Encoder>,
+    /// Humans every joint state is padded to (the world's `max_humans()`).
+    pub humans: usize,
+}
+
+impl Padded {
+    /// `humans` followed by placeholders for (robot, goal), `self.humans` in all.
+    fn pad(
+        &self,
+        robot: &FullState,
+        goal: (f64, f64),
+        humans: &[ObservableState],
+    ) -> Vec<ObservableState> {
+        let mut all = humans.to_vec();
+        all.resize(self.humans.max(humans.len()), placeholder(robot, goal));
+        all
+    }
+}
+
+impl Encoder for Padded {
+    fn row_dim(&self) -> usize {
+        self.inner.row_dim()
+    }
+
+    fn rows(&self, humans: usize) -> usize {
+        self.inner.rows(humans.max(self.humans))
+    }
+
+    fn encode(
+        &self,
+        robot: &FullState,
+        goal: (f64, f64),
+        humans: &[ObservableState],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        if humans.len() >= self.humans {
+            return self.inner.encode(robot, goal, humans, out);
+        }
+        self.inner
+            .encode(robot, goal, &self.pad(robot, goal, humans), out)
+    }
+
+    fn encode_candidates(
+        &self,
+        now: &Observation,
+        robots: &[FullState],
+        humans: &[ObservableState],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        let n = humans.len() / robots.len().max(1);
+        if n >= self.humans {
+            return self.inner.encode_candidates(now, robots, humans, out);
+        }
+        let robot = &now.robot;
+        let now = Observation {
+            humans: self.pad(robot, (robot.gx, robot.gy), &now.humans),
+            ..now.clone()
+        };
+        let mut padded = Vec::with_capacity(robots.len() * self.humans);
+        for (k, r) in robots.iter().enumerate() {
+            padded.extend(self.pad(r, (r.gx, r.gy), &humans[k * n..(k + 1) * n]));
+        }
+        self.inner.encode_candidates(&now, robots, &padded, out)
     }
 }
 

@@ -1,4 +1,6 @@
-//! `ReplayMemory`: a ring buffer of transitions (SPEC §7), with a fixed number of humans.
+//! `ReplayMemory`: a ring buffer of transitions (SPEC §7), with a fixed number of rows per
+//! state (a stage's humans; in a world whose observed crowd varies, its most, the encoder
+//! padding each state to it: [`crate::encoder::Padded`]).
 //!
 //! Each transition holds the encoded state rows `J_t` (N × row_dim f32), the next state
 //! `J_{t+1}`, the training reward, whether it ended the episode, and a stored target (the

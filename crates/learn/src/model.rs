@@ -16,8 +16,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use herd_nn::{Cadrl, CadrlConfig, LstmRl, LstmRlConfig, Sarl, SarlConfig, ValueNet};
-use herd_sim::Kinematics;
 use herd_sim::observe::{ROW, SELF_DIM};
+use herd_sim::{EnvConfig, Kinematics};
 
 use crate::config::Lookahead;
 use crate::encoder::{ByDistance, Encoder, OccupancyMaps, Rotate};
@@ -192,6 +192,13 @@ impl ModelConfig {
             ModelConfig::LstmRl(_) => Box::new(ByDistance { kinematics }),
             ModelConfig::OmSarl(c) => Box::new(c.maps(kinematics)),
         }
+    }
+
+    /// The kind's encoder for `world` (its robot's kinematics), padded to the world's most
+    /// humans where its observed crowd varies ([`crate::encoder::for_world`]): what the
+    /// trainer and a loaded policy use.
+    pub fn world_encoder(&self, world: &EnvConfig) -> Box<dyn Encoder> {
+        crate::encoder::for_world(self.encoder(world.kinematics), world)
     }
 
     /// Humans in the training and validation worlds of a stage meant to have `humans`.

@@ -74,7 +74,11 @@ impl WorldModel for ConstantVelocity {
 }
 
 /// The true simulator's next step, without advancing it (CrowdNav's `query_env`). `obs`
-/// must be `env`'s own observation.
+/// must be `env`'s own observation. The predicted humans are those `obs` holds: with a
+/// sensor, the true next states of the humans detected now and, with `unseen =
+/// "last_seen"`, the others' observed states moved on at their velocity (the truth of an
+/// unseen human is not the robot's to know), so candidates have the observation's humans,
+/// as the trace the trainer learns from does.
 pub struct TrueStep<'a> {
     pub env: &'a mut CrowdEnv,
     /// Score with the sparse reward even where the world trains with the shaped one
@@ -87,13 +91,46 @@ impl WorldModel for TrueStep<'_> {
         let peek = self.env.peek(action);
         out.robot = obs.kinematics.propagate(&obs.robot, action, obs.time_step);
         out.humans.clear();
-        out.humans.extend_from_slice(&peek.humans);
+        observed_next(obs, &peek.humans, self.env.detected(), &mut out.humans);
         out.reward = if self.sparse {
             peek.result.reward
         } else {
             peek.result.train_reward
         };
         out.terminal = peek.result.done;
+    }
+}
+
+/// The humans of `obs` after a step whose true humans are `next`, into `out`: all of `next`
+/// when the robot sees everyone (`detected` is `None`); else the detected ones, and where
+/// `obs` holds every human (last seen) the undetected ones' observed states moved on by
+/// `v·Δt`.
+fn observed_next(
+    obs: &Observation,
+    next: &[ObservableState],
+    detected: Option<&[bool]>,
+    out: &mut Vec<ObservableState>,
+) {
+    let Some(mask) = detected else {
+        out.extend_from_slice(next);
+        return;
+    };
+    let pairs = next.iter().zip(mask);
+    if obs.humans.len() == mask.len() {
+        let dt = obs.time_step;
+        out.extend(pairs.zip(&obs.humans).map(|((n, &seen), o)| {
+            if seen {
+                *n
+            } else {
+                ObservableState {
+                    px: o.px + o.vx * dt,
+                    py: o.py + o.vy * dt,
+                    ..*o
+                }
+            }
+        }));
+    } else {
+        out.extend(pairs.filter(|&(_, &seen)| seen).map(|(n, _)| *n));
     }
 }
 

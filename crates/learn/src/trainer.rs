@@ -249,8 +249,8 @@ impl Trainer {
         std::fs::create_dir_all(dir.join("checkpoint")).map_err(|e| LearnError::io(dir, e))?;
         let model = cfg.model.build(mix(cfg.seed, 0x5eed));
         let target = model.clone_box();
-        let encoder = cfg.model.encoder(cfg.env.kinematics);
-        let humans = cfg.stages()[0].max(1);
+        let encoder = cfg.model.world_encoder(&cfg.env);
+        let humans = encoder.rows(cfg.stages()[0]);
         let row_dim = encoder.row_dim();
         let mut trainer = Trainer {
             policy: LookaheadPolicy::new(model, encoder, cfg.effective_policy())
@@ -365,9 +365,12 @@ impl Trainer {
         self.truncate_logs(Some(&state))
     }
 
+    /// The world of a stage meant to have `humans` moving humans (a crowd drawn from
+    /// `min_humans..=humans` keeps its range within the stage's count).
     fn stage_env(&self, humans: usize) -> EnvConfig {
         EnvConfig {
             humans,
+            min_humans: self.cfg.env.min_humans.map(|m| m.min(humans)),
             ..self.cfg.env.clone()
         }
     }
@@ -587,9 +590,10 @@ impl Trainer {
     ) -> Result<(), LearnError> {
         let stage = self.state.stage;
         let t = self.cfg.train.clone();
-        let humans = env.config().humans;
-        let row_dim = self.policy.encoder().row_dim();
-        self.memory = ReplayMemory::new(t.memory_capacity, humans.max(1), row_dim);
+        // Rows for the stage's fullest crowd (padded to the run's world where it varies).
+        let encoder = self.policy.encoder();
+        let rows = encoder.rows(env.config().max_humans());
+        self.memory = ReplayMemory::new(t.memory_capacity, rows, encoder.row_dim());
         self.sync_target();
         let mut demo = OrcaPolicy::new(t.demo_safety_space);
         let mut random = RandomPolicy::new(
@@ -724,10 +728,14 @@ impl Trainer {
         let steps = trace.steps();
         let mut rows = Vec::new();
         let encoder = self.policy.encoder();
-        for t in 0..=steps {
-            encoder.encode(&trace.robots[t], trace.goal, trace.humans_at(t), &mut rows);
-        }
         let n = self.memory.humans();
+        for t in 0..=steps {
+            let humans = trace.humans_at(t);
+            let encoded = encoder.encode(&trace.robots[t], trace.goal, humans, &mut rows);
+            if encoded != n {
+                return Err(self.rows_differ(humans.len(), encoded, n));
+            }
+        }
         let row_len = n * self.memory.row_dim();
         let gamma_bar = self.gamma_bar();
         let targets: Vec<f64> = if imitation {
@@ -759,6 +767,20 @@ impl Trainer {
             );
         }
         Ok(())
+    }
+
+    /// The error of a joint state whose rows do not fit the memory's (a world observing more
+    /// humans than its `max_humans()`).
+    fn rows_differ(&self, observed: usize, encoded: usize, rows: usize) -> LearnError {
+        LearnError::run(
+            &self.dir,
+            format!(
+                "a training state with {observed} observed humans has {encoded} rows, but \
+                 this stage's replay memory holds {rows} per state (env.humans + \
+                 env.static_humans, at least 1); the world observed more humans than it can \
+                 hold: raise env.humans to its most"
+            ),
+        )
     }
 
     /// Copies the online network into the target network; every cached `V̂(J')` goes stale.
