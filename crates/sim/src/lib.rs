@@ -1,12 +1,19 @@
-//! herd-sim: the 2-D crowd world of CrowdNav, step for step.
+//! herd-sim: the 2-D crowd world of CrowdNav, step for step, and the worlds beyond it.
 //!
 //! Principal types and the flow between them:
-//! - [`EnvConfig`] (with [`RewardConfig`]): every number of the world, SPEC defaults.
-//! - [`scenario::generate`] draws a [`Scene`] for a [`Phase`] and case from numpy's legacy
-//!   MT19937 ([`Mt19937`]), so the cases are CrowdNav's bit for bit.
+//! - [`EnvConfig`] (with [`RewardConfig`]): every number of the world, SPEC defaults; its
+//!   [`layout`] tables (spawn rules, obstacles and walls, goal changes) and sensors default
+//!   to CrowdNav's world.
+//! - [`scenarios`]: worlds as data — scenario files (TOML, eight built in) resolved into an
+//!   [`EnvConfig`] with overrides on top ([`scenarios::Scenario`]).
+//! - [`scenario::generate`] draws a [`Scene`] for a [`Phase`] and case: CrowdNav's circle and
+//!   square from numpy's legacy MT19937 ([`Mt19937`]), so those cases are CrowdNav's bit for
+//!   bit; other spawn rules, HEIGHT's random boxes and crowd sizes by [`spawn`] on ChaCha8
+//!   streams of their own.
 //! - [`CrowdEnv`] holds the world; [`CrowdEnv::step`] takes the robot's [`Action`], moves the
-//!   humans by ORCA ([`crowd_orca`], over `herd-orca`), and returns a [`StepResult`] with the
-//!   [`Event`] and rewards.
+//!   humans by their models (ORCA by default, [`crowd_orca`] over `herd-orca`, with the
+//!   world's obstacles), changes goals ([`goals`]), senses, and returns a [`StepResult`] with
+//!   the [`Event`] (collisions with humans, obstacles or walls) and rewards.
 //! - [`humans`] is the seam of human motion: [`HumanModel`] (ORCA, the default; the CrowdNav
 //!   family's social force, [`social_force`]; PySocialForce's extended social force,
 //!   [`extended_sfm`]) chosen per world or drawn per human and
@@ -30,10 +37,10 @@
 //!   [`ActionSpace`] builds the discrete action sets of each kinematics; [`Observation`] is
 //!   what a policy decides from.
 //! - [`sensing`] is the robot's sensors (WORLDS.md §4): FoV and range between edges,
-//!   occlusion by rays, a lidar of validated obstacles, DS-RNN's last-seen memory; not yet
-//!   wired into the world.
+//!   occlusion by rays, a lidar of validated obstacles, DS-RNN's last-seen memory; the world
+//!   senses after every step ([`CrowdEnv::observed_humans`], [`CrowdEnv::lidar`]).
 //!
-//! `Phase + case → scenario::generate → CrowdEnv ⇄ RobotPolicy (play_episode) →
+//! `scenario file → EnvConfig; Phase + case → scenario::generate → CrowdEnv ⇄ RobotPolicy (play_episode) →
 //! EpisodeObserver → EpisodeSummary / EpisodeRecord → Metrics`.
 
 #![forbid(unsafe_code)]

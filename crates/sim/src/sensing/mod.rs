@@ -1,8 +1,9 @@
 //! The robot's sensors (WORLDS.md §4): field of view and range between edges, occlusion by
 //! ray casting, a lidar of obstacles and walls, and what is kept of humans not seen.
 //!
-//! A library module, ready for the world to call once it has obstacles; the circle-crossing
-//! world does not use it, so every committed result keeps its bytes.
+//! The world calls it after every reset and step (`CrowdEnv::sense`) when `[env.sensor]` is
+//! not the default; the default sees every human with no lidar and is never called, so the
+//! circle-crossing world and every committed result keep their bytes.
 //!
 //! - [`Obstacle`]: a validated segment or polygon (RVO2's semantics: counter-clockwise is
 //!   solid, clockwise bounds an area), each error naming its config path and the fix;
