@@ -23,11 +23,16 @@ fn tmpdir(name: &str) -> PathBuf {
     d
 }
 
-/// CrowdNav++'s world with episodes of at most 80 steps (for test time).
-fn crowdnav_pp() -> EnvConfig {
+/// A built-in scenario's world with episodes of at most 80 steps (for test time).
+fn scenario(name: &str) -> EnvConfig {
     let mut over = toml::Table::new();
     over.insert("time_limit".into(), toml::Value::Float(20.0));
-    herd_sim::scenarios::env_config("crowdnav_pp", &over).unwrap()
+    herd_sim::scenarios::env_config(name, &over).unwrap()
+}
+
+/// CrowdNav++'s world (20 humans, a 5 m sensor), short episodes.
+fn crowdnav_pp() -> EnvConfig {
+    scenario("crowdnav_pp")
 }
 
 /// A tiny run (a few episodes, a small memory that wraps) with `sets`, in `env` if given.
@@ -411,4 +416,13 @@ fn sarl_and_cadrl_train_resume_and_test_in_crowdnav_pp() {
         let cfg = tiny(&[&format!("model.kind=\"{kind}\"")], Some(crowdnav_pp()));
         trains_resumes_and_tests(&cfg, &format!("pp-{kind}"), 20);
     }
+}
+
+#[test]
+fn sarl_trains_resumes_and_tests_in_dsrnns_world() {
+    // 5 humans always seen, but random starts and changing goals: padded to 5, a no-op.
+    let env = scenario("dsrnn");
+    assert!(!env.is_crowdnav_world());
+    let cfg = tiny(&[], Some(env));
+    trains_resumes_and_tests(&cfg, "dsrnn-sarl", 5);
 }
