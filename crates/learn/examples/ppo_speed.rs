@@ -3,7 +3,8 @@
 //!
 //! `cargo run --release -p herd-learn --example ppo_speed -- [WORLD] [UPDATES] [HEAD] [SIZES]`
 //! WORLD: `paper` (5 ORCA humans, the paper's circle crossing; default), `empty` (no humans,
-//! random start and goal within 2 m) or `static` (one static human between start and goal);
+//! random start and goal within 2 m), `static` (one static human between start and goal)
+//! or `paper_shaped` (the paper's world with the tests' shaping: −0.02·d per step, ±5);
 //! HEAD: `gaussian` (default) or `paper` (the 9-action set, categorical); SIZES: `small`
 //! (16 worlds × 64 steps, 4 epochs × 4 minibatches, lr 3e-4: the tests' settings; default)
 //! or `protocol` (PROTOCOLS.md's DS-RNN numbers: 12 × 30, 5 epochs × 2 minibatches).
@@ -46,6 +47,11 @@ fn world(name: &str) -> EnvConfig {
                 goal: [0.0, 2.0],
                 theta: None,
             };
+        }
+        "paper_shaped" => {
+            env.reward.shaping_alpha = 0.02;
+            env.reward.shaped_success_reward = 5.0;
+            env.reward.shaped_collision_penalty = -5.0;
         }
         _ => {}
     }
@@ -104,9 +110,9 @@ fn main() {
         steps as f64 / secs
     );
     env_alone(&cfg, &env, steps);
-    let cases: Vec<u64> = (0..100).collect();
+    let cases: Vec<u64> = (0..500).collect();
     match evaluate(&mut run.policy, &cfg, &env, Phase::Test, &cases) {
-        Ok(e) => println!("deterministic policy, 100 test cases: {e:?}"),
+        Ok(e) => println!("deterministic policy, 500 test cases: {e:?}"),
         Err(e) => eprintln!("evaluate: {e}"),
     }
 }
