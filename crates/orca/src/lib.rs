@@ -28,7 +28,8 @@ pub use agent::{
 };
 pub use lp::{Line, RVO_EPSILON, linear_program1, linear_program2, linear_program3};
 pub use obstacle::{
-    Obstacle, add_obstacle, obstacle_lines, obstacle_neighbors, obstacle_neighbors_into,
+    Obstacle, PolygonBox, add_obstacle, obstacle_lines, obstacle_neighbors,
+    obstacle_neighbors_boxed, obstacle_neighbors_into,
 };
 pub use simulator::{Agent, Simulator};
 pub use vector::{Vector2, det, left_of};

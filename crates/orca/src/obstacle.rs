@@ -93,17 +93,89 @@ pub fn obstacle_neighbors_into(
 ) {
     out.clear();
     keys.clear();
-    for (i, o1) in obstacles.iter().enumerate() {
-        let o2 = &obstacles[o1.next];
-        let agent_left_of_line = left_of(o1.point, o2.point, position);
-        if agent_left_of_line < 0.0 {
-            let dist_sq_line =
-                agent_left_of_line * agent_left_of_line / (o2.point - o1.point).abs_sq();
-            if dist_sq_line < range_sq {
-                let dist_sq = dist_sq_point_segment(o1.point, o2.point, position);
-                if dist_sq < range_sq {
-                    insert_sorted(out, keys, i, dist_sq);
-                }
+    for i in 0..obstacles.len() {
+        consider_edge(position, range_sq, obstacles, i, out, keys);
+    }
+}
+
+/// One polygon's vertices in an obstacle list (`first..end`, as [`add_obstacle`] appended
+/// them) and their bounding box, so that a neighbour search can pass over far polygons.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PolygonBox {
+    pub first: usize,
+    pub end: usize,
+    pub min: Vector2,
+    pub max: Vector2,
+}
+
+impl PolygonBox {
+    /// The box of vertices `first..end` of `obstacles`.
+    pub fn of(obstacles: &[Obstacle], first: usize, end: usize) -> PolygonBox {
+        let mut b = PolygonBox {
+            first,
+            end,
+            min: obstacles[first].point,
+            max: obstacles[first].point,
+        };
+        for o in &obstacles[first..end] {
+            b.min = Vector2::new(b.min.x.min(o.point.x), b.min.y.min(o.point.y));
+            b.max = Vector2::new(b.max.x.max(o.point.x), b.max.y.max(o.point.y));
+        }
+        b
+    }
+
+    /// Whether every point of the box is clearly farther than `range_sq` (squared) from
+    /// `p`: by a relative margin of 10⁻⁴ and 10⁻⁶ m², far above f32's rounding of the
+    /// distances [`consider_edge`] computes, so a polygon passed over has no edge RVO2's
+    /// test would keep.
+    fn beyond(&self, p: Vector2, range_sq: f32) -> bool {
+        let dx = (self.min.x - p.x).max(p.x - self.max.x).max(0.0);
+        let dy = (self.min.y - p.y).max(p.y - self.max.y).max(0.0);
+        dx * dx + dy * dy > range_sq * 1.0001 + 1e-6
+    }
+}
+
+/// [`obstacle_neighbors_into`] over the polygons of `boxes` (which cover `obstacles` in
+/// order), passing over those whose box is beyond the range: the same edges in the same
+/// order, fewer tests where most polygons are far (HEIGHT's boxes).
+pub fn obstacle_neighbors_boxed(
+    position: Vector2,
+    range_sq: f32,
+    obstacles: &[Obstacle],
+    boxes: &[PolygonBox],
+    out: &mut Vec<usize>,
+    keys: &mut Vec<f32>,
+) {
+    out.clear();
+    keys.clear();
+    for b in boxes.iter().filter(|b| !b.beyond(position, range_sq)) {
+        for i in b.first..b.end {
+            consider_edge(position, range_sq, obstacles, i, out, keys);
+        }
+    }
+}
+
+/// RVO2's test of edge `i` (from vertex i to its next): seen from outside and within
+/// `range_sq`, it is inserted into `out` by distance. The one-sidedness test (no division)
+/// comes before the distance to the line (which has one).
+#[inline(always)]
+fn consider_edge(
+    position: Vector2,
+    range_sq: f32,
+    obstacles: &[Obstacle],
+    i: usize,
+    out: &mut Vec<usize>,
+    keys: &mut Vec<f32>,
+) {
+    let o1 = &obstacles[i];
+    let o2 = &obstacles[o1.next];
+    let agent_left_of_line = left_of(o1.point, o2.point, position);
+    if agent_left_of_line < 0.0 {
+        let dist_sq_line = agent_left_of_line * agent_left_of_line / (o2.point - o1.point).abs_sq();
+        if dist_sq_line < range_sq {
+            let dist_sq = dist_sq_point_segment(o1.point, o2.point, position);
+            if dist_sq < range_sq {
+                insert_sorted(out, keys, i, dist_sq);
             }
         }
     }

@@ -271,3 +271,42 @@ fn lp3_starting_on_an_obstacle_line_keeps_rvo2s_result() {
     linear_program3(&lines, 1, fail, 1.0, &mut result, &mut Vec::new());
     assert_eq!(result, Vector2::ZERO);
 }
+
+/// Boxes of 0.1–5 m anywhere in ±8 m, a wall around them, and a segment: HEIGHT-like worlds.
+fn polygons() -> impl Strategy<Value = Vec<Vec<(f32, f32)>>> {
+    let b = (-8.0f32..8.0, -8.0f32..8.0, 0.1f32..5.0, 0.1f32..5.0)
+        .prop_map(|(x, y, w, h)| vec![(x, y), (x + w, y), (x + w, y + h), (x, y + h)]);
+    prop::collection::vec(b, 0..12).prop_map(|mut v| {
+        v.push(vec![(-9.0, -9.0), (-9.0, 9.0), (9.0, 9.0), (9.0, -9.0)]);
+        v.push(vec![(1.0, -2.0), (2.5, -0.5)]);
+        v
+    })
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// Passing over polygons by their boxes finds RVO2's edges, in RVO2's order.
+    #[test]
+    fn the_boxed_obstacle_search_finds_the_same_edges_in_the_same_order(
+        polys in polygons(),
+        points in prop::collection::vec((-10.0f32..10.0, -10.0f32..10.0, 0.3f32..3.5), 40),
+    ) {
+        use herd_orca::{PolygonBox, add_obstacle, obstacle_neighbors_boxed, obstacle_neighbors_into};
+        let mut obstacles = Vec::new();
+        let mut boxes = Vec::new();
+        for p in &polys {
+            let first = obstacles.len();
+            let v: Vec<Vector2> = p.iter().map(|&(x, y)| Vector2::new(x, y)).collect();
+            add_obstacle(&mut obstacles, &v).unwrap();
+            boxes.push(PolygonBox::of(&obstacles, first, obstacles.len()));
+        }
+        let (mut a, mut b, mut keys) = (Vec::new(), Vec::new(), Vec::new());
+        for &(x, y, range) in &points {
+            let p = Vector2::new(x, y);
+            obstacle_neighbors_into(p, range * range, &obstacles, &mut a, &mut keys);
+            obstacle_neighbors_boxed(p, range * range, &obstacles, &boxes, &mut b, &mut keys);
+            prop_assert_eq!(&a, &b);
+        }
+    }
+}

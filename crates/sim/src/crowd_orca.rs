@@ -12,11 +12,35 @@
 //! instead of stepping a whole simulator: the same numbers, bit for bit.
 
 use herd_orca::{
-    AgentParams, Neighbor, Obstacle, Scratch, Vector2, compute_new_velocity, insert_neighbor,
-    obstacle_neighbors_into,
+    AgentParams, Neighbor, Obstacle, PolygonBox, Scratch, Vector2, add_obstacle,
+    compute_new_velocity, insert_neighbor, obstacle_neighbors_boxed,
 };
 
 use crate::state::{FullState, ObservableState, norm};
+
+/// A world's static obstacles as ORCA sees them: RVO2's vertex list (f32) and each
+/// polygon's bounding box, so a neighbour search passes over far polygons
+/// ([`herd_orca::obstacle_neighbors_boxed`]: the same edges as RVO2's search).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OrcaObstacles {
+    pub edges: Vec<Obstacle>,
+    pub boxes: Vec<PolygonBox>,
+}
+
+impl OrcaObstacles {
+    /// Adds one polygon (2 vertices: a segment), as RVO2's `addObstacle`.
+    pub fn push(&mut self, vertices: &[Vector2]) {
+        let first = self.edges.len();
+        if add_obstacle(&mut self.edges, vertices).is_some() {
+            self.boxes
+                .push(PolygonBox::of(&self.edges, first, self.edges.len()));
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.edges.is_empty()
+    }
+}
 
 /// CrowdNav's ORCA parameters.
 pub const NEIGHBOR_DIST: f32 = 10.0;
@@ -45,7 +69,7 @@ pub fn orca_velocity<'a>(
     others: impl Iterator<Item = &'a ObservableState>,
     safety_space: f64,
     time_step: f64,
-    obstacles: &[Obstacle],
+    obstacles: &OrcaObstacles,
     scratch: &mut OrcaScratch,
 ) -> (f64, f64) {
     let p = Vector2::new(me.px as f32, me.py as f32);
@@ -99,7 +123,7 @@ pub fn orca_velocity<'a>(
         &params,
         0,
         &all[n_all..],
-        obstacles,
+        &obstacles.edges,
         &scratch.obstacle_neighbors,
         time_step as f32,
         &mut scratch.solver,
@@ -116,14 +140,15 @@ pub fn orca_velocity<'a>(
 fn near_obstacles(
     p: Vector2,
     params: &AgentParams,
-    obstacles: &[Obstacle],
+    obstacles: &OrcaObstacles,
     scratch: &mut OrcaScratch,
 ) {
     let range = params.time_horizon_obst * params.max_speed + params.radius;
-    obstacle_neighbors_into(
+    obstacle_neighbors_boxed(
         p,
         range * range,
-        obstacles,
+        &obstacles.edges,
+        &obstacles.boxes,
         &mut scratch.obstacle_neighbors,
         &mut scratch.obstacle_keys,
     );

@@ -11,7 +11,7 @@
 //! 5. everyone moves (`p += v·dt`, f64) and `t += dt`.
 
 use crate::config::EnvConfig;
-use crate::crowd_orca::{OrcaScratch, orca_velocity};
+use crate::crowd_orca::{OrcaObstacles, OrcaScratch, orca_velocity};
 use crate::error::SimError;
 use crate::extended_sfm::{self, Agent, Params as ExtendedSfmParams};
 use crate::humans::{HumanModel, extended_sfm_agents};
@@ -103,7 +103,7 @@ pub struct CrowdEnv {
 /// robot's collision test see, and which edges are walls.
 #[derive(Clone, Debug, Default)]
 struct Statics {
-    orca: Vec<herd_orca::Obstacle>,
+    orca: OrcaObstacles,
     sfm: Vec<[f64; 4]>,
     edges: Edges,
     /// `(a, b, wall)` per edge, for the robot's collision test.
@@ -355,7 +355,7 @@ impl CrowdEnv {
     }
 
     /// The obstacles as RVO2 obstacles (f32), for an ORCA robot.
-    pub fn orca_obstacles(&self) -> &[herd_orca::Obstacle] {
+    pub fn orca_obstacles(&self) -> &OrcaObstacles {
         &self.statics.orca
     }
 
@@ -568,7 +568,7 @@ impl Statics {
                 .iter()
                 .map(|p| herd_orca::Vector2::new(p[0] as f32, p[1] as f32))
                 .collect();
-            herd_orca::add_obstacle(&mut s.orca, &v);
+            s.orca.push(&v);
             let wall = o.winding() == crate::sensing::Winding::Clockwise;
             for (a, b) in o.edges() {
                 s.sfm.push([a[0], b[0], a[1], b[1]]);

@@ -88,7 +88,7 @@ fn orca_predict_matches_crowdnav_on_every_vector() {
             humans.iter(),
             f(&p["safety_space"]),
             f(&p["time_step"]),
-            &[],
+            &Default::default(),
             &mut scratch,
         );
         let name = p["name"].as_str().unwrap();
