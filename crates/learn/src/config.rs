@@ -54,6 +54,11 @@ pub struct PolicyConfig {
     /// Drop the value term when the predicted step ends the episode (CrowdNav and the paper's
     /// eq. 5 keep it).
     pub mask_terminal: bool,
+    /// Give the network the world's fixed obstacles as rows, one per edge: its point nearest
+    /// to the robot, at rest, radius 0 ([`crate::encoder::ObstacleRows`]). Not written while
+    /// false, so resolved configs keep their bytes.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub obstacle_rows: bool,
 }
 
 impl Default for PolicyConfig {
@@ -64,6 +69,7 @@ impl Default for PolicyConfig {
             lookahead_reward: LookaheadReward::Training,
             gamma: herd_sim::GAMMA,
             mask_terminal: false,
+            obstacle_rows: false,
         }
     }
 }
@@ -283,6 +289,7 @@ impl RunConfig {
         }
         p.action_space
             .check(self.env.kinematics, "policy.action_space")?;
+        self.encoder()?;
         let t = &self.train;
         let pos = [
             ("train.batch_size", t.batch_size as f64),
@@ -369,6 +376,17 @@ impl RunConfig {
         let mut s = self.train.curriculum.clone();
         s.push(self.env.humans);
         s.into_iter().map(|h| self.model.stage_humans(h)).collect()
+    }
+
+    /// The run's joint-state encoder: the kind's ([`ModelConfig::encoder`]), with the
+    /// obstacles' rows when `policy.obstacle_rows`, padded where the world's observed crowd
+    /// varies ([`crate::encoder::for_world`]); what the trainer and a loaded policy use.
+    pub fn encoder(&self) -> Result<Box<dyn crate::encoder::Encoder>, String> {
+        let mut e = self.model.encoder(self.env.kinematics);
+        if self.policy.obstacle_rows {
+            e = Box::new(crate::encoder::ObstacleRows::of_world(e, &self.env)?);
+        }
+        Ok(crate::encoder::for_world(e, &self.env))
     }
 
     /// The lookahead policy's configuration as the network kind uses it.

@@ -35,6 +35,14 @@
 //! holds `max_humans()` rows per state ([`Encoder::rows`]). A state with as many humans as
 //! that or more is passed through unchanged. The paper's worlds are not padded (their crowd
 //! is fixed), so they keep their bytes.
+//!
+//! **Obstacles** (`policy.obstacle_rows = true`): [`ObstacleRows`] adds one row per edge of
+//! the world's fixed obstacles and walls, the edge's point nearest to the robot encoded as a
+//! human at rest of radius 0, after the humans (and their placeholders); it too is computed
+//! at encode time from the robot, so it stays a pure function of the joint state. The edges
+//! come from the world's configuration (`env.obstacles`'s fixed walls and boxes): obstacles
+//! drawn per episode (`random_boxes`) are refused, as neither the observation nor the trace
+//! carries them yet.
 
 use herd_sim::observe::{ROW, rotate_into};
 use herd_sim::state::norm;
@@ -195,6 +203,102 @@ impl Encoder for Padded {
             padded.extend(self.pad(r, (r.gx, r.gy), &humans[k * n..(k + 1) * n]));
         }
         self.inner.encode_candidates(&now, robots, &padded, out)
+    }
+}
+
+/// The point of the segment `a`–`b` nearest to `p`.
+pub fn nearest_on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    [a[0] + t * dx, a[1] + t * dy]
+}
+
+/// An encoder that sees static obstacles as rows: after the humans, one human at rest of
+/// radius 0 per edge, at the edge's point nearest to the robot encoded (module doc).
+#[derive(Debug)]
+pub struct ObstacleRows {
+    pub inner: Box<dyn Encoder>,
+    /// The obstacles' edges, end points in world frame (m).
+    pub edges: Vec<([f64; 2], [f64; 2])>,
+}
+
+impl ObstacleRows {
+    /// `inner` with the edges of `world`'s fixed obstacles and walls; refused when the
+    /// world draws obstacles per episode (`env.obstacles.random_boxes`).
+    pub fn of_world(inner: Box<dyn Encoder>, world: &EnvConfig) -> Result<ObstacleRows, String> {
+        if world.obstacles.random_boxes.is_some() {
+            return Err(
+                "policy.obstacle_rows = true: this world draws its obstacles per \
+                        episode (env.obstacles.random_boxes), which neither the observation \
+                        nor the training trace carries yet; use a world of fixed obstacles or \
+                        leave policy.obstacle_rows out"
+                    .into(),
+            );
+        }
+        let placed = world.obstacles.fixed().map_err(|e| e.to_string())?;
+        let edges = placed.iter().flat_map(|o| o.shape.edges()).collect();
+        Ok(ObstacleRows { inner, edges })
+    }
+
+    /// `humans` followed by the edges' nearest points to `robot`.
+    fn with_edges(&self, robot: &FullState, humans: &[ObservableState]) -> Vec<ObservableState> {
+        let mut all = humans.to_vec();
+        all.extend(self.edges.iter().map(|&(a, b)| {
+            let q = nearest_on_segment([robot.px, robot.py], a, b);
+            ObservableState {
+                px: q[0],
+                py: q[1],
+                vx: 0.0,
+                vy: 0.0,
+                radius: 0.0,
+            }
+        }));
+        all
+    }
+}
+
+impl Encoder for ObstacleRows {
+    fn row_dim(&self) -> usize {
+        self.inner.row_dim()
+    }
+
+    fn rows(&self, humans: usize) -> usize {
+        self.inner.rows(humans + self.edges.len())
+    }
+
+    fn encode(
+        &self,
+        robot: &FullState,
+        goal: (f64, f64),
+        humans: &[ObservableState],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        self.inner
+            .encode(robot, goal, &self.with_edges(robot, humans), out)
+    }
+
+    fn encode_candidates(
+        &self,
+        now: &Observation,
+        robots: &[FullState],
+        humans: &[ObservableState],
+        out: &mut Vec<f32>,
+    ) -> usize {
+        let n = humans.len() / robots.len().max(1);
+        let now = Observation {
+            humans: self.with_edges(&now.robot, &now.humans),
+            ..now.clone()
+        };
+        let mut all = Vec::with_capacity(robots.len() * (n + self.edges.len()));
+        for (k, r) in robots.iter().enumerate() {
+            all.extend(self.with_edges(r, &humans[k * n..(k + 1) * n]));
+        }
+        self.inner.encode_candidates(&now, robots, &all, out)
     }
 }
 

@@ -195,8 +195,8 @@ impl ModelConfig {
     }
 
     /// The kind's encoder for `world` (its robot's kinematics), padded to the world's most
-    /// humans where its observed crowd varies ([`crate::encoder::for_world`]): what the
-    /// trainer and a loaded policy use.
+    /// humans where its observed crowd varies ([`crate::encoder::for_world`]); a run's
+    /// encoder ([`crate::RunConfig::encoder`]) is this one, with its obstacles' rows if asked.
     pub fn world_encoder(&self, world: &EnvConfig) -> Box<dyn Encoder> {
         crate::encoder::for_world(self.encoder(world.kinematics), world)
     }

@@ -66,7 +66,7 @@ pub fn load_policy_with(
     sets: &[String],
 ) -> Result<(RunConfig, LookaheadPolicy), LearnError> {
     let (cfg, net) = load_run_with(dir, sets)?;
-    let encoder = cfg.model.world_encoder(&cfg.env);
+    let encoder = cfg.encoder().map_err(|m| LearnError::run(dir, m))?;
     let policy = LookaheadPolicy::new(net, encoder, cfg.effective_policy()).named(cfg.model.kind());
     Ok((cfg, policy))
 }

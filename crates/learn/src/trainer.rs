@@ -249,7 +249,7 @@ impl Trainer {
         std::fs::create_dir_all(dir.join("checkpoint")).map_err(|e| LearnError::io(dir, e))?;
         let model = cfg.model.build(mix(cfg.seed, 0x5eed));
         let target = model.clone_box();
-        let encoder = cfg.model.world_encoder(&cfg.env);
+        let encoder = cfg.encoder().map_err(|m| LearnError::run(dir, m))?;
         let humans = encoder.rows(cfg.stages()[0]);
         let row_dim = encoder.row_dim();
         let mut trainer = Trainer {

@@ -3,10 +3,11 @@
 //! `min_humans..=humans`. The trace holds what the robot observed, the encoder pads every
 //! joint state to the world's most humans with placeholders (in acting and in training
 //! alike), and SARL, CADRL, LSTM-RL and OM-SARL train, resume to the same bytes and test.
+//! With `policy.obstacle_rows`, a world's fixed obstacles are rows too.
 
 use std::path::{Path, PathBuf};
 
-use herd_learn::encoder::{Padded, placeholder};
+use herd_learn::encoder::{ObstacleRows, Padded, nearest_on_segment, placeholder};
 use herd_learn::trainer::Progress;
 use herd_learn::{
     ByDistance, Encoder, LookaheadPolicy, OccupancyMaps, ReplayMemory, Rotate, RunConfig,
@@ -123,7 +124,7 @@ fn memory_rows(dir: &Path) -> usize {
 }
 
 /// Trains `cfg` whole and killed-then-resumed, checks the two folders hold the same bytes
-/// and the memory `rows` rows per state, then tests the trained policy as `herd test` does
+/// and the memory (and the loaded policy's encoder) `rows` rows per state, then tests the trained policy as `herd test` does
 /// (loaded from the folder, annotating each decision) on 3 test cases.
 fn trains_resumes_and_tests(cfg: &RunConfig, name: &str, rows: usize) {
     let (a, b) = (tmpdir(&format!("{name}-a")), tmpdir(&format!("{name}-b")));
@@ -133,6 +134,11 @@ fn trains_resumes_and_tests(cfg: &RunConfig, name: &str, rows: usize) {
     assert_same(&a, &b, name);
     assert_eq!(memory_rows(&a), rows, "{name}: memory rows");
     let (run, mut policy) = herd_learn::load_policy(&a).unwrap();
+    assert_eq!(
+        policy.encoder().rows(0),
+        rows,
+        "{name}: the loaded policy's rows"
+    );
     policy.annotate = true;
     let m = herd_learn::evaluate(&mut policy, &run.env, Phase::Test, 0..3).unwrap();
     assert_eq!(m.episodes, 3, "{name}");
@@ -425,4 +431,107 @@ fn sarl_trains_resumes_and_tests_in_dsrnns_world() {
     assert!(!env.is_crowdnav_world());
     let cfg = tiny(&[], Some(env));
     trains_resumes_and_tests(&cfg, "dsrnn-sarl", 5);
+}
+
+#[test]
+fn the_nearest_point_of_a_segment_is_its_foot_or_its_nearer_end() {
+    assert_eq!(
+        nearest_on_segment([0.0, 0.0], [-5.0, 2.0], [5.0, 2.0]),
+        [0.0, 2.0]
+    );
+    assert_eq!(
+        nearest_on_segment([1.0, 0.0], [3.0, 1.0], [3.0, 4.0]),
+        [3.0, 1.0]
+    );
+    assert_eq!(
+        nearest_on_segment([9.0, 9.0], [3.0, 1.0], [3.0, 4.0]),
+        [3.0, 4.0]
+    );
+    assert_eq!(
+        nearest_on_segment([0.0, 0.0], [1.0, 1.0], [1.0, 1.0]),
+        [1.0, 1.0]
+    );
+}
+
+/// A human at rest of radius 0 at `(px, py)`: an obstacle row's state.
+fn point(px: f64, py: f64) -> ObservableState {
+    ObservableState {
+        px,
+        py,
+        vx: 0.0,
+        vy: 0.0,
+        radius: 0.0,
+    }
+}
+
+#[test]
+fn obstacle_rows_are_each_edges_point_nearest_to_the_robot_encoded_as_a_human_at_rest() {
+    const ROT: Rotate = Rotate {
+        kinematics: Kinematics::Holonomic,
+    };
+    let rows = ObstacleRows {
+        inner: Box::new(ROT),
+        edges: vec![([-5.0, 2.0], [5.0, 2.0]), ([3.0, 1.0], [3.0, 4.0])],
+    };
+    assert_eq!(rows.rows(1), 3);
+    let robot = robot_at(0.0, 0.0, 0.0, 4.0);
+    let h = human(-1.0, -1.0, 0.2, 0.0);
+    let (mut got, mut want) = (Vec::new(), Vec::new());
+    assert_eq!(rows.encode(&robot, (0.0, 4.0), &[h], &mut got), 3);
+    ROT.encode(
+        &robot,
+        (0.0, 4.0),
+        &[h, point(0.0, 2.0), point(3.0, 1.0)],
+        &mut want,
+    );
+    assert_eq!(got, want);
+    // Each candidate sees the points nearest to where it would be.
+    let robots = [robot_at(1.0, 0.5, 0.0, 4.0), robot_at(-1.0, 3.0, 0.0, 4.0)];
+    let now = Observation {
+        robot,
+        humans: vec![h],
+        time_step: 0.25,
+        kinematics: Kinematics::Holonomic,
+    };
+    let (mut got, mut want) = (Vec::new(), Vec::new());
+    rows.encode_candidates(&now, &robots, &[h, h], &mut got);
+    ROT.encode(
+        &robots[0],
+        (0.0, 4.0),
+        &[h, point(1.0, 2.0), point(3.0, 1.0)],
+        &mut want,
+    );
+    ROT.encode(
+        &robots[1],
+        (0.0, 4.0),
+        &[h, point(-1.0, 2.0), point(3.0, 3.0)],
+        &mut want,
+    );
+    assert_eq!(got, want);
+}
+
+#[test]
+fn a_run_with_obstacle_rows_has_one_row_per_fixed_edge_and_refuses_random_boxes() {
+    let hallway = scenario("hallway");
+    let plain = tiny(&[], Some(hallway.clone()));
+    assert_eq!(plain.encoder().unwrap().rows(0), 6);
+    let with = tiny(&["policy.obstacle_rows=true"], Some(hallway));
+    // The hallway's walls: one rectangle, 4 edges, after the 6 humans.
+    assert_eq!(with.encoder().unwrap().rows(0), 10);
+    assert!(!plain.to_toml().contains("obstacle_rows"));
+    assert!(with.to_toml().contains("obstacle_rows = true"));
+    let mut height = RunConfig::from_toml("[policy]\nobstacle_rows = true\n", "h", &[]).unwrap();
+    height.env = scenario("height");
+    height.policy.action_space = herd_sim::ActionSpace::Turtlebot;
+    let e = height.validate().unwrap_err();
+    assert!(
+        e.contains("random_boxes") && e.contains("policy.obstacle_rows"),
+        "{e}"
+    );
+}
+
+#[test]
+fn sarl_with_obstacle_rows_trains_resumes_and_tests_in_the_hallway() {
+    let cfg = tiny(&["policy.obstacle_rows=true"], Some(scenario("hallway")));
+    trains_resumes_and_tests(&cfg, "hallway-obstacles", 10);
 }
