@@ -21,8 +21,9 @@
 //! saying "nobody near".
 //!
 //! **Padding** lives in one place, the [`Padded`] wrapper, which [`for_world`] puts around a
-//! kind's encoder (`ModelConfig::world_encoder`) for the run's world; the policy acts and the
-//! trainer fills its memory through that one encoder. In a world whose observed crowd can be
+//! kind's encoder for the run's world (`RunConfig::encoder`, `ModelConfig::world_encoder`);
+//! the policy acts and the trainer fills its memory through that one encoder (a curriculum's
+//! smaller stages are padded to the run's world too). In a world whose observed crowd can be
 //! smaller than [`EnvConfig::max_humans`] (a crowd drawn from `min_humans..=humans`, static
 //! humans, a sensor that misses some, anything that is not
 //! [`EnvConfig::is_crowdnav_world`]), every joint state's humans are padded to
