@@ -1,13 +1,14 @@
 //! End-to-end PPO throughput (env steps, inference and updates per second of wall clock,
 //! one thread) of the MLP actor-critic, and the run's learning curve.
 //!
-//! `cargo run --release -p herd-learn --example ppo_speed -- [WORLD] [UPDATES] [HEAD] [SIZES]`
+//! `cargo run --release -p herd-learn --example ppo_speed -- [WORLD] [UPDATES] [HEAD] [SIZES] [ENTROPY]`
 //! WORLD: `paper` (5 ORCA humans, the paper's circle crossing; default), `empty` (no humans,
 //! random start and goal within 2 m), `static` (one static human between start and goal)
 //! or `paper_shaped` (the paper's world with the tests' shaping: −0.02·d per step, ±5);
 //! HEAD: `gaussian` (default) or `paper` (the 9-action set, categorical); SIZES: `small`
 //! (16 worlds × 64 steps, 4 epochs × 4 minibatches, lr 3e-4: the tests' settings; default)
-//! or `protocol` (PROTOCOLS.md's DS-RNN numbers: 12 × 30, 5 epochs × 2 minibatches).
+//! or `protocol` (PROTOCOLS.md's DS-RNN numbers: 12 × 30, 5 epochs × 2 minibatches);
+//! ENTROPY: the entropy coefficient (default 0).
 
 use herd_learn::ppo::{Actions, Envs, PpoConfig, evaluate, train_with};
 use herd_sim::layout::{HumanSpawn, RobotSpawn};
@@ -79,6 +80,9 @@ fn main() {
             (d.n_envs, d.n_steps, d.epochs, d.minibatches);
     }
     cfg.total_steps = updates * cfg.batch() as u64;
+    if let Some(e) = args.get(5).and_then(|s| s.parse().ok()) {
+        cfg.entropy_coef = e;
+    }
     let start = std::time::Instant::now();
     let run = train_with(&cfg, &env, &mut |s| {
         println!(
