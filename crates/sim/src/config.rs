@@ -286,9 +286,10 @@ impl EnvConfig {
         let mut e = match &self.spawn.humans {
             HumanSpawn::Crowdnav => self.circle_radius.max(self.square_width / 2.0),
             HumanSpawn::Circle { radius, noise, .. } => radius.abs() + noise.abs(),
-            HumanSpawn::Regions { starts, goals, .. } => {
-                starts.iter().chain(goals).fold(0.0f64, |e, r| e.max(far(r)))
-            }
+            HumanSpawn::Regions { starts, goals, .. } => starts
+                .iter()
+                .chain(goals)
+                .fold(0.0f64, |e, r| e.max(far(r))),
         };
         e = match &self.spawn.robot {
             RobotSpawn::Crowdnav => e.max(self.circle_radius),
@@ -299,7 +300,9 @@ impl EnvConfig {
         e = o.polygons.iter().flatten().fold(e, |e, v| e.max(far(v)));
         e = o.boxes.iter().fold(e, |e, b| e.max(far(b)));
         if let Some(r) = &o.random_boxes {
-            e = e.max(r.corner_min.abs()).max(r.corner_max.abs() + r.side_max);
+            e = e
+                .max(r.corner_min.abs())
+                .max(r.corner_max.abs() + r.side_max);
         }
         e + 2.0
     }

@@ -375,7 +375,11 @@ fn a_human_at_its_goal_gets_a_new_one_or_is_replaced_or_stays() {
 /// the hallway's ends and HEIGHT's walls off.
 #[test]
 fn the_view_extent_shows_the_walls_and_keeps_crowdnavs_frame() {
-    assert_eq!(EnvConfig::default().view_extent(), 7.0, "max(4, 10 / 2) + 2, as before");
+    assert_eq!(
+        EnvConfig::default().view_extent(),
+        7.0,
+        "max(4, 10 / 2) + 2, as before"
+    );
     assert_eq!(world("hallway").view_extent(), 7.5);
     assert_eq!(world("height").view_extent(), 6.5);
     assert!(world("crowdnav_pp").view_extent() >= 8.49 + 2.0);
