@@ -570,7 +570,7 @@ fn write_rows(env: &CrowdEnv, b: &Bounds, rows: &mut Vec<f32>, slot: &mut [f32])
     rows.clear();
     let r = env.robot();
     let goal = (r.gx, r.gy);
-    let unicycle = env.config().kinematics == Kinematics::Unicycle;
+    let unicycle = env.config().kinematics.has_heading();
     rotate_into(r, goal, env.observed_humans(), unicycle, rows);
     if rows.len() < slot.len() {
         let pad = padding_human(r, goal);
