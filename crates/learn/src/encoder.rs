@@ -322,7 +322,7 @@ impl Encoder for Rotate {
         humans: &[ObservableState],
         out: &mut Vec<f32>,
     ) -> usize {
-        let unicycle = self.kinematics == Kinematics::Unicycle;
+        let unicycle = self.kinematics.has_heading();
         if humans.is_empty() {
             rotate_into(robot, goal, &[placeholder(robot, goal)], unicycle, out);
             1
