@@ -4,7 +4,8 @@
 //! For each candidate action a: the [`WorldModel`] predicts the robot's next state (by its
 //! kinematics, [`herd_sim::Kinematics::propagate`]), the humans' next states and the reward
 //! R(J_t, a) — [`ConstantVelocity`] (`p + v·dt`, same v; the reward on those predicted
-//! states from end-point distances, SPEC §3 constants, no timeout) or [`TrueStep`] (the true
+//! states from end-point distances, SPEC §3 constants, no timeout; in worlds with obstacles
+//! also the robot's disc meeting an edge, from the observation's obstacles) or [`TrueStep`] (the true
 //! simulator's step, CrowdNav's `query_env`); then `value(a) = R + γ^{dt·v_pref}·V(J_{t+dt})`.
 //! All candidates go through the network in one batched forward pass; the first maximum
 //! wins. At the goal the robot stops.
@@ -18,6 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use herd_nn::{ValueNet, Workspace};
 use herd_sim::policy::mix;
 use herd_sim::reward::Event;
+use herd_sim::sensing::{Obstacle, Winding};
 use herd_sim::state::norm;
 use herd_sim::{
     Action, ActionSpace, CrowdEnv, FullState, ObservableState, Observation, RewardConfig,
@@ -65,7 +67,7 @@ impl WorldModel for ConstantVelocity {
                 py: h.py + h.vy * dt,
                 ..*h
             }));
-        let event = predicted_event(&next, &out.humans, &self.reward);
+        let event = predicted_event(&next, &out.humans, &obs.obstacles, &self.reward);
         let goal_distance = norm(next.px - next.gx, next.py - next.gy);
         out.reward = self.reward.training(&event, dt, goal_distance);
         out.terminal = event.is_terminal();
@@ -134,8 +136,14 @@ fn observed_next(
     }
 }
 
-/// The event of a predicted step: collision, goal or danger from end-point distances.
-fn predicted_event(next: &FullState, humans: &[ObservableState], reward: &RewardConfig) -> Event {
+/// The event of a predicted step: collision (with a human, then a wall or an obstacle),
+/// goal or danger from end-point distances.
+fn predicted_event(
+    next: &FullState,
+    humans: &[ObservableState],
+    obstacles: &[Obstacle],
+    reward: &RewardConfig,
+) -> Event {
     let mut dmin = f64::INFINITY;
     for h in humans {
         let d = norm(next.px - h.px, next.py - h.py) - next.radius - h.radius;
@@ -146,6 +154,9 @@ fn predicted_event(next: &FullState, humans: &[ObservableState], reward: &Reward
             dmin = d;
         }
     }
+    if let Some(event) = obstacle_hit(next, obstacles) {
+        return event;
+    }
     if norm(next.px - next.gx, next.py - next.gy) < next.radius {
         Event::ReachGoal
     } else if dmin < reward.discomfort_dist {
@@ -153,6 +164,25 @@ fn predicted_event(next: &FullState, humans: &[ObservableState], reward: &Reward
     } else {
         Event::Nothing
     }
+}
+
+/// `CollisionWall` / `CollisionObstacle` when the robot's disc at `next` meets an edge
+/// (walls, clockwise polygons, first), as the world's own test does at a step's end.
+fn obstacle_hit(next: &FullState, obstacles: &[Obstacle]) -> Option<Event> {
+    let p = (next.px, next.py);
+    let mut hit = None;
+    for o in obstacles {
+        let near = o.edges().any(|(a, b)| {
+            herd_sim::env::point_to_segment_dist(a[0], a[1], b[0], b[1], p.0, p.1) < next.radius
+        });
+        if near && o.winding() == Winding::Clockwise {
+            return Some(Event::CollisionWall);
+        }
+        if near {
+            hit = Some(Event::CollisionObstacle);
+        }
+    }
+    hit
 }
 
 /// The learned robot: a value network, its encoder, the action set and the lookahead.

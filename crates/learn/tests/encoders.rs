@@ -138,6 +138,7 @@ fn lstm_rows_put_the_closest_human_last_and_keep_the_present_order_in_the_lookah
         humans: humans.to_vec(),
         time_step: 0.25,
         kinematics: Kinematics::Holonomic,
+        obstacles: Default::default(),
     };
     let mut cand = Vec::new();
     assert_eq!(

@@ -247,6 +247,7 @@ fn padded_rows_are_the_rows_of_the_observed_humans_followed_by_placeholders() {
             humans: humans.to_vec(),
             time_step: 0.25,
             kinematics: Kinematics::Holonomic,
+            obstacles: Default::default(),
         };
         let robots: Vec<FullState> = (0..3)
             .map(|k| robot_at(0.5 + 0.1 * k as f64, -2.9, 0.0, 4.0))
@@ -492,6 +493,7 @@ fn obstacle_rows_are_each_edges_point_nearest_to_the_robot_encoded_as_a_human_at
         humans: vec![h],
         time_step: 0.25,
         kinematics: Kinematics::Holonomic,
+        obstacles: Default::default(),
     };
     let (mut got, mut want) = (Vec::new(), Vec::new());
     rows.encode_candidates(&now, &robots, &[h, h], &mut got);
@@ -534,4 +536,29 @@ fn a_run_with_obstacle_rows_has_one_row_per_fixed_edge_and_refuses_random_boxes(
 fn sarl_with_obstacle_rows_trains_resumes_and_tests_in_the_hallway() {
     let cfg = tiny(&["policy.obstacle_rows=true"], Some(scenario("hallway")));
     trains_resumes_and_tests(&cfg, "hallway-obstacles", 10);
+}
+
+/// The bug: the constant-velocity lookahead scored a step into a wall as safe (its reward
+/// knew only humans), so a SARL robot imitating ORCA in the hallway drove into the walls
+/// (0.91 collisions at its first validation).
+#[test]
+fn the_lookahead_predicts_a_collision_with_a_wall() {
+    use herd_learn::policy::{ConstantVelocity, Prediction, WorldModel};
+    let mut cfg = herd_sim::scenarios::env_config("hallway", &toml::Table::new()).unwrap();
+    cfg.humans = 0;
+    let mut env = herd_sim::CrowdEnv::new(cfg.clone());
+    env.reset(herd_sim::Phase::Test, 0).unwrap();
+    let obs = env.observation();
+    assert_eq!(obs.obstacles.len(), 1, "the hallway's walls");
+    let mut world = ConstantVelocity {
+        reward: cfg.reward.clone(),
+    };
+    let mut out = Prediction::default();
+    // From (-6, 0): 1.4 m up in one step of 0.25 s puts the robot's disc across the wall at
+    // y = 1.5; 0.4 m up does not.
+    world.predict(&obs, &herd_sim::Action::XY { vx: 0.0, vy: 5.6 }, &mut out);
+    assert!(out.terminal);
+    assert_eq!(out.reward, cfg.reward.collision_penalty);
+    world.predict(&obs, &herd_sim::Action::XY { vx: 0.0, vy: 1.6 }, &mut out);
+    assert!(!out.terminal);
 }

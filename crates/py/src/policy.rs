@@ -337,5 +337,6 @@ fn joint_observation(
         humans,
         time_step,
         kinematics,
+        obstacles: Default::default(),
     })
 }

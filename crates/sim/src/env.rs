@@ -17,6 +17,8 @@ use crate::extended_sfm::{self, Agent, Params as ExtendedSfmParams};
 use crate::humans::{HumanModel, extended_sfm_agents};
 use crate::reward::Event;
 use crate::scenario::{Phase, Scene, generate};
+use std::sync::Arc;
+
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -82,7 +84,7 @@ pub struct CrowdEnv {
     seed: u64,
     scratch: OrcaScratch,
     /// This episode's static obstacles and walls (the scenario's, and any drawn per episode).
-    obstacles: Vec<Obstacle>,
+    obstacles: Arc<Vec<Obstacle>>,
     /// The obstacles as the world's other users need them (ORCA, social force, rays).
     statics: Statics,
     /// The index of the first static human (humans `static_from..` never move).
@@ -147,7 +149,7 @@ impl CrowdEnv {
             case: 0,
             seed: 0,
             scratch: OrcaScratch::default(),
-            obstacles: Vec::new(),
+            obstacles: Arc::default(),
             statics: Statics::default(),
             static_from: 0,
             sees_robot: Vec::new(),
@@ -183,7 +185,7 @@ impl CrowdEnv {
             *m = HumanModel::Static;
         }
         self.assign_visibility();
-        self.obstacles = scene.obstacles.into_iter().map(|p| p.shape).collect();
+        self.obstacles = Arc::new(scene.obstacles.into_iter().map(|p| p.shape).collect());
         self.statics = Statics::new(&self.obstacles);
         self.global_time = 0.0;
         self.human_actions_fresh = false;
@@ -305,6 +307,9 @@ impl CrowdEnv {
         obs.humans.extend_from_slice(self.observed_humans());
         obs.time_step = self.cfg.time_step;
         obs.kinematics = self.cfg.kinematics;
+        if !Arc::ptr_eq(&obs.obstacles, &self.obstacles) {
+            obs.obstacles = Arc::clone(&self.obstacles);
+        }
     }
 
     /// Every human's observable state, seen or not (the truth: for scripted robots,

@@ -2,7 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use crate::kinematics::Kinematics;
+use crate::sensing::Obstacle;
 
 /// Everything about an agent: CrowdNav's `FullState`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -68,6 +71,11 @@ pub struct Observation {
     /// Δt (s).
     pub time_step: f64,
     pub kinematics: Kinematics,
+    /// The world's static obstacles and walls this episode (shared with the world, not
+    /// copied per step; empty in CrowdNav's worlds): the lookahead's predicted collisions
+    /// with them. Not serialised.
+    #[serde(skip)]
+    pub obstacles: Arc<Vec<Obstacle>>,
 }
 
 impl Observation {
@@ -78,6 +86,7 @@ impl Observation {
             humans: Vec::new(),
             time_step,
             kinematics,
+            obstacles: Arc::default(),
         }
     }
 
