@@ -4,7 +4,8 @@ Rust-only rate of the same work measured in the same run (one thread).
 Rows: ``gymnasium.make`` single env (with Gymnasium's checker and order wrappers), the raw
 single env, the vector env with N worlds (256 by default), all with uniformly random actions
 of the paper's 9-action set, the vector env in other scenarios (``--scenarios``; HEIGHT's
-world by default, with its 9 TurtleBot actions; its anchor is HEIGHT's own simulator), and ``Policy.act`` batched over N worlds (decisions per second;
+world by default, with its 9 TurtleBot actions; its anchor is HEIGHT's own simulator), and
+``Policy.act`` batched over N worlds (decisions per second;
 its Rust-only reference is the same decisions made by ``herd_learn`` without Python). Anchors:
 CrowdNav's Python env does 5,200–9,300 steps/s on this project's machine, and its SARL
 decides in 7.2 ms.
@@ -168,6 +169,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     return out
 
 
+def _scenario_rates(
+    scenario: str, n: int, steps: int
+) -> tuple[Callable[[], tuple[int, float]], Callable[[], float]]:
+    """The vector env of ``n`` worlds of ``scenario`` from Python, and the same steps in Rust."""
+    envs = CrowdNavVectorEnv(num_envs=n, scenario=scenario)
+    space = envs.options.action_space or "paper"
+    env_json = envs.options.env_json
+    return (lambda: _vector(envs, steps)), (lambda: _herd.rust_step_rate(env_json, n, steps, space))
+
+
 def env_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
     """The env table (printed) and its rows."""
     n, steps, reps = args.num_envs, args.steps, args.repeats
@@ -194,13 +205,7 @@ def env_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
     vec = pair(lambda: _vector(CrowdNavVectorEnv(num_envs=n), vec_steps), rust_steps(n, vec_steps))
     rows.append((f"vector env, {n} worlds", *vec, CROWDNAV_STEPS_PER_S))
     for scenario in args.scenarios:
-        envs = CrowdNavVectorEnv(num_envs=n, scenario=scenario)
-        space = envs.options.action_space or "paper"
-        sjson = envs.options.env_json
-        world = pair(
-            lambda: _vector(envs, vec_steps),
-            lambda: _herd.rust_step_rate(sjson, n, vec_steps, space),  # noqa: B023 (called at once)
-        )
+        world = pair(*_scenario_rates(scenario, n, vec_steps))
         anchor = SCENARIO_ANCHORS.get(scenario, CROWDNAV_STEPS_PER_S)
         rows.append((f"vector env, {n} worlds of {scenario}", *world, anchor))
     if args.policy:
