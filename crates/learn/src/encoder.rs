@@ -50,7 +50,7 @@ use herd_sim::state::norm;
 use herd_sim::{EnvConfig, FullState, Kinematics, ObservableState, Observation};
 
 /// Distance (m) of the placeholder human used when the world has no humans.
-pub const PLACEHOLDER_DISTANCE: f64 = 10.0;
+pub const PLACEHOLDER_DISTANCE: f64 = herd_sim::batch::PADDING_DISTANCE;
 
 /// Turns joint states into a value network's rows.
 pub trait Encoder: Send + Sync + std::fmt::Debug {
@@ -105,23 +105,11 @@ fn each_candidate(
     rows
 }
 
-/// The one placeholder human of a world without humans, for `robot` heading to `goal`.
+/// The one placeholder human of a world without humans, for `robot` heading to `goal`: the
+/// simulator's padding human ([`herd_sim::batch::padding_human`], which the Python rows pad
+/// with too), [`PLACEHOLDER_DISTANCE`] behind the robot, at rest, radius 0.3 m.
 pub fn placeholder(robot: &FullState, goal: (f64, f64)) -> ObservableState {
-    let gx = goal.0 - robot.px;
-    let gy = goal.1 - robot.py;
-    let d = norm(gx, gy);
-    let (ux, uy) = if d > 0.0 {
-        (gx / d, gy / d)
-    } else {
-        (0.0, 1.0)
-    };
-    ObservableState {
-        px: robot.px - PLACEHOLDER_DISTANCE * ux,
-        py: robot.py - PLACEHOLDER_DISTANCE * uy,
-        vx: 0.0,
-        vy: 0.0,
-        radius: 0.3,
-    }
+    herd_sim::batch::padding_human(robot, goal)
 }
 
 /// A kind's encoder for `world`: [`Padded`] to `world.max_humans()` unless the world is one

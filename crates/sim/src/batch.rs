@@ -756,34 +756,10 @@ fn bounds(cfg: &EnvConfig, layout: ObsLayout) -> Bounds {
 /// square or fixed points, every wall, polygon and box (random boxes: their corners' range
 /// and largest side), DS-RNN's never-seen humans ([`NEVER_SEEN`]) and 5σ of sensor noise.
 fn extent(cfg: &EnvConfig) -> f64 {
-    let far = |p: &[f64]| p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let s = &cfg.spawn;
-    let mut e: f64 = 0.0;
+    let mut e = cfg.layout_extent();
     if s.humans == HumanSpawn::Crowdnav || s.robot == RobotSpawn::Crowdnav {
-        e = cfg.circle_radius.max(cfg.square_width);
-    }
-    match &s.humans {
-        HumanSpawn::Crowdnav => {}
-        HumanSpawn::Circle { radius, noise, .. } => e = e.max(radius.abs() + noise.abs()),
-        HumanSpawn::Regions { starts, goals, .. } => {
-            e = starts.iter().chain(goals).fold(e, |e, r| e.max(far(r)));
-        }
-    }
-    match &s.robot {
-        RobotSpawn::Crowdnav => {}
-        RobotSpawn::Random { half_width, .. } => e = e.max(half_width.abs()),
-        RobotSpawn::Fixed { start, goal, .. } => e = e.max(far(start)).max(far(goal)),
-    }
-    let o = &cfg.obstacles;
-    if let Some(w) = &o.walls {
-        e = e.max(far(w));
-    }
-    e = o.polygons.iter().flatten().fold(e, |e, v| e.max(far(v)));
-    e = o.boxes.iter().fold(e, |e, b| e.max(far(b)));
-    if let Some(r) = &o.random_boxes {
-        e = e
-            .max(r.corner_min.abs())
-            .max(r.corner_max.abs() + r.side_max);
+        e = e.max(cfg.circle_radius.max(cfg.square_width));
     }
     if !cfg.sensor.is_default() {
         if cfg.sensor.unseen == Unseen::LastSeen {

@@ -156,6 +156,11 @@ pub struct EnvConfig {
     pub goals: GoalChange,
 }
 
+/// The largest absolute value of `p`'s coordinates.
+fn far(p: &[f64]) -> f64 {
+    p.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
 fn is_zero(n: &usize) -> bool {
     *n == 0
 }
@@ -279,24 +284,41 @@ impl EnvConfig {
         if self.spawn.is_crowdnav() && !self.obstacles.any() {
             return self.circle_radius.max(self.square_width / 2.0) + 2.0;
         }
-        let far = |p: &[f64]| p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if let Some(w) = &self.obstacles.walls {
             return far(w) + 0.5;
         }
-        let mut e = match &self.spawn.humans {
-            HumanSpawn::Crowdnav => self.circle_radius.max(self.square_width / 2.0),
+        let mut e = self.layout_extent();
+        if self.spawn.humans == HumanSpawn::Crowdnav {
+            e = e.max(self.circle_radius.max(self.square_width / 2.0));
+        }
+        if self.spawn.robot == RobotSpawn::Crowdnav {
+            e = e.max(self.circle_radius);
+        }
+        e + 2.0
+    }
+
+    /// The farthest coordinate (m, per axis, from the origin) of the spawn rules beyond
+    /// CrowdNav's (a spawn circle's radius and noise, spawn rectangles, the robot's square or
+    /// fixed points) and of every wall, polygon and box (random boxes: their corners' range
+    /// and largest side); 0 for CrowdNav's own rules and no obstacles.
+    pub fn layout_extent(&self) -> f64 {
+        use crate::layout::{HumanSpawn, RobotSpawn};
+        let mut e: f64 = match &self.spawn.humans {
+            HumanSpawn::Crowdnav => 0.0,
             HumanSpawn::Circle { radius, noise, .. } => radius.abs() + noise.abs(),
-            HumanSpawn::Regions { starts, goals, .. } => starts
-                .iter()
-                .chain(goals)
-                .fold(0.0f64, |e, r| e.max(far(r))),
+            HumanSpawn::Regions { starts, goals, .. } => {
+                starts.iter().chain(goals).fold(0.0, |e, r| e.max(far(r)))
+            }
         };
-        e = match &self.spawn.robot {
-            RobotSpawn::Crowdnav => e.max(self.circle_radius),
-            RobotSpawn::Random { half_width, .. } => e.max(half_width.abs()),
-            RobotSpawn::Fixed { start, goal, .. } => e.max(far(start)).max(far(goal)),
-        };
+        match &self.spawn.robot {
+            RobotSpawn::Crowdnav => {}
+            RobotSpawn::Random { half_width, .. } => e = e.max(half_width.abs()),
+            RobotSpawn::Fixed { start, goal, .. } => e = e.max(far(start)).max(far(goal)),
+        }
         let o = &self.obstacles;
+        if let Some(w) = &o.walls {
+            e = e.max(far(w));
+        }
         e = o.polygons.iter().flatten().fold(e, |e, v| e.max(far(v)));
         e = o.boxes.iter().fold(e, |e, b| e.max(far(b)));
         if let Some(r) = &o.random_boxes {
@@ -304,7 +326,7 @@ impl EnvConfig {
                 .max(r.corner_min.abs())
                 .max(r.corner_max.abs() + r.side_max);
         }
-        e + 2.0
+        e
     }
 
     /// The most humans an episode can have (moving and static): what observations pad to.
