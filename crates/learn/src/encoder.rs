@@ -230,7 +230,7 @@ impl ObstacleRows {
             );
         }
         let placed = world.obstacles.fixed().map_err(|e| e.to_string())?;
-        let edges = placed.iter().flat_map(|o| o.shape.edges()).collect();
+        let edges = placed.iter().flat_map(|o| o.edges()).collect();
         Ok(ObstacleRows { inner, edges })
     }
 

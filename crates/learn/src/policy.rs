@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use herd_nn::{ValueNet, Workspace};
 use herd_sim::policy::mix;
 use herd_sim::reward::Event;
-use herd_sim::sensing::{Obstacle, Winding};
+use herd_sim::sensing::Obstacle;
 use herd_sim::state::norm;
 use herd_sim::{
     Action, ActionSpace, CrowdEnv, FullState, ObservableState, Observation, RewardConfig,
@@ -175,7 +175,7 @@ fn obstacle_hit(next: &FullState, obstacles: &[Obstacle]) -> Option<Event> {
         let near = o.edges().any(|(a, b)| {
             herd_sim::env::point_to_segment_dist(a[0], a[1], b[0], b[1], p.0, p.1) < next.radius
         });
-        if near && o.winding() == Winding::Clockwise {
+        if near && o.is_wall() {
             return Some(Event::CollisionWall);
         }
         if near {

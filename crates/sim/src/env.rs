@@ -185,7 +185,7 @@ impl CrowdEnv {
             *m = HumanModel::Static;
         }
         self.assign_visibility();
-        self.obstacles = Arc::new(scene.obstacles.into_iter().map(|p| p.shape).collect());
+        self.obstacles = Arc::new(scene.obstacles);
         self.statics = Statics::new(&self.obstacles);
         self.global_time = 0.0;
         self.human_actions_fresh = false;
@@ -366,9 +366,7 @@ impl CrowdEnv {
 
     /// Whether each obstacle of [`CrowdEnv::obstacles`] is a wall.
     pub fn walls(&self) -> impl Iterator<Item = bool> + '_ {
-        self.obstacles
-            .iter()
-            .map(|o| o.winding() == crate::sensing::Winding::Clockwise)
+        self.obstacles.iter().map(Obstacle::is_wall)
     }
 
     /// How many humans (the last ones) are static this episode.
@@ -574,7 +572,7 @@ impl Statics {
                 .map(|p| herd_orca::Vector2::new(p[0] as f32, p[1] as f32))
                 .collect();
             s.orca.push(&v);
-            let wall = o.winding() == crate::sensing::Winding::Clockwise;
+            let wall = o.is_wall();
             for (a, b) in o.edges() {
                 s.sfm.push([a[0], b[0], a[1], b[1]]);
                 s.segments.push((a, b, wall));

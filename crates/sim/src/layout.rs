@@ -184,15 +184,6 @@ impl Default for RandomBoxes {
     }
 }
 
-/// One obstacle of a world with what it is to the robot: a wall or an obstacle.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Placed {
-    pub shape: Obstacle,
-    /// Walls bounding an area (clockwise polygons, `walls`): collisions with them are
-    /// wall collisions.
-    pub wall: bool,
-}
-
 impl ObstacleConfig {
     pub fn is_default(&self) -> bool {
         *self == ObstacleConfig::default()
@@ -204,27 +195,24 @@ impl ObstacleConfig {
     }
 
     /// The fixed obstacles (walls, polygons, boxes), validated; `Err` names the field.
-    pub fn fixed(&self) -> Result<Vec<Placed>, SimError> {
+    pub fn fixed(&self) -> Result<Vec<Obstacle>, SimError> {
         let mut out = Vec::new();
         if let Some(w) = self.walls {
             check_rect("env.obstacles.walls", w)?;
             let [x0, y0, x1, y1] = w;
             let cw = [[x0, y0], [x0, y1], [x1, y1], [x1, y0]];
-            out.push(Placed {
-                shape: Obstacle::polygon("env.obstacles.walls", &cw)?,
-                wall: true,
-            });
+            out.push(Obstacle::polygon("env.obstacles.walls", &cw)?);
         }
         for (k, p) in self.polygons.iter().enumerate() {
-            let shape = Obstacle::from_vertices(&format!("env.obstacles.polygons[{k}]"), p)?;
-            let wall = shape.winding() == crate::sensing::Winding::Clockwise;
-            out.push(Placed { shape, wall });
+            out.push(Obstacle::from_vertices(
+                &format!("env.obstacles.polygons[{k}]"),
+                p,
+            )?);
         }
         for (k, &b) in self.boxes.iter().enumerate() {
             let field = format!("env.obstacles.boxes[{k}]");
             check_rect(&field, b)?;
-            let shape = Obstacle::aabb(&field, [b[0], b[1]], [b[2], b[3]])?;
-            out.push(Placed { shape, wall: false });
+            out.push(Obstacle::aabb(&field, [b[0], b[1]], [b[2], b[3]])?);
         }
         Ok(out)
     }

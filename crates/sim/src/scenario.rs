@@ -16,8 +16,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::config::{EnvConfig, ScenarioKind};
 use crate::error::SimError;
-use crate::layout::{HumanSpawn, Placed, RobotSpawn};
+use crate::layout::{HumanSpawn, RobotSpawn};
 use crate::rng::Mt19937;
+use crate::sensing::Obstacle;
 use crate::spawn;
 use crate::state::{FullState, norm};
 
@@ -92,7 +93,7 @@ pub struct Scene {
     /// How many of `humans`, the last ones, never move.
     pub static_humans: usize,
     /// The episode's obstacles and walls.
-    pub obstacles: Vec<Placed>,
+    pub obstacles: Vec<Obstacle>,
 }
 
 /// Draws allowed per human within one attempt at a scene. CrowdNav redraws without limit
@@ -271,7 +272,7 @@ fn crowdnav_robot(cfg: &EnvConfig) -> FullState {
 /// What the humans are placed around: the robot, the obstacles, and how many to place.
 struct Crowd<'a> {
     robot: &'a FullState,
-    obstacles: &'a [Placed],
+    obstacles: &'a [Obstacle],
     count: usize,
 }
 
@@ -355,7 +356,7 @@ struct Spot<'a> {
     humans: &'a [FullState],
     /// The episode's obstacles: a spot in one (inflated) is redrawn; none in CrowdNav's
     /// worlds, whose streams are then CrowdNav's.
-    obstacles: &'a [Placed],
+    obstacles: &'a [Obstacle],
     radius: f64,
     v_pref: f64,
     draws: u32,

@@ -19,7 +19,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::EnvConfig;
-use crate::layout::{HumanSpawn, Placed, RandomBoxes, Rect, RobotSpawn};
+use crate::layout::{HumanSpawn, RandomBoxes, Rect, RobotSpawn};
 use crate::policy::mix;
 use crate::sensing::Obstacle;
 use crate::state::{FullState, norm};
@@ -48,7 +48,7 @@ pub fn counts(cfg: &EnvConfig, seed: u64) -> (usize, usize) {
 
 /// The episode's obstacles: the config's fixed ones (assumed valid: `EnvConfig::validate`)
 /// and, with `random_boxes`, HEIGHT's boxes of seed `seed`.
-pub fn obstacles(cfg: &EnvConfig, seed: u64) -> Vec<Placed> {
+pub fn obstacles(cfg: &EnvConfig, seed: u64) -> Vec<Obstacle> {
     let mut out = cfg
         .obstacles
         .fixed()
@@ -58,7 +58,7 @@ pub fn obstacles(cfg: &EnvConfig, seed: u64) -> Vec<Placed> {
         for b in random_boxes(r, &mut rng) {
             let shape = Obstacle::aabb("env.obstacles.random_boxes", [b[0], b[1]], [b[2], b[3]])
                 .expect("positive sides");
-            out.push(Placed { shape, wall: false });
+            out.push(shape);
         }
     }
     out
@@ -103,10 +103,9 @@ fn rect_gap(a: &Rect, b: &Rect) -> f64 {
 /// Whether a disc of `radius` at `p` keeps `OBSTACLE_MARGIN` clear of every obstacle: not
 /// inside a solid polygon, inside every area a clockwise polygon bounds, and farther than
 /// `radius + margin` from every edge.
-pub fn clear_of(obstacles: &[Placed], p: [f64; 2], radius: f64) -> bool {
+pub fn clear_of(obstacles: &[Obstacle], p: [f64; 2], radius: f64) -> bool {
     let keep = radius + OBSTACLE_MARGIN;
-    obstacles.iter().all(|o| {
-        let s = &o.shape;
+    obstacles.iter().all(|s| {
         let inside = s.vertices().len() > 2 && point_in_polygon(s.vertices(), p);
         let bad_side = match s.winding() {
             crate::sensing::Winding::CounterClockwise => inside,
@@ -138,10 +137,10 @@ pub fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// How many obstacles the segment `a`–`b` crosses (meets an edge of).
-fn crossings(obstacles: &[Placed], a: [f64; 2], b: [f64; 2]) -> u32 {
+fn crossings(obstacles: &[Obstacle], a: [f64; 2], b: [f64; 2]) -> u32 {
     obstacles
         .iter()
-        .filter(|o| !o.wall && o.shape.edges().any(|(c, d)| segments_meet(a, b, c, d)))
+        .filter(|o| !o.is_wall() && o.edges().any(|(c, d)| segments_meet(a, b, c, d)))
         .count() as u32
 }
 
@@ -163,7 +162,7 @@ pub fn stream(seed: u64) -> ChaCha8Rng {
 pub fn robot(
     cfg: &EnvConfig,
     rule: &RobotSpawn,
-    obstacles: &[Placed],
+    obstacles: &[Obstacle],
     rng: &mut ChaCha8Rng,
     draws: u32,
 ) -> Option<FullState> {
@@ -220,7 +219,7 @@ pub fn human(
     rule: &HumanSpawn,
     robot: &FullState,
     humans: &[FullState],
-    obstacles: &[Placed],
+    obstacles: &[Obstacle],
     radius: f64,
     rng: &mut ChaCha8Rng,
     draws: u32,

@@ -91,18 +91,10 @@ fn height_draws_its_crowd_boxes_and_robot_by_its_rules() {
         assert!(env.lidar().unwrap().len() == 180);
         assert!(env.detected().unwrap().len() == n);
         // Static humans stand on their goal; nobody starts in an obstacle.
-        let placed: Vec<_> = env
-            .obstacles()
-            .iter()
-            .zip(env.walls())
-            .map(|(o, wall)| herd_sim::layout::Placed {
-                shape: o.clone(),
-                wall,
-            })
-            .collect();
+        let placed = env.obstacles();
         for (i, h) in env.humans().iter().enumerate() {
             assert!(
-                clear_of(&placed, [h.px, h.py], h.radius),
+                clear_of(placed, [h.px, h.py], h.radius),
                 "case {case} human {i}"
             );
             if i >= n - statics {

@@ -127,6 +127,12 @@ impl Obstacle {
         Obstacle::polygon(field, &[min, [max[0], min[1]], max, [min[0], max[1]]])
     }
 
+    /// Whether it bounds an area (a clockwise polygon: a room's walls) rather than being a
+    /// solid obstacle or a segment; the robot hitting one is a wall collision.
+    pub fn is_wall(&self) -> bool {
+        self.winding == Winding::Clockwise
+    }
+
     /// The vertices, in the order given.
     pub fn vertices(&self) -> &[[f64; 2]] {
         &self.vertices
