@@ -164,7 +164,8 @@ pub enum Commands<'a> {
 /// What the last [`Worlds::step`] gave, per world.
 #[derive(Clone, Debug, Default)]
 pub struct StepOut {
-    /// The sparse reward (the training reward, shaped, when `reward.shaping` is on).
+    /// The sparse reward; the training reward ([`StepResult::train_reward`]) when the world
+    /// trains on another: shaped (`reward.shaping` on) or potential (`reward.potential` set).
     pub reward: Vec<f64>,
     /// ReachGoal or Collision.
     pub terminated: Vec<bool>,
@@ -522,8 +523,9 @@ impl Worlds {
         if let Some(r) = w.recorder.as_mut() {
             r.push(&w.env, &info);
         }
-        let shaped = w.env.config().reward.shaping;
-        let reward = if shaped {
+        let reward_cfg = &w.env.config().reward;
+        let trains_apart = reward_cfg.shaping || reward_cfg.potential.is_some();
+        let reward = if trains_apart {
             result.train_reward
         } else {
             result.reward

@@ -66,6 +66,20 @@ pub struct RewardConfig {
     pub shaped_collision_penalty: f64,
     /// α of the shaped reward's distance term `−α·‖p − g‖` (per step, 1/m).
     pub shaping_alpha: f64,
+    /// The potential coefficient k (1/m) of the DS-RNN / CrowdNav++ / HEIGHT family's
+    /// training reward (PROTOCOLS.md "Rewards"), training only: set, a step's training reward
+    /// is, in this order, Timeout → 0; any collision (human, obstacle, wall) →
+    /// `collision_penalty`; ReachGoal → `success_reward`; Danger →
+    /// `(dmin − discomfort_dist)·discomfort_penalty_factor·dt` (so `discomfort_scale` must be
+    /// `time_step`); otherwise `k·(d_prev − d)`, `d` the robot's distance to its goal after the
+    /// step and `d_prev` the one after the last step of this last branch (the protocols'
+    /// quirk: a Danger step does not update it, so the next potential term spans both steps;
+    /// at reset it is the initial distance). Not with `shaping`. The sparse reward is
+    /// unchanged. DS-RNN's reward is `success_reward = 10`, `collision_penalty = -20`,
+    /// `discomfort_dist = 0.25`, `discomfort_penalty_factor = 10`, `potential = 2`.
+    /// Not written when unset, so resolved configs keep their bytes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub potential: Option<f64>,
 }
 
 impl Default for RewardConfig {
@@ -80,7 +94,42 @@ impl Default for RewardConfig {
             shaped_success_reward: 2.0,
             shaped_collision_penalty: -1.0,
             shaping_alpha: 0.002,
+            potential: None,
         }
+    }
+}
+
+impl RewardConfig {
+    /// Checks `potential`: finite, and neither with `shaping` (two training rewards) nor
+    /// with the paper's discomfort scale (the protocols' Danger term has the `dt`).
+    fn validate_potential(&self) -> Result<(), SimError> {
+        let Some(k) = self.potential else {
+            return Ok(());
+        };
+        if !k.is_finite() {
+            return Err(SimError::invalid(
+                "env.reward.potential",
+                k,
+                "a finite number (1/m)",
+            ));
+        }
+        if self.shaping {
+            return Err(SimError::invalid(
+                "env.reward.potential",
+                k,
+                "unset while env.reward.shaping = true (two training rewards): \
+                 set env.reward.shaping = false, or leave env.reward.potential out",
+            ));
+        }
+        if self.discomfort_scale != DiscomfortScale::TimeStep {
+            return Err(SimError::invalid(
+                "env.reward.potential",
+                k,
+                "unset while env.reward.discomfort_scale = \"paper\" (the potential reward's \
+                 Danger term is scaled by dt): set env.reward.discomfort_scale = \"time_step\"",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -243,6 +292,7 @@ impl EnvConfig {
                 "a finite number ≥ 0",
             ));
         }
+        r.validate_potential()?;
         if self.humans > 1000 {
             return Err(SimError::invalid(
                 "env.humans",

@@ -10,7 +10,7 @@
 //! 4. the event by priority (see [`crate::reward`]);
 //! 5. everyone moves (`p += v·dt`, f64) and `t += dt`.
 
-use crate::config::EnvConfig;
+use crate::config::{EnvConfig, RewardConfig};
 use crate::crowd_orca::{OrcaObstacles, OrcaScratch, orca_velocity};
 use crate::error::SimError;
 use crate::extended_sfm::{self, Agent, Params as ExtendedSfmParams};
@@ -41,7 +41,8 @@ pub struct StepResult {
     pub event: Event,
     /// The sparse reward (what evaluation scores).
     pub reward: f64,
-    /// The reward used for training (shaped when `reward.shaping` is on, else `reward`).
+    /// The reward used for training (potential when `reward.potential` is set, shaped when
+    /// `reward.shaping` is on, else `reward`).
     pub train_reward: f64,
     /// Whether the episode ended.
     pub done: bool,
@@ -98,6 +99,10 @@ pub struct CrowdEnv {
     sees_all: bool,
     /// Goal changes during the episode ([`crate::layout::GoalChange`]).
     goal_changes: GoalChanges,
+    /// The potential reward's d_prev (m): the robot's distance to its goal at reset, then
+    /// after each step whose training reward took the potential's last branch
+    /// ([`crate::RewardConfig::potential`]). Only `step` changes it, never a peek.
+    potential_prev: f64,
 }
 
 /// The episode's obstacles in the forms the world uses: RVO2 obstacles (f32, for ORCA),
@@ -156,6 +161,7 @@ impl CrowdEnv {
             sensed: Sensed::default(),
             sees_all,
             goal_changes: GoalChanges::default(),
+            potential_prev: 0.0,
         };
         env.set_scene(scene);
         env
@@ -190,8 +196,20 @@ impl CrowdEnv {
         self.global_time = 0.0;
         self.human_actions_fresh = false;
         self.goal_changes.reset(&self.cfg, self.seed, n);
+        self.potential_prev = self.goal_distance();
         self.refresh_observables();
         self.sense(true);
+    }
+
+    /// The robot's distance to its goal now (m).
+    fn goal_distance(&self) -> f64 {
+        norm(self.robot.px - self.robot.gx, self.robot.py - self.robot.gy)
+    }
+
+    /// The potential reward's d_prev (m): the distance to the goal the next step's potential
+    /// term is measured from ([`crate::RewardConfig::potential`]).
+    pub fn potential_prev(&self) -> f64 {
+        self.potential_prev
     }
 
     /// Who sees the robot: every moving human by `robot_visible`, or each with
@@ -485,7 +503,7 @@ impl CrowdEnv {
         StepResult {
             event,
             reward: reward_cfg.sparse(&event, dt),
-            train_reward: reward_cfg.training(&event, dt, goal_distance),
+            train_reward: reward_cfg.training_from(&event, dt, goal_distance, self.potential_prev),
             done: event.is_terminal(),
             dmin,
         }
@@ -495,6 +513,9 @@ impl CrowdEnv {
     /// cannot follow is fitted to them first: [`crate::Kinematics::fit`]).
     pub fn step(&mut self, action: &Action) -> StepResult {
         let result = self.advance(action);
+        if self.cfg.reward.potential.is_some() && RewardConfig::updates_potential(&result.event) {
+            self.potential_prev = self.goal_distance();
+        }
         if !self.goal_changes.is_off() {
             self.goal_changes.apply(
                 &self.cfg,
@@ -535,9 +556,11 @@ impl CrowdEnv {
     }
 
     /// What `step(action)` would return and lead to, without changing the world (for the
-    /// `query_env` lookahead, `TrueStep`). It computes the humans' actions from the state
-    /// at t, as the step does: exact because every human model's action depends on that
-    /// state (and the models assigned at reset) only ([`crate::humans`]).
+    /// `query_env` lookahead, `TrueStep`; its training reward is the step's, the potential's
+    /// measured from the same d_prev, which the peek leaves as it was). It computes the
+    /// humans' actions from the state at t, as the step does: exact because every human
+    /// model's action depends on that state (and the models assigned at reset) only
+    /// ([`crate::humans`]).
     pub fn peek(&mut self, action: &Action) -> Peek {
         let saved_robot = self.robot;
         let saved_humans = self.humans.clone();

@@ -5,7 +5,11 @@
 //! ReachGoal → +1; Danger (dmin < d_c) → `(dmin − d_c)·0.5·dt` (CrowdNav; the paper's text
 //! drops the `dt`, [`DiscomfortScale::Paper`]); otherwise 0. The shaped reward (paper eq. 6,
 //! training only) is Collision −1, ReachGoal +2, Danger as above, otherwise (Timeout included) `−α·‖p − g‖`
-//! with the robot's position after the step.
+//! with the robot's position after the step. The potential reward (`potential` = k, the
+//! DS-RNN / CrowdNav++ / HEIGHT family's, training only) is Timeout 0, Collision
+//! `collision_penalty`, ReachGoal `success_reward`, Danger as above, otherwise
+//! `k·(d_prev − d)`, `d_prev` the distance to the goal after the last step of that branch
+//! (kept by [`crate::CrowdEnv`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -108,8 +112,26 @@ impl RewardConfig {
     }
 
     /// The training reward: shaped if `shaping` is on, else sparse. `goal_distance` is the
-    /// robot's distance to its goal after the step (m).
+    /// robot's distance to its goal after the step (m). It knows no distance before the step:
+    /// with `potential` set, [`RewardConfig::training_from`] is the training reward (this
+    /// gives its last branch 0).
     pub fn training(&self, event: &Event, time_step: f64, goal_distance: f64) -> f64 {
+        self.training_from(event, time_step, goal_distance, goal_distance)
+    }
+
+    /// The training reward of any configuration: potential if `potential` is set
+    /// ([`RewardConfig::potential_reward`]), else shaped if `shaping` is on, else sparse.
+    /// `prev_goal_distance` is the potential's d_prev (m), unused without it.
+    pub fn training_from(
+        &self,
+        event: &Event,
+        time_step: f64,
+        goal_distance: f64,
+        prev_goal_distance: f64,
+    ) -> f64 {
+        if let Some(k) = self.potential {
+            return self.potential_reward(k, event, time_step, goal_distance, prev_goal_distance);
+        }
         if !self.shaping {
             return self.sparse(event, time_step);
         }
@@ -121,6 +143,34 @@ impl RewardConfig {
             Event::Danger { dmin } => self.discomfort(dmin, time_step),
             Event::Nothing | Event::Timeout => -self.shaping_alpha * goal_distance,
         }
+    }
+
+    /// The potential reward with coefficient `k` (1/m), PROTOCOLS.md's branches in order:
+    /// Timeout 0, any collision `collision_penalty`, ReachGoal `success_reward`, Danger the
+    /// discomfort penalty, otherwise `k·(prev_goal_distance − goal_distance)`.
+    pub fn potential_reward(
+        &self,
+        k: f64,
+        event: &Event,
+        time_step: f64,
+        goal_distance: f64,
+        prev_goal_distance: f64,
+    ) -> f64 {
+        match *event {
+            Event::Timeout => 0.0,
+            Event::Collision | Event::CollisionObstacle | Event::CollisionWall => {
+                self.collision_penalty
+            }
+            Event::ReachGoal => self.success_reward,
+            Event::Danger { dmin } => self.discomfort(dmin, time_step),
+            Event::Nothing => k * (prev_goal_distance - goal_distance),
+        }
+    }
+
+    /// Whether an event's step updates the potential's d_prev (its last branch only: the
+    /// protocols' quirk).
+    pub fn updates_potential(event: &Event) -> bool {
+        matches!(event, Event::Nothing)
     }
 
     fn discomfort(&self, dmin: f64, time_step: f64) -> f64 {
