@@ -10,7 +10,7 @@ use herd_nn::adam::{Adam, clip_grad_norm};
 use herd_nn::kernel::{KernelPath, on_path, supported};
 use herd_nn::layers::{
     Categorical, Conv1d, DiagGaussian, GruCell, Layer, Linear, MultiHeadAttention, Params, Relu,
-    Tanh, backward_all, forward_all,
+    Softmax, Tanh, backward_all, forward_all,
 };
 
 fn rand_vec(r: &mut Lcg, n: usize, lo: f32, hi: f32) -> Vec<f32> {
@@ -786,4 +786,45 @@ fn categorical_with_a_masked_action_has_finite_entropy_and_no_nan_gradient() {
     let g = d.log_prob_grad(&[3], &[1.0]);
     assert!(g.iter().all(|v| v.is_finite()) && g[1] == 0.0, "{g:?}");
     assert_ne!(d.sample(&[0.5])[0], 1);
+}
+
+fn softmax64(x: &[f64]) -> Vec<f64> {
+    let m = x.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
+    let e: Vec<f64> = x.iter().map(|&v| (v - m).exp()).collect();
+    let s: f64 = e.iter().sum();
+    e.iter().map(|v| v / s).collect()
+}
+
+#[test]
+fn softmax_gradients_match_finite_differences() {
+    let mut r = Lcg(13);
+    let (rows, dim) = (4, 5);
+    let mut x = rand_vec(&mut r, rows * dim, -3.0, 3.0);
+    // A row far from 0 (the max is subtracted: no overflow) and a row of ties.
+    x[..dim].iter_mut().for_each(|v| *v += 80.0);
+    x[dim..2 * dim].fill(0.25);
+    let c = rand_vec(&mut r, rows * dim, -1.0, 1.0);
+    let (x64, c64) = (f64s(&x), f64s(&c));
+    let sm = |v: &[f64]| -> Vec<f64> { v.chunks(dim).flat_map(softmax64).collect() };
+    let mut s = Softmax::new(dim);
+    let y = s.forward(&x, rows);
+    let dx = s.backward(&c);
+    assert_close("softmax y", &y, &sm(&x64), 1e-6);
+    for row in y.chunks(dim) {
+        let total: f32 = row.iter().sum();
+        assert!((total - 1.0).abs() < 1e-6, "row sums to {total}");
+    }
+    let f = |v: &[f64]| dot(&c64, &sm(v));
+    assert_close("softmax dx", &dx, &numeric(&f, &x64), 1e-5);
+}
+
+#[test]
+fn gru_from_rng_draws_what_new_draws_from_its_seed() {
+    use rand::SeedableRng;
+    let mut a = GruCell::new(3, 4, 21);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+    let mut b = GruCell::from_rng(3, 4, &mut rng);
+    assert_eq!(snapshot(&mut a), snapshot(&mut b));
+    let mut c = GruCell::from_rng(3, 4, &mut rng);
+    assert_ne!(snapshot(&mut a), snapshot(&mut c));
 }

@@ -52,13 +52,18 @@ impl GruCell {
     /// `bias_hh` (row-major).
     pub fn new(input: usize, hidden: usize, seed: u64) -> GruCell {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        GruCell::from_rng(input, hidden, &mut rng)
+    }
+
+    /// As [`GruCell::new`], drawing from `rng` (to build a network from one stream).
+    pub fn from_rng(input: usize, hidden: usize, rng: &mut ChaCha8Rng) -> GruCell {
         let mut ih = Dense::zeros(input, 3 * hidden);
         let mut hh = Dense::zeros(hidden, 3 * hidden);
         let k = 1.0f32 / (hidden as f32).sqrt();
-        ih.init_weight(&mut rng, k);
-        hh.init_weight(&mut rng, k);
-        ih.init_bias(&mut rng, k);
-        hh.init_bias(&mut rng, k);
+        ih.init_weight(rng, k);
+        hh.init_weight(rng, k);
+        ih.init_bias(rng, k);
+        hh.init_bias(rng, k);
         GruCell { ih, hh }
     }
 

@@ -4,7 +4,8 @@
 //!
 //! * [`Layer`] — one input batch `[batch, in]` → output `[batch, out]`; `forward` caches
 //!   what `backward` needs, `backward(∂L/∂y)` returns `∂L/∂x` and *adds* `∂L/∂θ` into the
-//!   layer's gradients. Implemented by [`Linear`], [`Relu`], [`Tanh`], [`Conv1d`].
+//!   layer's gradients. Implemented by [`Linear`], [`Relu`], [`Tanh`], [`Softmax`],
+//!   [`Conv1d`].
 //! * [`Params`] — named parameters with their gradients ([`ParamGrad`], PyTorch names and
 //!   shapes) for the optimiser ([`crate::adam::Adam`]) and checkpoints; `zero_grad`.
 //! * [`GruCell`] — one step of PyTorch's `nn.GRUCell`; the learner unrolls it and keeps
@@ -53,12 +54,14 @@ mod dense;
 mod dist;
 mod gru;
 mod linear;
+mod softmax;
 
 pub use attention::MultiHeadAttention;
 pub use conv1d::Conv1d;
 pub use dist::{Categorical, DiagGaussian};
 pub use gru::{GruCache, GruCell};
 pub use linear::{Linear, Relu, Tanh};
+pub use softmax::Softmax;
 
 /// One named parameter tensor and its gradient, both row-major in PyTorch's layout.
 #[derive(Debug)]
