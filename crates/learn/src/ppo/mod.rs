@@ -75,6 +75,7 @@
 //! spread it; a non-finite network output or weight stops it too. The error names `ppo.lr`.
 
 mod config;
+mod dsrnn;
 mod envs;
 mod gae;
 pub mod loss;
@@ -82,6 +83,7 @@ mod net;
 mod train;
 
 pub use config::{LrSchedule, PpoConfig, PpoNet};
+pub use dsrnn::{DsRnn, DsRnnConfig, dsrnn_features, dsrnn_obs_dim};
 pub use envs::{Envs, HUMAN_FEATURES, ROBOT_FEATURES, Stepped, feature_dim, features};
 pub use gae::{gae, normalise};
 pub use loss::{Actions, Head, LossCoefs, LossGrad, LossParts, Targets, ppo_loss};
