@@ -87,6 +87,25 @@ pub fn line(p: &Progress) -> String {
             stage + 1,
             stage_episode + 1
         ),
+        Progress::UpdateValidation { update, metrics } => format!(
+            "val update {update}: success {:.2} collision {:.2} time {}",
+            metrics.success_rate,
+            metrics.collision_rate,
+            metrics
+                .nav_time
+                .map_or("—".to_string(), |t| format!("{t:.2} s"))
+        ),
+        Progress::Update {
+            update,
+            updates,
+            steps,
+            episodes,
+            success_rate,
+            mean_return,
+        } => format!(
+            "train: update {}/{updates} steps {steps} episodes {episodes} success {success_rate:.2} return {mean_return:.3}",
+            update + 1
+        ),
         Progress::Testing => "train: testing".to_string(),
     }
 }
@@ -113,14 +132,17 @@ impl Lines {
     /// The line to print for `p`, if one is due; `total`: RL episodes of the whole run, where
     /// known.
     pub fn line(&mut self, p: &Progress, total: Option<u64>) -> Option<String> {
-        let always = matches!(p, Progress::Validation { .. } | Progress::Testing);
+        let always = matches!(
+            p,
+            Progress::Validation { .. } | Progress::UpdateValidation { .. } | Progress::Testing
+        );
         let due = self.last.is_none_or(|t| t.elapsed() >= self.every);
         if !(always || due) {
             return None;
         }
         self.last = Some(Instant::now());
         Some(match p {
-            Progress::Episode { done, .. } => match total {
+            Progress::Episode { done, .. } | Progress::Update { update: done, .. } => match total {
                 Some(total) => format!("{} ({done}/{total} in all)", line(p)),
                 None => format!("{} ({done} in all)", line(p)),
             },

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::Args;
-use herd_learn::{Progress, RunConfig, TrainEnd, TrainOptions, load_policy_with, train};
+use herd_learn::{Learning, Progress, RunConfig, TrainEnd, TrainOptions, load_policy_with, train};
 
 use crate::interrupt::{self, STOP, STOPPED};
 use crate::progress;
@@ -61,7 +61,11 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         std::fs::create_dir_all(&out)
             .with_context(|| format!("cannot create {}", out.display()))?;
     }
-    let total = cfg.train.episodes * cfg.stages().len() as u64;
+    // The bar counts RL episodes of every stage, or PPO updates.
+    let total = match &cfg.train {
+        Learning::Value(t) => t.episodes * cfg.stages().len() as u64,
+        Learning::Ppo(p) => p.updates(),
+    };
     let bar = progress::bar(total, "train");
     let mut lines = args.progress.lines()?;
     let mut on_progress = |p: &Progress| match lines.as_mut() {
@@ -79,11 +83,11 @@ pub fn run_train(args: TrainArgs) -> anyhow::Result<ExitCode> {
         },
     )?;
     bar.finish_and_clear();
-    Ok(report_end(&args, &out, end))
+    Ok(report_end(&args, &out, end, cfg.train.algorithm()))
 }
 
 /// Says how a run ended (the test's metrics, or how to resume) and gives its exit status.
-fn report_end(args: &TrainArgs, out: &std::path::Path, end: TrainEnd) -> ExitCode {
+fn report_end(args: &TrainArgs, out: &std::path::Path, end: TrainEnd, algorithm: &str) -> ExitCode {
     match end {
         TrainEnd::Finished { test, wall_seconds } => {
             println!(
@@ -100,8 +104,13 @@ fn report_end(args: &TrainArgs, out: &std::path::Path, end: TrainEnd) -> ExitCod
             ExitCode::SUCCESS
         }
         TrainEnd::Stopped { episodes } => {
+            let units = if algorithm == "ppo" {
+                "updates"
+            } else {
+                "RL episodes"
+            };
             eprintln!(
-                "{}: stopped after {episodes} RL episodes, with a checkpoint; continue with \
+                "{}: stopped after {episodes} {units}, with a checkpoint; continue with \
                  `herd train {} --out {} --resume` (and the same --set and --quick)",
                 out.display(),
                 args.config.display(),
@@ -138,7 +147,17 @@ fn show_on_bar(bar: &indicatif::ProgressBar, p: &Progress) {
                 stage + 1
             ));
         }
-        Progress::Validation { .. } => bar.println(progress::line(p)),
+        Progress::Update {
+            update,
+            success_rate,
+            ..
+        } => {
+            bar.set_position(update + 1);
+            bar.set_message(format!("update success {success_rate:.2}"));
+        }
+        Progress::Validation { .. } | Progress::UpdateValidation { .. } => {
+            bar.println(progress::line(p))
+        }
         Progress::Testing => bar.set_message("testing".to_string()),
     }
 }

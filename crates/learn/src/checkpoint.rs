@@ -20,8 +20,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{LearnError, write_atomic};
 
-/// The files of a checkpoint folder.
-pub(crate) const FILES: [&str; 4] = [
+/// The files of a value run's checkpoint folder.
+pub(crate) const VALUE_FILES: [&str; 4] = [
     "model.safetensors",
     "target.safetensors",
     "optimizer.safetensors",
@@ -44,12 +44,13 @@ pub(crate) struct CheckpointState {
     pub train_seconds: f64,
 }
 
-/// `checkpoint/latest.json`.
+/// `checkpoint/latest.json`: the folder and the learner's position `S` (a value run's
+/// [`CheckpointState`], a PPO run's `ppo::run::Position`).
 #[derive(Debug, Serialize, Deserialize)]
-pub(crate) struct Pointer {
+pub(crate) struct Pointer<S> {
     /// The checkpoint folder, beside the pointer.
     pub name: String,
-    pub state: CheckpointState,
+    pub state: S,
     /// SHA-256 (lowercase hex) of each file of the folder; absent in pointers written before
     /// digests were recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -82,13 +83,13 @@ fn mismatch(path: &Path, recorded_in: &Path, fix: &str) -> LearnError {
     )
 }
 
-impl Pointer {
-    /// Writes the pointer of the complete checkpoint folder `ck/name`, with its digests,
-    /// atomically.
-    pub fn write(ck: &Path, name: &str, state: CheckpointState) -> Result<(), LearnError> {
+impl<S: Serialize + serde::de::DeserializeOwned> Pointer<S> {
+    /// Writes the pointer of the complete checkpoint folder `ck/name` holding `files`, with
+    /// their digests, atomically.
+    pub fn write(ck: &Path, name: &str, files: &[&str], state: S) -> Result<(), LearnError> {
         let d = ck.join(name);
         let mut sha256 = BTreeMap::new();
-        for f in FILES {
+        for &f in files {
             sha256.insert(f.to_string(), file_sha256(&d.join(f))?);
         }
         let p = Pointer {
@@ -101,7 +102,7 @@ impl Pointer {
     }
 
     /// Reads `pointer` (`checkpoint/latest.json`).
-    pub fn read(pointer: &Path) -> Result<Pointer, LearnError> {
+    pub fn read(pointer: &Path) -> Result<Pointer<S>, LearnError> {
         let text = std::fs::read_to_string(pointer).map_err(|e| LearnError::io(pointer, e))?;
         serde_json::from_str(&text).map_err(|e| {
             LearnError::run(
@@ -113,9 +114,9 @@ impl Pointer {
         })
     }
 
-    /// Checks every file of the checkpoint folder against its recorded digest (nothing to
-    /// check in a pointer written before digests were recorded).
-    pub fn verify(&self, pointer: &Path) -> Result<(), LearnError> {
+    /// Checks every one of `files` in the checkpoint folder against its recorded digest
+    /// (nothing to check in a pointer written before digests were recorded).
+    pub fn verify(&self, pointer: &Path, files: &[&str]) -> Result<(), LearnError> {
         let Some(sha256) = &self.sha256 else {
             return Ok(());
         };
@@ -126,7 +127,7 @@ impl Pointer {
             ck.join(&self.name).display(),
             ck.display()
         );
-        for f in FILES {
+        for &f in files {
             let path = ck.join(&self.name).join(f);
             match sha256.get(f) {
                 Some(want) if *want == file_sha256(&path)? => {}

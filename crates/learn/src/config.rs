@@ -5,8 +5,12 @@
 //! [env]      # herd_sim::EnvConfig: humans, scenario, rewards, …
 //! [policy]   # action set, lookahead model, γ
 //! [model]    # kind = "sarl" (default) and the kind's layer widths (crate::model)
-//! [train]    # episodes, memory, ε schedule, IL, HER, curriculum, …
+//! [train]    # algorithm = "value" (default): episodes, memory, ε schedule, IL, HER, …
 //! ```
+//! `[train] algorithm` picks the learner ([`Learning`]), each with its own fields:
+//! `"value"` (the paper's TD learning, [`TrainConfig`]; the default, so every run folder
+//! written before the field existed still loads) or `"ppo"` ([`crate::ppo::PpoConfig`]: a
+//! PPO run has no `[policy]` or `[model]`, its network is `[train.net]`).
 //! Unknown fields are errors (a typo must not silently fall back to a default), and
 //! `--set key=value` overrides any field by its dotted path (`train.episodes=200`).
 
@@ -16,6 +20,7 @@ use herd_sim::{ActionSpace, EnvConfig};
 
 use crate::error::LearnError;
 use crate::model::ModelConfig;
+use crate::ppo::PpoConfig;
 
 /// How the lookahead predicts the humans' next states (SPEC §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -202,17 +207,145 @@ impl Default for TrainConfig {
     }
 }
 
+/// The learner of a run and its fields: `[train]`, tagged by `algorithm`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Learning {
+    /// `algorithm = "value"` (the default): the paper's value learning (SPEC §7).
+    Value(TrainConfig),
+    /// `algorithm = "ppo"`: proximal policy optimisation ([`crate::ppo`]).
+    Ppo(PpoConfig),
+}
+
+impl Default for Learning {
+    fn default() -> Self {
+        Learning::Value(TrainConfig::default())
+    }
+}
+
+impl Learning {
+    /// The value learner's fields, if this is a value run.
+    pub fn value(&self) -> Option<&TrainConfig> {
+        match self {
+            Learning::Value(t) => Some(t),
+            Learning::Ppo(_) => None,
+        }
+    }
+    /// PPO's fields, if this is a PPO run.
+    pub fn ppo(&self) -> Option<&PpoConfig> {
+        match self {
+            Learning::Ppo(p) => Some(p),
+            Learning::Value(_) => None,
+        }
+    }
+    /// `"value"` or `"ppo"`.
+    pub fn algorithm(&self) -> &'static str {
+        match self {
+            Learning::Value(_) => "value",
+            Learning::Ppo(_) => "ppo",
+        }
+    }
+}
+
+/// A value run's `[train]` is written without `algorithm` (so its folder keeps its bytes);
+/// a PPO run's starts with `algorithm = "ppo"`.
+impl Serialize for Learning {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Tagged<'a> {
+            algorithm: &'static str,
+            #[serde(flatten)]
+            cfg: &'a PpoConfig,
+        }
+        match self {
+            Learning::Value(t) => t.serialize(s),
+            Learning::Ppo(p) => Tagged {
+                algorithm: "ppo",
+                cfg: p,
+            }
+            .serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Learning {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut t = toml::Table::deserialize(d)?;
+        let algorithm = match t.remove("algorithm") {
+            None => "value".to_string(),
+            Some(toml::Value::String(a)) => a,
+            Some(v) => {
+                return Err(D::Error::custom(format!(
+                    "algorithm = {v}: give a string, \"value\" or \"ppo\""
+                )));
+            }
+        };
+        fn fields<T: serde::de::DeserializeOwned, E: Error>(t: toml::Table) -> Result<T, E> {
+            serde_path_to_error::deserialize(toml::Value::Table(t)).map_err(|e| {
+                let path = e.path().to_string();
+                let m = e.into_inner().message().to_string();
+                E::custom(if path == "." {
+                    m
+                } else {
+                    format!("`{path}`: {m}")
+                })
+            })
+        }
+        match algorithm.as_str() {
+            "value" => fields(t).map(Learning::Value),
+            "ppo" => fields(t).map(Learning::Ppo),
+            other => Err(D::Error::custom(format!(
+                "algorithm = \"{other}\": unknown learner; give \"value\" (the default) or \"ppo\""
+            ))),
+        }
+    }
+}
+
 /// One run.
-#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunConfig {
     /// Seeds network initialisation, exploration and batch sampling (scenarios are seeded by
     /// case, as in CrowdNav).
     pub seed: u64,
     pub env: EnvConfig,
+    /// The value learner's policy (a PPO run has none: it is not written).
     pub policy: PolicyConfig,
+    /// The value learner's network (a PPO run's is `train.net`: it is not written).
     pub model: ModelConfig,
-    pub train: TrainConfig,
+    pub train: Learning,
+}
+
+/// Value runs are written as they always were; PPO runs without `[policy]` and `[model]`.
+impl Serialize for RunConfig {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Value<'a> {
+            seed: u64,
+            env: &'a EnvConfig,
+            policy: &'a PolicyConfig,
+            model: &'a ModelConfig,
+            train: &'a Learning,
+        }
+        #[derive(Serialize)]
+        struct Ppo<'a> {
+            seed: u64,
+            env: &'a EnvConfig,
+            train: &'a Learning,
+        }
+        let (seed, env, train) = (self.seed, &self.env, &self.train);
+        match train {
+            Learning::Value(_) => Value {
+                seed,
+                env,
+                policy: &self.policy,
+                model: &self.model,
+                train,
+            }
+            .serialize(s),
+            Learning::Ppo(_) => Ppo { seed, env, train }.serialize(s),
+        }
+    }
 }
 
 impl RunConfig {
@@ -240,6 +373,7 @@ impl RunConfig {
         if let Some(toml::Value::Table(env)) = value.get_mut("env") {
             herd_sim::scenarios::resolve_env_table(env).map_err(|e| err(e.to_string()))?;
         }
+        refuse_value_tables(&value).map_err(err)?;
         // Runs from before the network family have a [model] table without a kind: SARL's.
         if let Some(toml::Value::Table(model)) = value.get_mut("model") {
             model
@@ -269,19 +403,33 @@ impl RunConfig {
     /// The `--quick` variant of a recipe: the same code path with fewer episodes and
     /// demonstrations, so that it finishes in a few minutes.
     pub fn quick(mut self) -> Self {
-        let t = &mut self.train;
-        t.episodes = t.episodes.min(300);
-        t.init_episodes = t.init_episodes.min(300);
-        t.il_epochs = t.il_epochs.min(10);
-        t.epsilon_decay_episodes = t.epsilon_decay_episodes.min(150);
-        t.val_every = t.val_every.min(100);
-        t.checkpoint_every = t.checkpoint_every.min(100);
+        match &mut self.train {
+            Learning::Value(t) => {
+                t.episodes = t.episodes.min(300);
+                t.init_episodes = t.init_episodes.min(300);
+                t.il_epochs = t.il_epochs.min(10);
+                t.epsilon_decay_episodes = t.epsilon_decay_episodes.min(150);
+                t.val_every = t.val_every.min(100);
+                t.checkpoint_every = t.checkpoint_every.min(100);
+            }
+            Learning::Ppo(p) => {
+                p.total_steps = p.total_steps.min(20 * p.batch() as u64);
+                p.val_every = p.val_every.min(10);
+                p.val_episodes = p.val_episodes.min(20);
+                p.test_episodes = p.test_episodes.min(50);
+                p.checkpoint_every = p.checkpoint_every.min(5);
+            }
+        }
         self
     }
 
     /// Range checks; the message names the field and what is allowed.
     pub fn validate(&self) -> Result<(), String> {
         self.env.validate().map_err(|e| e.to_string())?;
+        let t = match &self.train {
+            Learning::Value(t) => t,
+            Learning::Ppo(p) => return p.validate_for(&self.env),
+        };
         self.model.validate()?;
         let p = &self.policy;
         if !(p.gamma > 0.0 && p.gamma <= 1.0) {
@@ -290,7 +438,6 @@ impl RunConfig {
         p.action_space
             .check(self.env.kinematics, "policy.action_space")?;
         self.encoder()?;
-        let t = &self.train;
         let pos = [
             ("train.batch_size", t.batch_size as f64),
             ("train.memory_capacity", t.memory_capacity as f64),
@@ -364,8 +511,14 @@ impl RunConfig {
     /// learning rates (what a run that diverged resumes with).
     pub fn same_run_as(&self, other: &RunConfig) -> bool {
         let mut a = other.clone();
-        a.train.rl_learning_rate = self.train.rl_learning_rate;
-        a.train.il_learning_rate = self.train.il_learning_rate;
+        match (&mut a.train, &self.train) {
+            (Learning::Value(a), Learning::Value(s)) => {
+                a.rl_learning_rate = s.rl_learning_rate;
+                a.il_learning_rate = s.il_learning_rate;
+            }
+            (Learning::Ppo(a), Learning::Ppo(s)) => a.lr = s.lr,
+            _ => return false,
+        }
         &a == self
     }
 
@@ -373,7 +526,10 @@ impl RunConfig {
     /// `env.humans`, unless the network kind trains in a world of its own, as CADRL's 1
     /// human). The test world always has `env.humans`.
     pub fn stages(&self) -> Vec<usize> {
-        let mut s = self.train.curriculum.clone();
+        let Learning::Value(t) = &self.train else {
+            return vec![self.env.humans];
+        };
+        let mut s = t.curriculum.clone();
         s.push(self.env.humans);
         s.into_iter().map(|h| self.model.stage_humans(h)).collect()
     }
@@ -395,6 +551,25 @@ impl RunConfig {
             lookahead: self.model.lookahead(self.policy.lookahead),
             ..self.policy.clone()
         }
+    }
+}
+
+/// A PPO run has no `[policy]` or `[model]`: they are the value learner's.
+fn refuse_value_tables(value: &toml::Table) -> Result<(), String> {
+    let ppo = value
+        .get("train")
+        .and_then(|t| t.get("algorithm"))
+        .and_then(|a| a.as_str())
+        == Some("ppo");
+    match ["policy", "model"]
+        .into_iter()
+        .find(|k| value.contains_key(*k))
+    {
+        Some(k) if ppo => Err(format!(
+            "[{k}]: a PPO run (train.algorithm = \"ppo\") has no [{k}]; its network is \
+             [train.net] and its actions train.action_space: move the fields there, or drop them"
+        )),
+        _ => Ok(()),
     }
 }
 

@@ -29,6 +29,8 @@ pub mod config;
 pub mod encoder;
 pub mod error;
 pub mod experience;
+mod folder;
+pub mod learner;
 pub mod lease;
 pub mod logs;
 pub mod memory;
@@ -40,12 +42,13 @@ pub mod run;
 pub mod trainer;
 
 pub use config::{
-    HerStrategy, Lookahead, LookaheadReward, MemoryInit, PolicyConfig, RunConfig, TdTarget,
-    TrainConfig,
+    HerStrategy, Learning, Lookahead, LookaheadReward, MemoryInit, PolicyConfig, RunConfig,
+    TdTarget, TrainConfig,
 };
 pub use encoder::{ByDistance, Encoder, OccupancyMaps, Rotate};
 pub use error::LearnError;
 pub use experience::Trace;
+pub use learner::train;
 pub use lease::Lease;
 pub use memory::ReplayMemory;
 pub use model::{CadrlModel, ModelConfig, OmSarlConfig};
@@ -53,4 +56,4 @@ pub use policy::{
     ConstantVelocity, EpsilonGreedy, LookaheadPolicy, Prediction, TrueStep, WorldModel,
 };
 pub use run::{load_policy, load_policy_with, load_run, load_run_with};
-pub use trainer::{Progress, TestReport, TrainEnd, TrainOptions, evaluate, train};
+pub use trainer::{Progress, TestReport, TrainEnd, TrainOptions, evaluate};

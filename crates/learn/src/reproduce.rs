@@ -21,7 +21,8 @@ use serde::Serialize;
 
 use crate::config::RunConfig;
 use crate::error::{LearnError, write_atomic};
-use crate::trainer::{Progress, TestReport, TrainEnd, TrainOptions, train};
+use crate::learner::train;
+use crate::trainer::{Progress, TestReport, TrainEnd, TrainOptions};
 
 /// A paper's values of one row: success, collision, danger, time (s), reward (`None`: not
 /// published).

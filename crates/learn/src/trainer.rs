@@ -19,6 +19,7 @@
 //! never stopped. On resume the digests are checked and the logs are checked against the
 //! checkpoint and cut back to it ([`crate::logs`]).
 
+use std::collections::VecDeque;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -34,11 +35,12 @@ use herd_sim::{
     RobotPolicy, SummaryObserver, play_episode,
 };
 
-use crate::checkpoint::{CheckpointState, Pointer, write_model_digest};
-use crate::config::{HerStrategy, MemoryInit, RunConfig, TdTarget};
-use crate::error::{LearnError, write_atomic};
+use crate::checkpoint::{CheckpointState, VALUE_FILES};
+use crate::config::{HerStrategy, MemoryInit, RunConfig, TdTarget, TrainConfig};
+use crate::error::LearnError;
 use crate::experience::Trace;
-use crate::lease::Lease;
+use crate::folder::RunFolder;
+use crate::learner::{Advance, Learner};
 use crate::logs::Logs;
 pub use crate::logs::{IL_HEADER, TIMING_HEADER, TRAIN_HEADER, VAL_HEADER};
 use crate::memory::ReplayMemory;
@@ -69,6 +71,23 @@ pub enum Progress {
         stage: usize,
         stage_episode: u64,
         metrics: Metrics,
+    },
+    /// A PPO run's validation before update `update` (or after the last).
+    UpdateValidation { update: u64, metrics: Metrics },
+    /// A PPO update finished.
+    Update {
+        /// Update index (0-based).
+        update: u64,
+        /// Updates of the run.
+        updates: u64,
+        /// Env steps done (all worlds).
+        steps: u64,
+        /// Episodes that ended in the update's rollout.
+        episodes: u64,
+        /// Their share that reached the goal (NaN when none ended).
+        success_rate: f64,
+        /// Their mean training return (NaN when none ended).
+        mean_return: f64,
     },
     /// The final test is running.
     Testing,
@@ -109,32 +128,12 @@ pub struct TestReport {
     pub run_wall_seconds: f64,
 }
 
-/// `train(cfg, dir, opts)`: runs (or resumes) a whole training run in `dir`.
-///
-/// The run holds the folder's [`Lease`] throughout: a second `train` of the same folder,
-/// in this process or another, on this host or another, is refused while it runs.
-/// `resume` in a folder that holds no run is refused before anything is created.
-pub fn train(cfg: &RunConfig, dir: &Path, opts: TrainOptions) -> Result<TrainEnd, LearnError> {
-    if opts.resume {
-        no_run_to_resume(dir)?;
-    }
-    let _lease = Lease::acquire(dir)?;
-    Trainer::open(cfg, dir, opts.resume)?.run(opts.stop, opts.progress)
-}
-
-/// The error of `--resume` in a folder without a run (checked before the folder is touched).
-fn no_run_to_resume(dir: &Path) -> Result<(), LearnError> {
-    if dir.join("config.toml").exists() {
-        return Ok(());
-    }
-    Err(LearnError::run(
-        dir,
-        "no run to resume here (config.toml is missing); start it without --resume",
-    ))
-}
-
-struct Trainer {
+/// The value learner (SPEC §7): memory, IL, ε-greedy RL with a target network, over the
+/// curriculum's stages; a [`Learner`] whose unit of work is one RL episode.
+pub(crate) struct Trainer {
     cfg: RunConfig,
+    /// `cfg.train`'s value fields.
+    train: TrainConfig,
     dir: PathBuf,
     policy: LookaheadPolicy,
     /// Seed of the exploration draws (mixed with each episode's seed).
@@ -152,8 +151,12 @@ struct Trainer {
     stage_ready: bool,
     ws: Workspace,
     logs: Logs,
-    /// When this sitting began (for `train_seconds`).
-    started: Instant,
+    /// The present stage's world (built when the stage is entered in this sitting).
+    env: Option<CrowdEnv>,
+    /// Whether the present stage ended at a validation that opened its success gate.
+    gated: bool,
+    /// Outcomes of the stage's last 100 episodes (for progress).
+    recent: VecDeque<bool>,
 }
 
 /// `V̂(J')` of memory slots under the current target network.
@@ -213,40 +216,15 @@ impl TargetCache {
 }
 
 impl Trainer {
-    fn open(cfg: &RunConfig, dir: &Path, resume: bool) -> Result<Trainer, LearnError> {
-        let config_path = dir.join("config.toml");
-        let resolved = cfg.to_toml();
-        let checkpoint = dir.join("checkpoint").join("latest.json");
-        if resume {
-            no_run_to_resume(dir)?;
-            // Compared as configurations, not as text: a folder written before a field was
-            // added (the model's `kind`) still resumes.
-            let old = RunConfig::load(&config_path, &[])?;
-            if !old.same_run_as(cfg) {
-                return Err(LearnError::run(
-                    &config_path,
-                    "this run was made with a different configuration; resume with the same \
-                     CONFIG, --set and --quick (only the learning rates may change), or train \
-                     into a new --out folder",
-                ));
-            }
-            if &old != cfg {
-                // A new learning rate (after a divergence): the folder records it.
-                write_atomic(&config_path, resolved.as_bytes())?;
-            }
-            if dir.join("test.json").exists() {
-                return Err(LearnError::run(
-                    dir,
-                    "this run is finished (test.json exists); nothing to resume",
-                ));
-            }
-        } else if config_path.exists() {
-            return Err(LearnError::run(
-                dir,
-                "already holds a run; continue it with --resume, or choose another --out",
-            ));
-        }
-        std::fs::create_dir_all(dir.join("checkpoint")).map_err(|e| LearnError::io(dir, e))?;
+    /// The value learner of `cfg` in `folder`: restored from `pointer` (a resumed run's
+    /// checkpoint), or fresh (its logs cleared and `config.toml` written).
+    pub(crate) fn open(
+        cfg: &RunConfig,
+        folder: &mut RunFolder,
+        pointer: Option<&Path>,
+    ) -> Result<Trainer, LearnError> {
+        let dir = folder.dir();
+        let train = cfg.train.value().expect("a value run").clone();
         let model = cfg.model.build(mix(cfg.seed, 0x5eed));
         let target = model.clone_box();
         let encoder = cfg.encoder().map_err(|m| LearnError::run(dir, m))?;
@@ -257,8 +235,8 @@ impl Trainer {
                 .named(cfg.model.kind()),
             explore_seed: mix(cfg.seed, 1),
             target,
-            opt: Sgd::new(cfg.train.rl_learning_rate as f32, cfg.train.momentum as f32),
-            memory: ReplayMemory::new(cfg.train.memory_capacity, humans, row_dim),
+            opt: Sgd::new(train.rl_learning_rate as f32, train.momentum as f32),
+            memory: ReplayMemory::new(train.memory_capacity, humans, row_dim),
             cache: TargetCache::default(),
             resumed_from: None,
             state: CheckpointState {
@@ -268,19 +246,23 @@ impl Trainer {
                 train_case: 0,
                 train_seconds: 0.0,
             },
-            started: Instant::now(),
             stage_ready: false,
             ws: Workspace::new(),
             logs: Logs::open(dir)?,
+            env: None,
+            gated: false,
+            recent: VecDeque::new(),
+            train,
             cfg: cfg.clone(),
             dir: dir.to_path_buf(),
         };
-        if resume && checkpoint.exists() {
-            trainer.load_checkpoint(&checkpoint)?;
-        } else {
-            // A fresh start (or a resume before the first checkpoint): no rows survive.
-            trainer.truncate_logs(None)?;
-            write_atomic(&config_path, resolved.as_bytes())?;
+        match pointer {
+            Some(p) => trainer.load_checkpoint(folder, p)?,
+            None => {
+                // A fresh start (or a resume before the first checkpoint): no rows survive.
+                trainer.truncate_logs(None)?;
+                folder.write_config(cfg)?;
+            }
         }
         Ok(trainer)
     }
@@ -289,51 +271,37 @@ impl Trainer {
     /// for `None`), then opens them for appending ([`crate::logs::repair`]).
     fn truncate_logs(&mut self, at: Option<&CheckpointState>) -> Result<(), LearnError> {
         self.logs.flush(&self.dir)?;
-        crate::logs::repair(&self.dir, at, &self.cfg.train)?;
+        crate::logs::repair(&self.dir, at, &self.train)?;
         self.logs = Logs::open(&self.dir)?;
         Ok(())
     }
 
-    /// Wall time of the run so far, over all sittings.
-    fn run_seconds(&self) -> f64 {
-        self.state.train_seconds + self.started.elapsed().as_secs_f64()
-    }
-
-    fn save_checkpoint(&mut self) -> Result<(), LearnError> {
+    fn save_checkpoint(&mut self, folder: &RunFolder) -> Result<(), LearnError> {
         self.logs.sync(&self.dir)?;
         let mut state = self.state.clone();
-        state.train_seconds = self.run_seconds();
-        let ck = self.dir.join("checkpoint");
+        state.train_seconds = folder.run_seconds();
         let name = format!(
             "ckpt-{}-{:06}",
             self.state.stage + 1,
             self.state.stage_episode
         );
-        let d = ck.join(&name);
-        std::fs::create_dir_all(&d).map_err(|e| LearnError::io(&d, e))?;
+        let d = folder.checkpoint_dir(&name)?;
         let net = self.policy.net();
         net.save(&d.join("model.safetensors"))?;
         self.target.save(&d.join("target.safetensors"))?;
         net.save_optimizer(&self.opt, &d.join("optimizer.safetensors"))?;
         self.memory.save(&d.join("memory.safetensors"))?;
-        Pointer::write(&ck, &name, state)?;
-        // Older checkpoints are no longer needed once the pointer names the new one.
-        if let Ok(entries) = std::fs::read_dir(&ck) {
-            for e in entries.flatten() {
-                let n = e.file_name().to_string_lossy().into_owned();
-                if n.starts_with("ckpt-") && n != name {
-                    let _ = std::fs::remove_dir_all(e.path());
-                }
-            }
-        }
-        Ok(())
+        folder.commit_checkpoint(&name, &VALUE_FILES, state)
     }
 
-    fn load_checkpoint(&mut self, pointer: &Path) -> Result<(), LearnError> {
-        let p = Pointer::read(pointer)?;
-        p.verify(pointer)?;
-        let d = pointer.with_file_name(&p.name);
-        if p.state.stage >= self.cfg.stages().len() {
+    fn load_checkpoint(
+        &mut self,
+        folder: &mut RunFolder,
+        pointer: &Path,
+    ) -> Result<(), LearnError> {
+        let (d, state): (PathBuf, CheckpointState) =
+            folder.read_checkpoint(pointer, &VALUE_FILES, |s: &CheckpointState| s.train_seconds)?;
+        if state.stage >= self.cfg.stages().len() {
             return Err(LearnError::run(
                 pointer,
                 "checkpoint stage beyond the configuration",
@@ -344,7 +312,7 @@ impl Trainer {
         let mut opt = model.load_optimizer(&d.join("optimizer.safetensors"))?;
         // The configuration's rate, which a resume after a divergence may have lowered (the
         // same number otherwise).
-        opt.lr = self.cfg.train.rl_learning_rate as f32;
+        opt.lr = self.train.rl_learning_rate as f32;
         let memory = ReplayMemory::load(&d.join("memory.safetensors"))?;
         if memory.row_dim() != self.policy.encoder().row_dim() {
             return Err(LearnError::run(
@@ -357,8 +325,7 @@ impl Trainer {
         self.cache.forget_all();
         self.opt = opt;
         self.memory = memory;
-        self.state = p.state;
-        self.started = Instant::now();
+        self.state = state;
         self.stage_ready = true;
         self.resumed_from = Some(d);
         let state = self.state.clone();
@@ -380,155 +347,161 @@ impl Trainer {
             .gamma_bar(self.cfg.env.time_step, self.cfg.env.robot_v_pref)
     }
 
-    fn run(
-        mut self,
-        stop: Option<&std::sync::atomic::AtomicBool>,
-        mut progress: Option<&mut dyn FnMut(&Progress)>,
-    ) -> Result<TrainEnd, LearnError> {
-        let mut report = |p: Progress| {
-            if let Some(f) = progress.as_mut() {
-                f(&p)
-            }
-        };
-        let start = Instant::now();
+    /// The next unit of the schedule: a stage's memory and IL, one RL episode (after the
+    /// validation due before it), or the end of a stage (its last validation).
+    fn step(&mut self, report: &mut dyn FnMut(Progress)) -> Result<Advance, LearnError> {
         let stages = self.cfg.stages();
-        while self.state.stage < stages.len() {
-            let stage = self.state.stage;
-            let humans = stages[stage];
-            let mut env = CrowdEnv::new(self.stage_env(humans));
-            if !self.stage_ready {
-                self.init_stage(&mut env, &mut report)?;
-                self.stage_ready = true;
-                self.save_checkpoint()?;
-            }
-            let episodes = self.cfg.train.episodes;
-            // Whether the stage ended at a validation that opened its success gate.
-            let mut validated_end = false;
-            let mut recent: std::collections::VecDeque<bool> = Default::default();
-            while self.state.stage_episode < episodes {
-                if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
-                    self.save_checkpoint()?;
-                    return Ok(TrainEnd::Stopped {
-                        episodes: self.state.global_episode,
-                    });
-                }
-                let e = self.state.stage_episode;
-                if e.is_multiple_of(self.cfg.train.val_every) {
-                    let m = self.validate(humans)?;
-                    let gated = self.passes_gate(stage, e, &m);
-                    report(Progress::Validation {
-                        stage,
-                        stage_episode: e,
-                        metrics: m,
-                    });
-                    if gated {
-                        validated_end = true;
-                        break;
-                    }
-                }
-                let epsilon = self.epsilon(e);
-                let t0 = Instant::now();
-                let summary = self.train_episode(&mut env, epsilon)?;
-                let t1 = Instant::now();
-                let loss = self.optimize(e)?;
-                if let Some(l) = loss {
-                    self.check_loss(l, "RL", e)?;
-                }
-                let t2 = Instant::now();
-                if (e + 1).is_multiple_of(self.cfg.train.target_update_every) {
-                    self.sync_target();
-                }
-                let outcome = summary.outcome;
-                writeln!(
-                    self.logs.train,
-                    "{},{},{},{},{},{},{},{},{},{}",
-                    self.state.global_episode,
-                    stage + 1,
-                    e,
-                    humans,
-                    epsilon,
-                    outcome.as_str(),
-                    summary.steps,
-                    summary.time,
-                    summary.discounted_reward,
-                    loss.map_or(String::new(), |l| l.to_string()),
-                )
-                .map_err(|err| LearnError::io(&self.dir, err))?;
-                writeln!(
-                    self.logs.timing,
-                    "{},{:.6},{:.6}",
-                    self.state.global_episode,
-                    (t1 - t0).as_secs_f64(),
-                    (t2 - t1).as_secs_f64()
-                )
-                .map_err(|err| LearnError::io(&self.dir, err))?;
-                recent.push_back(outcome == Outcome::ReachGoal);
-                if recent.len() > 100 {
-                    recent.pop_front();
-                }
-                self.state.stage_episode += 1;
-                self.state.global_episode += 1;
-                report(Progress::Episode {
-                    stage,
-                    stage_episode: e,
-                    episodes,
-                    done: self.state.global_episode,
-                    epsilon,
-                    outcome,
-                    recent_success: recent.iter().filter(|&&s| s).count() as f64
-                        / recent.len() as f64,
-                });
-                if self
-                    .state
-                    .stage_episode
-                    .is_multiple_of(self.cfg.train.checkpoint_every)
-                {
-                    self.save_checkpoint()?;
-                }
-            }
-            if !validated_end {
-                let m = self.validate(humans)?;
-                report(Progress::Validation {
-                    stage,
-                    stage_episode: episodes,
-                    metrics: m,
-                });
-            }
-            self.state.stage += 1;
-            self.state.stage_episode = 0;
-            self.stage_ready = false;
-        }
-        self.logs.flush(&self.dir)?;
-        self.policy
-            .net()
-            .save(&self.dir.join("model.safetensors"))?;
-        write_model_digest(&self.dir)?;
-        report(Progress::Testing);
-        let t = Instant::now();
-        let test = evaluate(
-            &mut self.policy,
-            &self.cfg.env,
-            Phase::Test,
-            0..self.cfg.train.test_episodes,
-        )?;
-        let report_json = TestReport {
-            metrics: test.clone(),
-            wall_seconds: t.elapsed().as_secs_f64(),
-            run_wall_seconds: self.run_seconds(),
+        let Some(&humans) = stages.get(self.state.stage) else {
+            return Ok(Advance::Finished);
         };
-        let text = serde_json::to_string_pretty(&report_json).expect("serialisable");
-        write_atomic(&self.dir.join("test.json"), text.as_bytes())?;
-        Ok(TrainEnd::Finished {
-            test,
-            wall_seconds: start.elapsed().as_secs_f64(),
+        let stage = self.state.stage;
+        let mut env = match self.env.take() {
+            Some(env) => env,
+            None => CrowdEnv::new(self.stage_env(humans)),
+        };
+        let r = if !self.stage_ready {
+            self.init_stage(&mut env, report).map(|()| {
+                self.stage_ready = true;
+                Advance::Continue { checkpoint: true }
+            })
+        } else if self.state.stage_episode < self.train.episodes && !self.gated {
+            self.rl_episode(&mut env, stage, humans, report)
+        } else {
+            self.end_stage(stage, humans, report)
+                .map(|()| Advance::Continue { checkpoint: false })
+        };
+        if self.state.stage == stage {
+            self.env = Some(env);
+        }
+        r
+    }
+
+    /// The validation due at this episode (which may end the stage at its gate), then one
+    /// RL episode, its SGD steps and its log rows.
+    fn rl_episode(
+        &mut self,
+        env: &mut CrowdEnv,
+        stage: usize,
+        humans: usize,
+        report: &mut dyn FnMut(Progress),
+    ) -> Result<Advance, LearnError> {
+        let e = self.state.stage_episode;
+        if e.is_multiple_of(self.train.val_every) {
+            let m = self.validate(humans)?;
+            self.gated = self.passes_gate(stage, e, &m);
+            report(Progress::Validation {
+                stage,
+                stage_episode: e,
+                metrics: m,
+            });
+            if self.gated {
+                return Ok(Advance::Continue { checkpoint: false });
+            }
+        }
+        let epsilon = self.epsilon(e);
+        let t0 = Instant::now();
+        let summary = self.train_episode(env, epsilon)?;
+        let t1 = Instant::now();
+        let loss = self.optimize(e)?;
+        if let Some(l) = loss {
+            self.check_loss(l, "RL", e)?;
+        }
+        let t2 = Instant::now();
+        if (e + 1).is_multiple_of(self.train.target_update_every) {
+            self.sync_target();
+        }
+        let outcome = summary.outcome;
+        self.log_episode(stage, humans, epsilon, &summary, loss, t2 - t1, t1 - t0)?;
+        self.recent.push_back(outcome == Outcome::ReachGoal);
+        if self.recent.len() > 100 {
+            self.recent.pop_front();
+        }
+        self.state.stage_episode += 1;
+        self.state.global_episode += 1;
+        let recent_success =
+            self.recent.iter().filter(|&&s| s).count() as f64 / self.recent.len() as f64;
+        report(Progress::Episode {
+            stage,
+            stage_episode: e,
+            episodes: self.train.episodes,
+            done: self.state.global_episode,
+            epsilon,
+            outcome,
+            recent_success,
+        });
+        Ok(Advance::Continue {
+            checkpoint: self
+                .state
+                .stage_episode
+                .is_multiple_of(self.train.checkpoint_every),
         })
+    }
+
+    /// The rows of one RL episode in `train.csv` and `timing.csv`.
+    #[allow(clippy::too_many_arguments)]
+    fn log_episode(
+        &mut self,
+        stage: usize,
+        humans: usize,
+        epsilon: f64,
+        summary: &EpisodeSummary,
+        loss: Option<f64>,
+        train_time: std::time::Duration,
+        act_time: std::time::Duration,
+    ) -> Result<(), LearnError> {
+        writeln!(
+            self.logs.train,
+            "{},{},{},{},{},{},{},{},{},{}",
+            self.state.global_episode,
+            stage + 1,
+            self.state.stage_episode,
+            humans,
+            epsilon,
+            summary.outcome.as_str(),
+            summary.steps,
+            summary.time,
+            summary.discounted_reward,
+            loss.map_or(String::new(), |l| l.to_string()),
+        )
+        .map_err(|err| LearnError::io(&self.dir, err))?;
+        writeln!(
+            self.logs.timing,
+            "{},{:.6},{:.6}",
+            self.state.global_episode,
+            act_time.as_secs_f64(),
+            train_time.as_secs_f64()
+        )
+        .map_err(|err| LearnError::io(&self.dir, err))
+    }
+
+    /// The stage's last validation (unless it ended at its gate's), and on to the next.
+    fn end_stage(
+        &mut self,
+        stage: usize,
+        humans: usize,
+        report: &mut dyn FnMut(Progress),
+    ) -> Result<(), LearnError> {
+        if !self.gated {
+            let m = self.validate(humans)?;
+            report(Progress::Validation {
+                stage,
+                stage_episode: self.train.episodes,
+                metrics: m,
+            });
+        }
+        self.state.stage += 1;
+        self.state.stage_episode = 0;
+        self.stage_ready = false;
+        self.gated = false;
+        self.recent.clear();
+        Ok(())
     }
 
     /// Whether a stage before the last ends at this validation (its success gate opened;
     /// not at the stage's first validation, before it trained).
     fn passes_gate(&self, stage: usize, e: u64, m: &Metrics) -> bool {
         let last = stage + 1 == self.cfg.stages().len();
-        match self.cfg.train.stage_success_gate {
+        match self.train.stage_success_gate {
             Some(g) => !last && e > 0 && m.success_rate >= g,
             None => false,
         }
@@ -541,7 +514,7 @@ impl Trainer {
         if loss.is_finite() {
             return Ok(());
         }
-        let t = &self.cfg.train;
+        let t = &self.train;
         let (field, lr, unit) = if phase == "RL" {
             ("train.rl_learning_rate", t.rl_learning_rate, "episode")
         } else {
@@ -579,17 +552,17 @@ impl Trainer {
 
     /// ε for RL episode `e` of a stage: linear from start to end over the decay episodes.
     fn epsilon(&self, e: u64) -> f64 {
-        epsilon_schedule(&self.cfg.train, e)
+        epsilon_schedule(&self.train, e)
     }
 
     /// Fresh memory for the stage, filled by demonstrations or random episodes, then IL.
     fn init_stage(
         &mut self,
         env: &mut CrowdEnv,
-        report: &mut impl FnMut(Progress),
+        report: &mut dyn FnMut(Progress),
     ) -> Result<(), LearnError> {
         let stage = self.state.stage;
-        let t = self.cfg.train.clone();
+        let t = self.train.clone();
         // Rows for the stage's fullest crowd (padded to the run's world where it varies).
         let encoder = self.policy.encoder();
         let rows = encoder.rows(env.config().max_humans());
@@ -649,7 +622,7 @@ impl Trainer {
             let j = rng.random_range(0..=i);
             order.swap(i, j);
         }
-        let b = self.cfg.train.batch_size;
+        let b = self.train.batch_size;
         let humans = self.memory.humans();
         let mut x = Vec::new();
         let mut y = Vec::new();
@@ -692,8 +665,8 @@ impl Trainer {
     fn store(&mut self, trace: &Trace, imitation: bool, case: u64) -> Result<(), LearnError> {
         match trace.outcome() {
             Some(Outcome::ReachGoal) | Some(Outcome::Collision) => self.push(trace, imitation),
-            Some(Outcome::Timeout) if self.cfg.train.her => {
-                let t = &self.cfg.train;
+            Some(Outcome::Timeout) if self.train.her => {
+                let t = &self.train;
                 let skip = t
                     .her_skip_danger
                     .then_some(self.cfg.env.reward.discomfort_dist);
@@ -740,7 +713,7 @@ impl Trainer {
         let gamma_bar = self.gamma_bar();
         let targets: Vec<f64> = if imitation {
             trace.mc_returns(gamma_bar)
-        } else if self.cfg.train.td_target == TdTarget::Stored {
+        } else if self.train.td_target == TdTarget::Stored {
             let mut v = vec![0.0f32; steps];
             self.target
                 .forward(&rows[row_len..], steps, n, &mut self.ws, &mut v);
@@ -794,7 +767,7 @@ impl Trainer {
         if self.memory.is_empty() {
             return Ok(None);
         }
-        let t = &self.cfg.train;
+        let t = &self.train;
         let (b, batches) = (t.batch_size, t.batches_per_episode);
         let sampled = t.td_target == TdTarget::Sampled;
         let gamma_bar = self.gamma_bar() as f32;
@@ -867,7 +840,7 @@ impl Trainer {
             &mut self.policy,
             &env,
             Phase::Val,
-            0..self.cfg.train.val_episodes,
+            0..self.train.val_episodes,
         )?;
         let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
         writeln!(
@@ -886,6 +859,39 @@ impl Trainer {
         .and_then(|_| self.logs.val.flush())
         .map_err(|e| LearnError::io(&self.dir, e))?;
         Ok(m)
+    }
+}
+
+impl Learner for Trainer {
+    fn can_stop(&self) -> bool {
+        // Not before a stage's memory is filled (the stop is seen at its first RL episode),
+        // nor between a gate's validation and the stage's end.
+        self.stage_ready && !self.gated
+    }
+    fn done(&self) -> u64 {
+        self.state.global_episode
+    }
+    fn advance(
+        &mut self,
+        _folder: &RunFolder,
+        report: &mut dyn FnMut(Progress),
+    ) -> Result<Advance, LearnError> {
+        self.step(report)
+    }
+    fn save(&mut self, folder: &RunFolder) -> Result<(), LearnError> {
+        self.save_checkpoint(folder)
+    }
+    fn save_model(&mut self, path: &Path) -> Result<(), LearnError> {
+        self.logs.flush(&self.dir)?;
+        Ok(self.policy.net().save(path)?)
+    }
+    fn test(&mut self) -> Result<Metrics, LearnError> {
+        evaluate(
+            &mut self.policy,
+            &self.cfg.env,
+            Phase::Test,
+            0..self.train.test_episodes,
+        )
     }
 }
 
@@ -958,11 +964,13 @@ mod tests {
     fn model_after(reuse_targets: bool, tag: &str) -> Vec<u8> {
         let dir = std::env::temp_dir().join(format!("herd-cache-{}-{tag}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let mut t = Trainer::open(&tiny(), &dir, false).unwrap();
+        let cfg = tiny();
+        let (mut folder, _) = RunFolder::open(&cfg, &dir, false).unwrap();
+        let mut t = Trainer::open(&cfg, &mut folder, None).unwrap();
         if !reuse_targets {
             t.cache = TargetCache::per_batch();
         }
-        t.run(None, None).unwrap();
+        crate::learner::drive(&mut t, &folder, None, None).unwrap();
         let bytes = std::fs::read(dir.join("model.safetensors")).unwrap();
         let _ = std::fs::remove_dir_all(&dir);
         bytes
@@ -970,7 +978,7 @@ mod tests {
 
     #[test]
     fn cached_td_targets_train_the_same_model_as_targets_evaluated_per_batch() {
-        assert_eq!(tiny().train.td_target, TdTarget::Sampled);
+        assert_eq!(tiny().train.value().unwrap().td_target, TdTarget::Sampled);
         assert!(model_after(true, "reuse") == model_after(false, "fresh"));
     }
 }

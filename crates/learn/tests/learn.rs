@@ -381,18 +381,21 @@ fn every_recipe_in_configs_loads() {
         if p.extension().is_some_and(|x| x == "toml") {
             let cfg = RunConfig::load(&p, &[]).unwrap();
             assert_eq!(cfg.env.humans, 5);
-            assert_eq!(cfg.train.episodes, 10_000);
+            assert_eq!(cfg.train.value().unwrap().episodes, 10_000);
             n += 1;
         }
     }
     assert_eq!(n, 6);
     let cl = RunConfig::load(&dir.join("rl-her-cl.toml"), &[]).unwrap();
     assert_eq!(cl.stages(), vec![1, 5]);
-    assert!(cl.train.her);
+    assert!(cl.train.value().unwrap().her);
     // Beyond the paper: the same method with 'future' HER and gated stages.
     let future = RunConfig::load(&dir.join("beyond/rl-her-future-gated.toml"), &[]).unwrap();
-    assert_eq!(future.train.her_strategy, herd_learn::HerStrategy::Future);
-    assert_eq!(future.train.stage_success_gate, Some(0.9));
+    assert_eq!(
+        future.train.value().unwrap().her_strategy,
+        herd_learn::HerStrategy::Future
+    );
+    assert_eq!(future.train.value().unwrap().stage_success_gate, Some(0.9));
     let steps = RunConfig::load(&dir.join("beyond/rl-her-gated-1235.toml"), &[]).unwrap();
     assert_eq!(steps.stages(), vec![1, 2, 3, 5]);
 }
@@ -435,7 +438,7 @@ fn config_errors_name_the_file_and_field() {
         &["train.episodes=7".into(), "env.reward.shaping=true".into()],
     )
     .unwrap();
-    assert_eq!(ok.train.episodes, 7);
+    assert_eq!(ok.train.value().unwrap().episodes, 7);
     assert!(ok.env.reward.shaping);
 }
 
@@ -740,10 +743,13 @@ fn every_crowdnav_recipe_loads_in_crowdnavs_protocol() {
         let cfg = RunConfig::load(&dir.join(format!("{}.toml", r.name)), &[]).unwrap();
         assert_eq!(cfg.policy.action_space.build(1.0).len(), 81, "{}", r.name);
         assert_eq!(cfg.effective_policy().lookahead, Lookahead::QueryEnv);
-        assert_eq!(cfg.train.episodes, 10_000);
-        assert_eq!(cfg.train.epsilon_decay_episodes, 4000);
-        assert_eq!(cfg.train.il_epochs, 50);
-        assert_eq!(cfg.train.td_target, herd_learn::TdTarget::Stored);
+        assert_eq!(cfg.train.value().unwrap().episodes, 10_000);
+        assert_eq!(cfg.train.value().unwrap().epsilon_decay_episodes, 4000);
+        assert_eq!(cfg.train.value().unwrap().il_epochs, 50);
+        assert_eq!(
+            cfg.train.value().unwrap().td_target,
+            herd_learn::TdTarget::Stored
+        );
         assert_eq!(cfg, RunConfig::from_toml(r.toml, "embedded", &[]).unwrap());
         kinds.push((cfg.model.kind(), cfg.env.kinematics));
     }

@@ -415,10 +415,10 @@ fn ppo_loss_gradient_wrt_the_mlp_weights_matches_finite_differences() {
         for p in net.params_and_grads().iter_mut().skip(2).take(2) {
             p.value.iter_mut().for_each(|v| *v *= 100.0);
         }
-        let o = net.forward(&obs, batch);
+        let o = net.forward(&obs, 1, batch, &mut [], &[]);
         let c = case_at(head.clone(), o.head, o.value, &mut rng);
         let loss = |net: &mut MlpActorCritic| {
-            let o = net.forward(&obs, batch);
+            let o = net.forward(&obs, 1, batch, &mut [], &[]);
             let mut h = head.clone();
             let t = Targets {
                 actions: &c.actions,

@@ -466,3 +466,125 @@ impl Sgd {
         Sgd::from_bytes(&read_file(path)?, &path.display().to_string(), model)
     }
 }
+
+/// The parameters of a network built from [`crate::layers`] (or any list of named
+/// tensors), as safetensors: tensor `k` of `params` is stored as `{k:03}.{name}` (layers'
+/// names repeat: `weight`, `bias`), with `meta` as the file's metadata. Atomic.
+pub fn save_params(
+    params: &mut [crate::layers::ParamGrad<'_>],
+    meta: HashMap<String, String>,
+    path: impl AsRef<Path>,
+) -> Result<(), NnError> {
+    let tensors = params
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            (
+                format!("{k:03}.{}", p.name),
+                p.shape.clone(),
+                p.value.to_vec(),
+            )
+        })
+        .collect();
+    write_atomic(path.as_ref(), &serialize(tensors, meta))
+}
+
+/// Loads a [`save_params`] file into `params` (the same list, in the same order): every
+/// tensor is checked for its name, shape and finiteness before any value is written.
+/// Returns the file's metadata.
+pub fn load_params(
+    params: &mut [crate::layers::ParamGrad<'_>],
+    path: impl AsRef<Path>,
+) -> Result<HashMap<String, String>, NnError> {
+    let path = path.as_ref();
+    let src = path.display().to_string();
+    let bytes = read_file(path)?;
+    let (st, meta) = parse(&bytes, &src)?;
+    let mut values = Vec::with_capacity(params.len());
+    for (k, p) in params.iter().enumerate() {
+        values.push(get(&st, &format!("{k:03}.{}", p.name), &p.shape, &src)?);
+    }
+    if st.len() != params.len() {
+        return Err(NnError::Format {
+            source_name: src,
+            reason: format!(
+                "holds {} tensors, the network has {}: it is another network's file",
+                st.len(),
+                params.len()
+            ),
+        });
+    }
+    for (p, v) in params.iter_mut().zip(values) {
+        p.value.copy_from_slice(&v);
+    }
+    Ok(meta)
+}
+
+/// Metadata key of an Adam file's step count and hyper-parameters.
+const ADAM_KEY: &str = "herd-adam";
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct AdamMeta {
+    lr: f32,
+    beta1: f32,
+    beta2: f32,
+    eps: f32,
+    t: u64,
+}
+
+/// Adam's state as safetensors: `m.{k:03}`, `v.{k:03}` per tensor (none before the first
+/// step) and the step count with the hyper-parameters as metadata (f32 in shortest
+/// round-trip form, so they load bit-exactly). Atomic.
+pub fn save_adam(adam: &crate::adam::Adam, path: impl AsRef<Path>) -> Result<(), NnError> {
+    let mut tensors = Vec::new();
+    for (k, (m, v)) in adam.m.iter().zip(&adam.v).enumerate() {
+        tensors.push((format!("m.{k:03}"), vec![m.len()], m.clone()));
+        tensors.push((format!("v.{k:03}"), vec![v.len()], v.clone()));
+    }
+    let meta = AdamMeta {
+        lr: adam.lr,
+        beta1: adam.beta1,
+        beta2: adam.beta2,
+        eps: adam.eps,
+        t: adam.t,
+    };
+    let mut map = HashMap::new();
+    map.insert(
+        ADAM_KEY.to_string(),
+        serde_json::to_string(&meta).expect("serialisable"),
+    );
+    write_atomic(path.as_ref(), &serialize(tensors, map))
+}
+
+/// Loads a [`save_adam`] file for the parameter tensors of `sizes` (values per tensor).
+pub fn load_adam(path: impl AsRef<Path>, sizes: &[usize]) -> Result<crate::adam::Adam, NnError> {
+    let path = path.as_ref();
+    let src = path.display().to_string();
+    let bytes = read_file(path)?;
+    let (st, meta) = parse(&bytes, &src)?;
+    let bad = |reason: String| NnError::Format {
+        source_name: src.clone(),
+        reason,
+    };
+    let m: AdamMeta = meta
+        .get(ADAM_KEY)
+        .and_then(|j| serde_json::from_str(j).ok())
+        .ok_or_else(|| bad(format!("no `{ADAM_KEY}` metadata: not an Adam state file")))?;
+    let mut adam = crate::adam::Adam::new(m.lr);
+    (adam.beta1, adam.beta2, adam.eps, adam.t) = (m.beta1, m.beta2, m.eps, m.t);
+    if st.is_empty() {
+        return Ok(adam);
+    }
+    if st.len() != 2 * sizes.len() {
+        return Err(bad(format!(
+            "holds moments of {} tensors, the network has {}",
+            st.len() / 2,
+            sizes.len()
+        )));
+    }
+    for (k, &n) in sizes.iter().enumerate() {
+        adam.m.push(get(&st, &format!("m.{k:03}"), &[n], &src)?);
+        adam.v.push(get(&st, &format!("v.{k:03}"), &[n], &src)?);
+    }
+    Ok(adam)
+}

@@ -66,6 +66,7 @@ mod cadrl;
 mod config;
 mod error;
 mod io;
+pub use io::{load_adam, load_params, save_adam, save_params};
 pub mod kernel;
 pub mod layers;
 mod lstm_rl;

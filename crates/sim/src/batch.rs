@@ -350,6 +350,39 @@ impl Worlds {
         Some((l.rays as usize, l.range))
     }
 
+    /// Training cases world `i` has begun since it was seeded (its next reset without a
+    /// case plays `mix(seed, resets)`).
+    pub fn resets(&self, i: usize) -> u64 {
+        self.worlds[i].resets
+    }
+
+    /// Sets world `i`'s count of training cases begun (what a learner resuming its worlds
+    /// restores before replaying the episode in progress).
+    pub fn set_resets(&mut self, i: usize, resets: u64) {
+        self.worlds[i].resets = resets;
+    }
+
+    /// Steps world `i` alone with world `j`'s entry of `commands` (so a one-world command
+    /// has `j = 0`), writing its observation into slot `i` of `obs`: the arithmetic of
+    /// [`Worlds::step`] for one world, which a learner resuming mid-episode replays.
+    pub fn step_world(
+        &mut self,
+        i: usize,
+        commands: Commands<'_>,
+        j: usize,
+        obs: &mut ObsOut<'_>,
+    ) -> Result<(), SimError> {
+        if self.worlds[i].ended {
+            return Err(SimError::invalid(
+                &format!("world {i}"),
+                "an ended episode",
+                "reset before stepping",
+            ));
+        }
+        let a = self.action_of(i, commands, j)?;
+        self.step_one(i, Some(a), obs, None)
+    }
+
     /// Reseeds world `i` with `seed` (its next reset without a case plays its first case).
     pub fn seed(&mut self, i: usize, seed: u64) {
         self.worlds[i].seed = seed;
@@ -420,6 +453,16 @@ impl Worlds {
 
     /// The command of world `i` as an action, or why it is refused.
     fn action(&mut self, i: usize, commands: Commands<'_>) -> Result<Action, SimError> {
+        self.action_of(i, commands, i)
+    }
+
+    /// Entry `j` of `commands` as world `i`'s action, or why it is refused.
+    fn action_of(
+        &mut self,
+        i: usize,
+        commands: Commands<'_>,
+        j: usize,
+    ) -> Result<Action, SimError> {
         let w = &mut self.worlds[i];
         let v_pref = w.env.robot().v_pref;
         match (self.command, commands) {
@@ -428,7 +471,7 @@ impl Worlds {
                     w.actions = space.build(v_pref);
                     w.actions_v_pref = v_pref;
                 }
-                let k = a[i];
+                let k = a[j];
                 if k < 0 || k as usize >= w.actions.len() {
                     return Err(SimError::invalid(
                         &format!("action[{i}]"),
@@ -443,7 +486,7 @@ impl Worlds {
                 Ok(w.actions[k as usize])
             }
             (Command::Continuous, Commands::Continuous(a)) => {
-                let (a0, a1) = (a[2 * i], a[2 * i + 1]);
+                let (a0, a1) = (a[2 * j], a[2 * j + 1]);
                 if !(a0.is_finite() && a1.is_finite()) {
                     return Err(SimError::invalid(
                         &format!("action[{i}]"),
@@ -585,6 +628,21 @@ fn write_rows(env: &CrowdEnv, b: &Bounds, rows: &mut Vec<f32>, slot: &mut [f32])
             o[c] = v[c].clamp(b.lo32[c], b.hi32[c]);
         }
     }
+}
+
+/// `env`'s joint observation clamped to `b`, as [`Worlds::observe`] writes a world's slot:
+/// the robot's 9 values, each observed human's 5 in its row (zeros elsewhere) and, when
+/// given, the mask of real rows. For a policy that acts on one env with what a vector
+/// env's learner saw.
+pub fn write_joint(
+    env: &CrowdEnv,
+    b: &Bounds,
+    robot: &mut [f64],
+    humans: &mut [f64],
+    mask: Option<&mut [bool]>,
+) {
+    write_robot(env, b, robot);
+    write_humans(env, b, humans, mask);
 }
 
 /// The robot's joint values, clamped to `b`.

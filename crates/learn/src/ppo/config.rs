@@ -24,6 +24,27 @@ pub enum PpoNet {
         /// Widths of the hidden layers of each tower (units).
         hidden: Vec<usize>,
     },
+    /// DS-RNN's spatio-temporal graph network ([`super::DsRnn`]), recurrent.
+    Dsrnn(super::DsRnnConfig),
+}
+
+impl PpoNet {
+    /// Values per observation of a world with `humans` human slots, and the function that
+    /// builds them from the joint layout.
+    pub fn features(&self, humans: usize) -> (usize, super::envs::FeatureFn) {
+        match self {
+            PpoNet::Mlp { .. } => (super::feature_dim(humans), super::features),
+            PpoNet::Dsrnn(_) => (super::dsrnn_obs_dim(humans), super::dsrnn_features),
+        }
+    }
+
+    /// `"mlp"`, `"dsrnn"`: the `kind`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            PpoNet::Mlp { .. } => "mlp",
+            PpoNet::Dsrnn(_) => "dsrnn",
+        }
+    }
 }
 
 impl Default for PpoNet {
@@ -40,7 +61,9 @@ impl Default for PpoNet {
 #[serde(default, deny_unknown_fields)]
 pub struct PpoConfig {
     /// Seeds the network's initialisation, the worlds' training cases, the actions'
-    /// sampling and the minibatches (each a ChaCha8 stream derived from it).
+    /// sampling and the minibatches (each a ChaCha8 stream derived from it). In a run
+    /// folder it is the run's `seed` (not a `[train]` field).
+    #[serde(skip)]
     pub seed: u64,
     /// Worlds stepped together (the network's batch when acting).
     pub n_envs: usize,
@@ -79,6 +102,16 @@ pub struct PpoConfig {
     pub action_space: Option<ActionSpace>,
     /// The Gaussian head's starting log-std (nats; 0 = std 1 as in DS-RNN).
     pub log_std_init: f32,
+    /// Validate the deterministic policy every this many updates (and after the last), on
+    /// `val_episodes` validation cases.
+    pub val_every: u64,
+    /// Validation cases per validation (100 as the value runs).
+    pub val_episodes: u64,
+    /// Test cases of the final test (500, as every protocol).
+    pub test_episodes: u64,
+    /// Write a checkpoint every this many updates (each takes a few milliseconds for the
+    /// protocols' networks, so 50 loses at most a minute or two of work to a kill).
+    pub checkpoint_every: u64,
     /// The network.
     pub net: PpoNet,
 }
@@ -104,12 +137,24 @@ impl Default for PpoConfig {
             max_grad_norm: 0.5,
             action_space: None,
             log_std_init: 0.0,
+            val_every: 500,
+            val_episodes: 100,
+            test_episodes: 500,
+            checkpoint_every: 50,
             net: PpoNet::default(),
         }
     }
 }
 
 impl PpoConfig {
+    /// What the worlds are commanded with: indices into `action_space`, or two values.
+    pub fn command(&self) -> herd_sim::Command {
+        match self.action_space {
+            Some(space) => herd_sim::Command::Discrete(space),
+            None => herd_sim::Command::Continuous,
+        }
+    }
+
     /// Steps per update (`n_envs·n_steps`).
     pub fn batch(&self) -> usize {
         self.n_envs * self.n_steps
@@ -129,6 +174,45 @@ impl PpoConfig {
                 (self.lr as f64 * frac) as f32
             }
         }
+    }
+
+    /// [`PpoConfig::validate`], then the fields that depend on the world: the action set
+    /// must suit the robot's kinematics; validation and test cases fit their phases.
+    pub fn validate_for(&self, env: &herd_sim::EnvConfig) -> Result<(), String> {
+        self.validate()
+            .map_err(|m| m.replacen("ppo.", "train.", 1))?;
+        if let Some(space) = self.action_space {
+            space.check(env.kinematics, "train.action_space")?;
+        }
+        if let PpoNet::Dsrnn(c) = &self.net
+            && c.humans != env.max_humans()
+        {
+            return Err(format!(
+                "train.net.humans = {}: the world has {} human slots (env.humans + \
+                 env.static_humans); set train.net.humans = {}",
+                c.humans,
+                env.max_humans(),
+                env.max_humans()
+            ));
+        }
+        let cap = herd_sim::scenario::CASE_CAPACITY;
+        for (f, v) in [
+            ("val_episodes", self.val_episodes),
+            ("test_episodes", self.test_episodes),
+        ] {
+            if v == 0 || v > cap {
+                return Err(format!("train.{f} = {v}: must be 1 to {cap}"));
+            }
+        }
+        for (f, v) in [
+            ("val_every", self.val_every),
+            ("checkpoint_every", self.checkpoint_every),
+        ] {
+            if v == 0 {
+                return Err(format!("train.{f} = 0: must be at least 1 (updates)"));
+            }
+        }
+        Ok(())
     }
 
     /// Checks every field; `Err` names the field, its value and what is allowed.
@@ -165,11 +249,25 @@ impl PpoConfig {
             ));
         }
         self.check_reals()?;
-        let PpoNet::Mlp { hidden } = &self.net;
-        if hidden.is_empty() || hidden.iter().any(|&h| h == 0 || h > 4096) {
-            return Err(format!(
-                "ppo.net.hidden = {hidden:?}: give one width or more, each 1 to 4096"
-            ));
+        match &self.net {
+            PpoNet::Mlp { hidden } => {
+                if hidden.is_empty() || hidden.iter().any(|&h| h == 0 || h > 4096) {
+                    return Err(format!(
+                        "ppo.net.hidden = {hidden:?}: give one width or more, each 1 to 4096"
+                    ));
+                }
+            }
+            PpoNet::Dsrnn(c) => {
+                c.validate("ppo.net.")?;
+                if !self.n_envs.is_multiple_of(self.minibatches) {
+                    return Err(format!(
+                        "ppo.minibatches = {}: a recurrent network's minibatches are whole \
+                         sequences of n_envs / minibatches worlds, so it must divide \
+                         n_envs = {}",
+                        self.minibatches, self.n_envs
+                    ));
+                }
+            }
         }
         Ok(())
     }

@@ -6,6 +6,9 @@ use herd_sim::{
     Autoreset, Command, Commands, EnvConfig, ObsLayout, ObsOut, Outcome, Phase, SimError, Worlds,
 };
 
+use serde::{Deserialize, Serialize};
+
+use super::config::PpoConfig;
 use super::loss::Actions;
 
 /// Robot features: goal − position (m), velocity (m/s), radius (m), v_pref (m/s), cos θ, sin θ.
@@ -57,6 +60,10 @@ pub fn features(robot: &[f64], humans: &[f64], mask: Option<&[bool]>, out: &mut 
     }
 }
 
+/// A network's observation of one world from its joint layout: `(robot, humans, mask,
+/// out)` as [`features`].
+pub type FeatureFn = fn(&[f64], &[f64], Option<&[bool]>, &mut [f32]);
+
 /// `n` worlds and their observation buffers.
 pub struct Envs {
     worlds: Worlds,
@@ -64,6 +71,26 @@ pub struct Envs {
     /// Features of every world, `[n, feature_dim]`.
     pub obs: Vec<f32>,
     dim: usize,
+    features: FeatureFn,
+    /// Each world's commands in its episode so far (one value per step for a discrete
+    /// action, two for a continuous one): what a resumed run replays.
+    history: Vec<Vec<f32>>,
+}
+
+/// What determines the worlds of a run between two updates (a checkpoint's
+/// `worlds.json`), with the learner's per-world state.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct WorldsSnapshot {
+    /// Training cases each world has begun (its case counter).
+    pub resets: Vec<u64>,
+    /// Each world's commands in its present episode.
+    pub commands: Vec<Vec<f32>>,
+    /// Each world's return so far in its episode.
+    pub returns: Vec<f64>,
+    /// Whether each world's next row begins an episode.
+    pub fresh: Vec<bool>,
+    /// The network's recurrent state, `[n, state_dim]`.
+    pub state: Vec<f32>,
 }
 
 /// What one step of every world gave.
@@ -79,8 +106,15 @@ pub struct Stepped {
 
 impl Envs {
     /// `n` worlds of `cfg` commanded by `command`, ending episodes reset at once.
+    /// The MLP's features ([`features`]).
     pub fn new(cfg: &EnvConfig, n: usize, command: Command) -> Result<Envs, SimError> {
-        Envs::with_autoreset(cfg, n, command, Autoreset::SameStep)
+        Envs::with_autoreset(cfg, n, command, Autoreset::SameStep, &PpoConfig::default())
+    }
+
+    /// The `n_envs` training worlds of `ppo` in `cfg`, observed as its network reads them.
+    pub fn for_net(cfg: &EnvConfig, ppo: &PpoConfig) -> Result<Envs, SimError> {
+        let command = ppo.command();
+        Envs::with_autoreset(cfg, ppo.n_envs, command, Autoreset::SameStep, ppo)
     }
 
     fn with_autoreset(
@@ -88,10 +122,11 @@ impl Envs {
         n: usize,
         command: Command,
         auto: Autoreset,
+        ppo: &PpoConfig,
     ) -> Result<Envs, SimError> {
         let worlds = Worlds::new(cfg, n, ObsLayout::Joint, command, auto)?;
         let h = cfg.max_humans();
-        let dim = feature_dim(h);
+        let (dim, features) = ppo.net.features(h);
         let masked = worlds.masked();
         Ok(Envs {
             worlds,
@@ -107,17 +142,20 @@ impl Envs {
             },
             obs: vec![0.0; n * dim],
             dim,
+            features,
+            history: vec![Vec::new(); n],
         })
     }
 
     /// Worlds for evaluation: world `i` plays `cases[i]` of `phase` once.
     pub fn for_cases(
         cfg: &EnvConfig,
-        command: Command,
+        ppo: &PpoConfig,
         phase: Phase,
         cases: &[u64],
     ) -> Result<Envs, SimError> {
-        let mut e = Envs::with_autoreset(cfg, cases.len(), command, Autoreset::NextStep)?;
+        let auto = Autoreset::NextStep;
+        let mut e = Envs::with_autoreset(cfg, cases.len(), ppo.command(), auto, ppo)?;
         for (i, &c) in cases.iter().enumerate() {
             e.worlds.reset(i, Some((phase, c)))?;
         }
@@ -167,7 +205,7 @@ impl Envs {
         let h = b.humans.len() / (5 * n);
         for i in 0..n {
             let mask = (!b.mask.is_empty()).then(|| &b.mask[i * h..(i + 1) * h]);
-            features(
+            (self.features)(
                 &b.robot[i * 9..(i + 1) * 9],
                 &b.humans[i * h * 5..(i + 1) * h * 5],
                 mask,
@@ -178,6 +216,78 @@ impl Envs {
 
     /// Steps every world with `actions` (every command checked before any world moves).
     pub fn step(&mut self, actions: &Actions) -> Result<Stepped, SimError> {
+        let s = self.step_actions(actions)?;
+        for (i, h) in self.history.iter_mut().enumerate() {
+            if s.ends[i] {
+                h.clear();
+            } else {
+                match actions {
+                    Actions::Discrete(a) => h.push(a[i] as f32),
+                    Actions::Continuous(a) => h.extend_from_slice(&a[2 * i..2 * i + 2]),
+                }
+            }
+        }
+        Ok(s)
+    }
+
+    /// The worlds' snapshot with the learner's per-world state.
+    pub(crate) fn snapshot(&self, core: &super::train::Core) -> WorldsSnapshot {
+        WorldsSnapshot {
+            resets: (0..self.len()).map(|i| self.worlds.resets(i)).collect(),
+            commands: self.history.clone(),
+            returns: core.returns.clone(),
+            fresh: core.fresh.clone(),
+            state: core.state.clone(),
+        }
+    }
+
+    /// Puts the worlds (seeded as [`Envs::reset_all`] seeds them) where `snap` found them:
+    /// each world reset to the case it was playing and its commands replayed. `Err` says
+    /// why the snapshot does not fit.
+    pub(crate) fn restore(&mut self, seed: u64, snap: &WorldsSnapshot) -> Result<(), String> {
+        let n = self.len();
+        let lens = [snap.resets.len(), snap.commands.len(), snap.returns.len()];
+        if lens.iter().any(|&l| l != n) || snap.fresh.len() != n {
+            return Err(format!(
+                "holds {} worlds, the run has {n}; restart the run",
+                snap.resets.len()
+            ));
+        }
+        for i in 0..n {
+            self.worlds.seed(i, mix(seed, WORLD_STREAM + i as u64));
+            self.worlds.set_resets(i, snap.resets[i].saturating_sub(1));
+            self.worlds.reset(i, None).map_err(|e| e.to_string())?;
+            self.replay(i, &snap.commands[i])
+                .map_err(|e| e.to_string())?;
+        }
+        self.history = snap.commands.clone();
+        self.refresh();
+        Ok(())
+    }
+
+    fn replay(&mut self, i: usize, commands: &[f32]) -> Result<(), SimError> {
+        let continuous = self.worlds.command() == Command::Continuous;
+        let per = if continuous { 2 } else { 1 };
+        for c in commands.chunks(per) {
+            let idx = [c[0] as i64];
+            let cmd = if continuous {
+                Commands::Continuous(c)
+            } else {
+                Commands::Discrete(&idx)
+            };
+            self.worlds.step_world(i, cmd, 0, &mut self.bufs.as_out())?;
+            if self.worlds.ended_summary(i).is_some() {
+                return Err(SimError::invalid(
+                    &format!("world {i}"),
+                    "an episode that ended while it was replayed",
+                    "the same world as the one checkpointed (restart the run)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn step_actions(&mut self, actions: &Actions) -> Result<Stepped, SimError> {
         match actions {
             Actions::Discrete(a) => {
                 let idx: Vec<i64> = a.iter().map(|&k| k as i64).collect();

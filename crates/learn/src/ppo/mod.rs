@@ -80,12 +80,18 @@ mod envs;
 mod gae;
 pub mod loss;
 mod net;
+mod policy;
+pub(crate) mod run;
 mod train;
 
 pub use config::{LrSchedule, PpoConfig, PpoNet};
 pub use dsrnn::{DsRnn, DsRnnConfig, dsrnn_features, dsrnn_obs_dim};
-pub use envs::{Envs, HUMAN_FEATURES, ROBOT_FEATURES, Stepped, feature_dim, features};
+pub use envs::{
+    Envs, FeatureFn, HUMAN_FEATURES, ROBOT_FEATURES, Stepped, WorldsSnapshot, feature_dim, features,
+};
 pub use gae::{gae, normalise};
 pub use loss::{Actions, Head, LossCoefs, LossGrad, LossParts, Targets, ppo_loss};
 pub use net::{ACTOR_OUT_SCALE, MlpActorCritic, NetOut, PolicyNet};
+pub use policy::PpoRobot;
+pub use run::{MODEL_KEY, TIMING_HEADER, UPDATES_HEADER, VAL_HEADER};
 pub use train::{EvalStats, PpoPolicy, PpoRun, UpdateStats, evaluate, train, train_with};

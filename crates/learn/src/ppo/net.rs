@@ -19,17 +19,35 @@ pub struct NetOut {
     pub value: Vec<f32>,
 }
 
-/// An actor-critic network a PPO learner trains.
+/// An actor-critic network a PPO learner trains, over sequences.
+///
+/// A batch is `steps` time steps of `batch` sequences, rows step-major (`t·batch + i`).
+/// A recurrent network carries `state_dim()` values per sequence: `state` holds them
+/// before the first step and is overwritten with those after the last; a row whose
+/// `starts` entry is true begins an episode, so the network zeroes that sequence's state
+/// before it (PyTorch-a2c-ppo's `masks`). A feed-forward network has `state_dim() == 0`,
+/// ignores `state` and `starts`, and sees `steps·batch` independent rows.
 pub trait PolicyNet: Params {
     /// Values per observation row.
     fn obs_dim(&self) -> usize;
     /// Values per row of [`NetOut::head`].
     fn head_dim(&self) -> usize;
-    /// The outputs of `batch` observations `[batch, obs_dim]`, caching what
-    /// [`PolicyNet::backward`] needs.
-    fn forward(&mut self, obs: &[f32], batch: usize) -> NetOut;
-    /// Given `∂L/∂head` `[batch, head_dim]` and `∂L/∂value` `[batch]` for the last forward,
-    /// adds `∂L/∂θ` into the gradients.
+    /// Recurrent state per sequence (0: feed-forward).
+    fn state_dim(&self) -> usize;
+    /// The outputs of `steps × batch` observations `[steps·batch, obs_dim]`, caching what
+    /// [`PolicyNet::backward`] needs; `state` `[batch, state_dim]`, `starts` `[steps·batch]`
+    /// (or empty: no episode begins inside the batch).
+    fn forward(
+        &mut self,
+        obs: &[f32],
+        steps: usize,
+        batch: usize,
+        state: &mut [f32],
+        starts: &[bool],
+    ) -> NetOut;
+    /// Given `∂L/∂head` `[steps·batch, head_dim]` and `∂L/∂value` `[steps·batch]` for the last
+    /// forward, adds `∂L/∂θ` into the gradients (through time for a recurrent network; the
+    /// state before the first step is a constant).
     fn backward(&mut self, d_head: &[f32], d_value: &[f32]);
 }
 
@@ -103,7 +121,18 @@ impl PolicyNet for MlpActorCritic {
     fn head_dim(&self) -> usize {
         self.head_dim
     }
-    fn forward(&mut self, obs: &[f32], batch: usize) -> NetOut {
+    fn state_dim(&self) -> usize {
+        0
+    }
+    fn forward(
+        &mut self,
+        obs: &[f32],
+        steps: usize,
+        batch: usize,
+        _state: &mut [f32],
+        _starts: &[bool],
+    ) -> NetOut {
+        let batch = steps * batch;
         assert_eq!(
             obs.len(),
             batch * self.obs_dim,

@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::config::{PpoConfig, PpoNet};
+use super::dsrnn::DsRnn;
 use super::envs::Envs;
 use super::gae::{gae, normalise};
 use super::loss::{Actions, Head, LossCoefs, LossParts, Targets, ppo_loss};
@@ -34,14 +35,29 @@ pub struct PpoPolicy {
 }
 
 impl PpoPolicy {
-    /// The network `cfg.net` for observations of `obs_dim` values and `head`, initialised
+    /// The network `cfg.net` for a world of `humans` human slots and `head`, initialised
     /// from `mix(cfg.seed, NET_STREAM)`.
-    pub fn new(cfg: &PpoConfig, obs_dim: usize, head: Head) -> PpoPolicy {
-        let PpoNet::Mlp { hidden } = &cfg.net;
+    pub fn new(cfg: &PpoConfig, humans: usize, head: Head) -> PpoPolicy {
         let seed = mix(cfg.seed, NET_STREAM);
-        PpoPolicy {
-            net: Box::new(MlpActorCritic::new(obs_dim, head.dim(), hidden, seed)),
-            head,
+        let (obs_dim, _) = cfg.net.features(humans);
+        let net: Box<dyn PolicyNet> = match &cfg.net {
+            PpoNet::Mlp { hidden } => {
+                Box::new(MlpActorCritic::new(obs_dim, head.dim(), hidden, seed))
+            }
+            PpoNet::Dsrnn(c) => Box::new(DsRnn::new(c, head.dim(), seed)),
+        };
+        PpoPolicy { net, head }
+    }
+
+    /// The head of `cfg`'s action setting for `env`'s action set.
+    pub fn head_for(cfg: &PpoConfig, env: &EnvConfig) -> Head {
+        match command_and_head(cfg).1 {
+            Some(g) => Head::Gaussian(g),
+            None => Head::Categorical {
+                n: cfg
+                    .action_space
+                    .map_or(0, |s| s.build(env.robot_v_pref).len()),
+            },
         }
     }
 
@@ -63,7 +79,7 @@ impl PpoPolicy {
 
     /// The deterministic policy's actions (argmax / mean) for `batch` observations.
     pub fn act_deterministic(&mut self, obs: &[f32], batch: usize) -> Actions {
-        let out = self.net.forward(obs, batch);
+        let out = self.net.forward(obs, 1, batch, &mut [], &[]);
         self.head.mode(&out.head, batch)
     }
 }
@@ -103,7 +119,7 @@ pub struct PpoRun {
 }
 
 /// The command kind and the head of `cfg`'s action setting.
-fn command_and_head(cfg: &PpoConfig) -> (Command, Option<DiagGaussian>) {
+pub(crate) fn command_and_head(cfg: &PpoConfig) -> (Command, Option<DiagGaussian>) {
     match cfg.action_space {
         Some(space) => (Command::Discrete(space), None),
         None => (
@@ -134,37 +150,37 @@ pub fn train_with(
     on_update: &mut dyn FnMut(&UpdateStats),
 ) -> Result<PpoRun, LearnError> {
     cfg.validate().map_err(config_error)?;
-    let (command, gauss) = command_and_head(cfg);
-    let mut envs = Envs::new(env, cfg.n_envs, command)?;
+    let mut envs = Envs::new(env, cfg.n_envs, command_and_head(cfg).0)?;
     envs.reset_all(cfg.seed)?;
-    let head = match gauss {
-        Some(g) => Head::Gaussian(g),
-        None => Head::Categorical {
-            n: envs.worlds().n_actions(),
-        },
-    };
-    let mut learner = Learner {
-        cfg,
-        policy: PpoPolicy::new(cfg, envs.dim(), head),
-        adam: Adam::new(cfg.lr),
-        returns: vec![0.0; cfg.n_envs],
-        steps: 0,
-    };
-    learner.adam.eps = cfg.adam_eps;
+    let mut core = Core::new(cfg, &envs);
     let mut stats = Vec::new();
     for u in 0..cfg.updates() {
-        let s = learner.update(&mut envs, u)?;
+        let s = core.update(&mut envs, u)?;
         on_update(&s);
         stats.push(s);
     }
     Ok(PpoRun {
         stats,
-        policy: learner.policy,
+        policy: core.policy,
     })
+}
+
+/// The head of `cfg`'s action setting for `envs`' action set.
+fn head_of(cfg: &PpoConfig, envs: &Envs) -> Head {
+    match command_and_head(cfg).1 {
+        Some(g) => Head::Gaussian(g),
+        None => Head::Categorical {
+            n: envs.worlds().n_actions(),
+        },
+    }
 }
 
 /// One rollout: rows step-major (`t·n_envs + i`).
 struct Rollout {
+    /// The recurrent state before the first step, `[n_envs, state_dim]`.
+    state0: Vec<f32>,
+    /// Whether each row begins an episode.
+    starts: Vec<bool>,
     obs: Vec<f32>,
     actions: Actions,
     logp: Vec<f32>,
@@ -205,13 +221,31 @@ fn all_finite(x: &[f32]) -> bool {
     x.iter().all(|v| v.is_finite())
 }
 
-struct Learner<'a> {
-    cfg: &'a PpoConfig,
-    policy: PpoPolicy,
-    adam: Adam,
+/// The learner's state between updates: the policy, Adam, and what each world carries
+/// into the next rollout (its episode's return so far, the network's recurrent state, and
+/// whether its next row begins an episode).
+pub(crate) struct Core {
+    pub(crate) cfg: PpoConfig,
+    pub(crate) policy: PpoPolicy,
+    pub(crate) adam: Adam,
     /// Each world's return so far in its episode.
-    returns: Vec<f64>,
-    steps: u64,
+    pub(crate) returns: Vec<f64>,
+    /// Env steps of the run so far (all worlds).
+    pub(crate) steps: u64,
+    /// The network's recurrent state per world, `[n_envs, state_dim]` (empty when
+    /// feed-forward).
+    pub(crate) state: Vec<f32>,
+    /// Whether world `i`'s next observation begins an episode.
+    pub(crate) fresh: Vec<bool>,
+}
+
+/// A minibatch's network input: `steps × batch` rows (step-major), the state before the
+/// first step and the rows that begin an episode.
+struct Seq {
+    obs: Vec<f32>,
+    steps: usize,
+    state: Vec<f32>,
+    starts: Vec<bool>,
 }
 
 /// Sums of one update's minibatch losses.
@@ -237,7 +271,25 @@ impl Sums {
     }
 }
 
-impl Learner<'_> {
+impl Core {
+    /// A fresh learner of `cfg` for `envs`.
+    pub(crate) fn new(cfg: &PpoConfig, envs: &Envs) -> Core {
+        let head = head_of(cfg, envs);
+        let policy = PpoPolicy::new(cfg, envs.worlds().config().max_humans(), head);
+        let n = cfg.n_envs;
+        let mut adam = Adam::new(cfg.lr);
+        adam.eps = cfg.adam_eps;
+        Core {
+            state: vec![0.0; n * policy.net.state_dim()],
+            cfg: cfg.clone(),
+            policy,
+            adam,
+            returns: vec![0.0; n],
+            steps: 0,
+            fresh: vec![true; n],
+        }
+    }
+
     fn diverged(&self, u: u64, what: &str) -> LearnError {
         config_error(format!(
             "training diverged at update {u}: {what}; the likely cause is ppo.lr = {}, too \
@@ -246,16 +298,22 @@ impl Learner<'_> {
         ))
     }
 
-    fn update(&mut self, envs: &mut Envs, u: u64) -> Result<UpdateStats, LearnError> {
+    /// Update `u`: a rollout, GAE, and the epochs of minibatches.
+    pub(crate) fn update(&mut self, envs: &mut Envs, u: u64) -> Result<UpdateStats, LearnError> {
         let start = Instant::now();
         let lr = self.cfg.lr_at(u);
         self.adam.lr = lr;
         let ro = self.rollout(envs, u)?;
-        let last = self.policy.net.forward(&envs.obs, envs.len());
+        // V(s_T) from a copy of the state: the next rollout's first step reads s_T again.
+        let mut state = self.state.clone();
+        let last = self
+            .policy
+            .net
+            .forward(&envs.obs, 1, envs.len(), &mut state, &self.fresh);
         if !all_finite(&last.value) {
             return Err(self.diverged(u, "a value of the rollout is not finite"));
         }
-        let c = self.cfg;
+        let c = &self.cfg.clone();
         let (adv, ret) = gae(
             &ro.rewards,
             &ro.values,
@@ -292,11 +350,13 @@ impl Learner<'_> {
     /// `n_steps` steps of every world, sampling from the policy (one batched forward per
     /// step) with update `u`'s stream.
     fn rollout(&mut self, envs: &mut Envs, u: u64) -> Result<Rollout, LearnError> {
-        let c = self.cfg;
+        let c = &self.cfg;
         let n = envs.len();
         let mut rng = ChaCha8Rng::seed_from_u64(mix(mix(c.seed, ACT_STREAM), u));
         let rows = c.batch();
         let mut ro = Rollout {
+            state0: self.state.clone(),
+            starts: Vec::with_capacity(rows),
             obs: Vec::with_capacity(rows * envs.dim()),
             actions: match self.policy.head {
                 Head::Categorical { .. } => Actions::Discrete(Vec::with_capacity(rows)),
@@ -309,13 +369,18 @@ impl Learner<'_> {
             episodes: Vec::new(),
         };
         for _ in 0..c.n_steps {
-            let out = self.policy.net.forward(&envs.obs, n);
+            let out = self
+                .policy
+                .net
+                .forward(&envs.obs, 1, n, &mut self.state, &self.fresh);
             if !(all_finite(&out.head) && all_finite(&out.value)) {
                 return Err(self.diverged(u, "an output of the network is not finite"));
             }
             let (a, lp) = self.policy.head.sample(&out.head, n, &mut rng);
             ro.obs.extend_from_slice(&envs.obs);
+            ro.starts.extend_from_slice(&self.fresh);
             let s = envs.step(&a)?;
+            self.fresh.copy_from_slice(&s.ends);
             ro.actions.extend(&a);
             ro.logp.extend_from_slice(&lp);
             ro.values.extend_from_slice(&out.value);
@@ -333,7 +398,9 @@ impl Learner<'_> {
         Ok(ro)
     }
 
-    /// `epochs` passes of `minibatches` minibatches over the rollout.
+    /// `epochs` passes of `minibatches` minibatches over the rollout: random rows for a
+    /// feed-forward network; for a recurrent one, whole `n_steps` sequences of
+    /// `n_envs / minibatches` worlds, from the state each had at the rollout's start.
     fn optimise(
         &mut self,
         ro: &Rollout,
@@ -342,7 +409,7 @@ impl Learner<'_> {
         dim: usize,
         u: u64,
     ) -> Result<Sums, LearnError> {
-        let c = self.cfg;
+        let c = self.cfg.clone();
         let coefs = LossCoefs {
             clip: c.clip,
             value_clip: c.value_clip,
@@ -350,28 +417,50 @@ impl Learner<'_> {
             entropy_coef: c.entropy_coef,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(mix(mix(c.seed, SHUFFLE_STREAM), u));
-        let rows = c.batch();
-        let mb = rows / c.minibatches;
+        let sd = self.policy.net.state_dim();
+        let (n, t) = (c.n_envs, c.n_steps);
+        // Feed-forward: rows; recurrent: worlds.
+        let units = if sd == 0 { n * t } else { n };
+        let mb = units / c.minibatches;
         let act_dim = self.policy.head.dim();
-        let mut perm: Vec<usize> = (0..rows).collect();
+        let mut perm: Vec<usize> = (0..units).collect();
         let mut sums = Sums::default();
         for _ in 0..c.epochs {
-            for i in (1..rows).rev() {
+            for i in (1..units).rev() {
                 perm.swap(i, rng.random_range(0..=i));
             }
-            for idx in perm.chunks(mb) {
-                let actions = ro.actions.gather(idx, act_dim);
-                let (old_logp, old_value) = (gather(&ro.logp, idx, 1), gather(&ro.values, idx, 1));
-                let (a, r) = (gather(adv, idx, 1), gather(ret, idx, 1));
-                let t = Targets {
+            for chunk in perm.chunks(mb) {
+                // Rows of the minibatch, step-major over its worlds when recurrent.
+                let (idx, steps, state): (Vec<usize>, usize, Vec<f32>) = if sd == 0 {
+                    (chunk.to_vec(), 1, Vec::new())
+                } else {
+                    let idx = (0..t)
+                        .flat_map(|s| chunk.iter().map(move |&w| s * n + w))
+                        .collect();
+                    (idx, t, gather(&ro.state0, chunk, sd))
+                };
+                let actions = ro.actions.gather(&idx, act_dim);
+                let (old_logp, old_value) =
+                    (gather(&ro.logp, &idx, 1), gather(&ro.values, &idx, 1));
+                let (a, r) = (gather(adv, &idx, 1), gather(ret, &idx, 1));
+                let tg = Targets {
                     actions: &actions,
                     old_logp: &old_logp,
                     old_value: &old_value,
                     adv: &a,
                     ret: &r,
                 };
-                let obs = gather(&ro.obs, idx, dim);
-                self.step(&coefs, &obs, &t, u, &mut sums)?;
+                let seq = Seq {
+                    obs: gather(&ro.obs, &idx, dim),
+                    steps,
+                    state,
+                    starts: if sd == 0 {
+                        Vec::new()
+                    } else {
+                        gather(&ro.starts, &idx, 1)
+                    },
+                };
+                self.step(&coefs, seq, &tg, u, &mut sums)?;
             }
         }
         Ok(sums)
@@ -381,15 +470,18 @@ impl Learner<'_> {
     fn step(
         &mut self,
         coefs: &LossCoefs,
-        obs: &[f32],
+        mut seq: Seq,
         t: &Targets<'_>,
         u: u64,
         sums: &mut Sums,
     ) -> Result<(), LearnError> {
-        let b = t.adv.len();
+        let b = t.adv.len() / seq.steps;
         self.policy.net.zero_grad();
         self.policy.head.zero_grad();
-        let out = self.policy.net.forward(obs, b);
+        let out = self
+            .policy
+            .net
+            .forward(&seq.obs, seq.steps, b, &mut seq.state, &seq.starts);
         let (parts, grad) = ppo_loss(coefs, &mut self.policy.head, &out.head, &out.value, t);
         if !parts.total.is_finite() {
             return Err(self.diverged(u, &format!("the loss is {}", parts.total)));
@@ -438,8 +530,7 @@ pub fn evaluate(
             "evaluate: no cases given (give at least one)".into(),
         ));
     }
-    let (command, _) = command_and_head(cfg);
-    let mut envs = Envs::for_cases(env, command, phase, cases)?;
+    let mut envs = Envs::for_cases(env, cfg, phase, cases)?;
     let n = cases.len();
     let mut ended: Vec<Option<Outcome>> = vec![None; n];
     let mut returns = vec![0.0f64; n];

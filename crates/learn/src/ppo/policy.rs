@@ -1,0 +1,107 @@
+//! A PPO policy as a [`RobotPolicy`] of one world: what `herd test`, `herd simulate`,
+//! records, GIFs and validation run.
+//!
+//! Each step it observes the env as a vector env's learner did ([`write_joint`] with the
+//! bounds of the world's [`Worlds`], then the network's feature function), runs the
+//! network on a batch of one with the recurrent state it carries through the episode
+//! (zeroed at [`RobotPolicy::begin_episode`]), and takes the head's mode: the argmax of a
+//! categorical head, the mean of a Gaussian (the world clips it to `[−1, 1]²`, as in
+//! training).
+
+use std::borrow::BorrowMut;
+
+use herd_sim::batch::{Bounds, continuous_action, write_joint};
+use herd_sim::{
+    Action, ActionSpace, Autoreset, CrowdEnv, EnvConfig, ObsLayout, RobotPolicy, Worlds,
+};
+
+use super::config::PpoConfig;
+use super::envs::FeatureFn;
+use super::loss::Actions;
+use super::train::PpoPolicy;
+use crate::error::LearnError;
+
+/// A PPO policy acting on one [`CrowdEnv`] (owning its [`PpoPolicy`], or borrowing it).
+pub struct PpoRobot<P: BorrowMut<PpoPolicy>> {
+    policy: P,
+    name: String,
+    space: Option<ActionSpace>,
+    features: FeatureFn,
+    bounds: Bounds,
+    robot: Vec<f64>,
+    humans: Vec<f64>,
+    mask: Vec<bool>,
+    obs: Vec<f32>,
+    state: Vec<f32>,
+    fresh: bool,
+}
+
+impl<P: BorrowMut<PpoPolicy>> PpoRobot<P> {
+    /// `policy` (trained with `cfg`) in worlds of `env`.
+    pub fn new(policy: P, cfg: &PpoConfig, env: &EnvConfig) -> Result<PpoRobot<P>, LearnError> {
+        let auto = Autoreset::NextStep;
+        let worlds = Worlds::new(env, 1, ObsLayout::Joint, cfg.command(), auto)?;
+        let h = env.max_humans();
+        let (dim, features) = cfg.net.features(h);
+        let sd = policy.borrow().net.state_dim();
+        Ok(PpoRobot {
+            policy,
+            name: format!("ppo-{}", cfg.net.kind()),
+            space: cfg.action_space,
+            features,
+            bounds: worlds.bounds().clone(),
+            robot: vec![0.0; 9],
+            humans: vec![0.0; h * 5],
+            mask: if worlds.masked() {
+                vec![false; h]
+            } else {
+                Vec::new()
+            },
+            obs: vec![0.0; dim],
+            state: vec![0.0; sd],
+            fresh: true,
+        })
+    }
+
+    /// The policy.
+    pub fn policy(&mut self) -> &mut PpoPolicy {
+        self.policy.borrow_mut()
+    }
+
+    fn observe(&mut self, env: &CrowdEnv) {
+        let masked = !self.mask.is_empty();
+        let mask = masked.then_some(&mut self.mask[..]);
+        write_joint(env, &self.bounds, &mut self.robot, &mut self.humans, mask);
+        let mask = masked.then_some(&self.mask[..]);
+        (self.features)(&self.robot, &self.humans, mask, &mut self.obs);
+    }
+}
+
+impl<P: BorrowMut<PpoPolicy>> RobotPolicy for PpoRobot<P> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn begin_episode(&mut self, _seed: u64) {
+        self.fresh = true;
+    }
+    fn act(&mut self, env: &mut CrowdEnv) -> Action {
+        self.observe(env);
+        let starts = [self.fresh];
+        self.fresh = false;
+        let p = self.policy.borrow_mut();
+        let out = p.net.forward(&self.obs, 1, 1, &mut self.state, &starts);
+        let v_pref = env.robot().v_pref;
+        match p.head.mode(&out.head, 1) {
+            Actions::Discrete(k) => {
+                let space = self.space.expect("a categorical head has an action set");
+                space.build(v_pref)[k[0]]
+            }
+            Actions::Continuous(a) => {
+                continuous_action(env.config().kinematics, v_pref, a[0], a[1])
+            }
+        }
+    }
+    fn action_space(&self) -> Option<ActionSpace> {
+        self.space
+    }
+}
