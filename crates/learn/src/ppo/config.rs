@@ -33,8 +33,12 @@ impl PpoNet {
     /// builds them from the joint layout.
     pub fn features(&self, humans: usize) -> (usize, super::envs::FeatureFn) {
         match self {
-            PpoNet::Mlp { .. } => (super::feature_dim(humans), super::features),
-            PpoNet::Dsrnn(_) => (super::dsrnn_obs_dim(humans), super::dsrnn_features),
+            PpoNet::Mlp { .. } => (super::feature_dim(humans), |j, out| {
+                super::features(j.robot, j.humans, j.mask, out)
+            }),
+            PpoNet::Dsrnn(_) => (super::dsrnn_obs_dim(humans), |j, out| {
+                super::dsrnn_features(j.robot, j.humans, j.mask, out)
+            }),
         }
     }
 

@@ -60,9 +60,21 @@ pub fn features(robot: &[f64], humans: &[f64], mask: Option<&[bool]>, out: &mut 
     }
 }
 
-/// A network's observation of one world from its joint layout: `(robot, humans, mask,
-/// out)` as [`features`].
-pub type FeatureFn = fn(&[f64], &[f64], Option<&[bool]>, &mut [f32]);
+/// One world's observation in the joint layout, as [`Worlds`] writes it.
+#[derive(Clone, Copy, Debug)]
+pub struct Joint<'a> {
+    /// `px, py, vx, vy, r, gx, gy, v_pref, θ` (m, m/s, rad).
+    pub robot: &'a [f64],
+    /// `px, py, vx, vy, r` per human slot.
+    pub humans: &'a [f64],
+    /// Which slots hold a human the robot observes (None: every slot, CrowdNav's worlds).
+    pub mask: Option<&'a [bool]>,
+    /// The lidar's ranges (m), empty without a lidar.
+    pub lidar: &'a [f64],
+}
+
+/// A network's observation of one world from its joint layout, written into `out`.
+pub type FeatureFn = fn(&Joint<'_>, &mut [f32]);
 
 /// `n` worlds and their observation buffers.
 pub struct Envs {
@@ -203,14 +215,15 @@ impl Envs {
         let n = self.worlds.len();
         let b = &self.bufs;
         let h = b.humans.len() / (5 * n);
+        let rays = b.lidar.len() / n;
         for i in 0..n {
-            let mask = (!b.mask.is_empty()).then(|| &b.mask[i * h..(i + 1) * h]);
-            (self.features)(
-                &b.robot[i * 9..(i + 1) * 9],
-                &b.humans[i * h * 5..(i + 1) * h * 5],
-                mask,
-                &mut self.obs[i * self.dim..(i + 1) * self.dim],
-            );
+            let joint = Joint {
+                robot: &b.robot[i * 9..(i + 1) * 9],
+                humans: &b.humans[i * h * 5..(i + 1) * h * 5],
+                mask: (!b.mask.is_empty()).then(|| &b.mask[i * h..(i + 1) * h]),
+                lidar: &b.lidar[i * rays..(i + 1) * rays],
+            };
+            (self.features)(&joint, &mut self.obs[i * self.dim..(i + 1) * self.dim]);
         }
     }
 

@@ -87,7 +87,8 @@ mod train;
 pub use config::{LrSchedule, PpoConfig, PpoNet};
 pub use dsrnn::{DsRnn, DsRnnConfig, dsrnn_features, dsrnn_obs_dim};
 pub use envs::{
-    Envs, FeatureFn, HUMAN_FEATURES, ROBOT_FEATURES, Stepped, WorldsSnapshot, feature_dim, features,
+    Envs, FeatureFn, HUMAN_FEATURES, Joint, ROBOT_FEATURES, Stepped, WorldsSnapshot, feature_dim,
+    features,
 };
 pub use gae::{gae, normalise};
 pub use loss::{Actions, Head, LossCoefs, LossGrad, LossParts, Targets, ppo_loss};

@@ -16,7 +16,7 @@ use herd_sim::{
 };
 
 use super::config::PpoConfig;
-use super::envs::FeatureFn;
+use super::envs::{FeatureFn, Joint};
 use super::loss::Actions;
 use super::train::PpoPolicy;
 use crate::error::LearnError;
@@ -31,6 +31,10 @@ pub struct PpoRobot<P: BorrowMut<PpoPolicy>> {
     robot: Vec<f64>,
     humans: Vec<f64>,
     mask: Vec<bool>,
+    /// The lidar's ranges, clamped as the vector env clamps them.
+    lidar: Vec<f64>,
+    /// `(rays, range)` of the world's lidar.
+    lidar_range: Option<(usize, f64)>,
     obs: Vec<f32>,
     state: Vec<f32>,
     fresh: bool,
@@ -57,6 +61,8 @@ impl<P: BorrowMut<PpoPolicy>> PpoRobot<P> {
             } else {
                 Vec::new()
             },
+            lidar: vec![0.0; worlds.lidar().map_or(0, |(n, _)| n)],
+            lidar_range: worlds.lidar(),
             obs: vec![0.0; dim],
             state: vec![0.0; sd],
             fresh: true,
@@ -72,8 +78,18 @@ impl<P: BorrowMut<PpoPolicy>> PpoRobot<P> {
         let masked = !self.mask.is_empty();
         let mask = masked.then_some(&mut self.mask[..]);
         write_joint(env, &self.bounds, &mut self.robot, &mut self.humans, mask);
-        let mask = masked.then_some(&self.mask[..]);
-        (self.features)(&self.robot, &self.humans, mask, &mut self.obs);
+        if let (Some(ranges), Some((_, range))) = (env.lidar(), self.lidar_range) {
+            for (o, &v) in self.lidar.iter_mut().zip(ranges) {
+                *o = v.clamp(0.0, range);
+            }
+        }
+        let joint = Joint {
+            robot: &self.robot,
+            humans: &self.humans,
+            mask: masked.then_some(&self.mask[..]),
+            lidar: &self.lidar,
+        };
+        (self.features)(&joint, &mut self.obs);
     }
 }
 
