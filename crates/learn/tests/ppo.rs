@@ -338,7 +338,10 @@ fn a_diverging_run_is_an_error_naming_the_learning_rate() {
             Ok(_) => panic!("lr 1e30 trained without error"),
             Err(e) => e.to_string(),
         };
-        assert!(err.contains("diverged") && err.contains("ppo.lr"), "{err}");
+        assert!(
+            err.contains("diverged") && err.contains("train.lr"),
+            "{err}"
+        );
     }
 }
 

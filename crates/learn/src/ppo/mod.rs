@@ -72,9 +72,11 @@
 //! # Divergence
 //!
 //! A non-finite loss or gradient norm stops the run before the Adam step that would have
-//! spread it; a non-finite network output or weight stops it too. The error names `ppo.lr`.
+//! spread it; a non-finite network output or weight stops it too. The error names `train.lr`
+//! (PPO's fields are a run's `[train]`).
 
 mod config;
+mod crowdnav_pp;
 mod dsrnn;
 mod envs;
 mod gae;
@@ -85,6 +87,10 @@ pub(crate) mod run;
 mod train;
 
 pub use config::{LrSchedule, PpoConfig, PpoNet};
+pub use crowdnav_pp::{
+    CrowdnavPp, CrowdnavPpConfig, HUMAN_EDGE, PREDICTED_STEPS, PREDICTION_DT, crowdnav_pp_features,
+    crowdnav_pp_features_dt, crowdnav_pp_obs_dim,
+};
 pub use dsrnn::{DsRnn, DsRnnConfig, dsrnn_features, dsrnn_obs_dim};
 pub use envs::{
     Envs, FeatureFn, HUMAN_FEATURES, Joint, ROBOT_FEATURES, Stepped, WorldsSnapshot, feature_dim,

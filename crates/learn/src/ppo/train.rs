@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::config::{PpoConfig, PpoNet};
+use super::crowdnav_pp::CrowdnavPp;
 use super::dsrnn::DsRnn;
 use super::envs::Envs;
 use super::gae::{gae, normalise};
@@ -45,6 +46,7 @@ impl PpoPolicy {
                 Box::new(MlpActorCritic::new(obs_dim, head.dim(), hidden, seed))
             }
             PpoNet::Dsrnn(c) => Box::new(DsRnn::new(c, head.dim(), seed)),
+            PpoNet::CrowdnavPp(c) => Box::new(CrowdnavPp::new(c, head.dim(), seed)),
         };
         PpoPolicy { net, head }
     }
@@ -143,7 +145,7 @@ pub fn train(cfg: &PpoConfig, env: &EnvConfig) -> Result<PpoRun, LearnError> {
 
 /// Trains, calling `on_update` after each update. Errors: an invalid config (naming the
 /// field), a world that cannot be built, or a diverging run (a non-finite loss, gradient,
-/// output or weight: the error names `ppo.lr`).
+/// output or weight: the error names `train.lr`).
 pub fn train_with(
     cfg: &PpoConfig,
     env: &EnvConfig,
@@ -292,8 +294,9 @@ impl Core {
 
     fn diverged(&self, u: u64, what: &str) -> LearnError {
         config_error(format!(
-            "training diverged at update {u}: {what}; the likely cause is ppo.lr = {}, too \
-             large: lower it and start again",
+            "training diverged at update {u}: {what}; the likely cause is train.lr = {}, too \
+             large. In a run folder the last good checkpoint is kept: lower it and continue \
+             with --resume (--set train.lr=…), or start again",
             self.cfg.lr
         ))
     }
