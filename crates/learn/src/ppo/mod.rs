@@ -1,4 +1,4 @@
-//! PPO (issue 20, first step): a native proximal-policy-optimisation learner over
+//! PPO: a native proximal-policy-optimisation learner over
 //! [`herd_sim::Worlds`], with networks composed from [`herd_nn::layers`] and Adam.
 //!
 //! * [`PpoConfig`] — the hyper-parameters (PROTOCOLS.md's shared PPO), the network
