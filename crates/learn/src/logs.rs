@@ -19,16 +19,17 @@
 use std::io::Write;
 use std::path::Path;
 
+use herd_runlog::{Log, value};
+
 use crate::checkpoint::CheckpointState;
 use crate::config::TrainConfig;
 use crate::error::{LearnError, write_atomic};
 
-/// Headers of the run folder's CSV files.
-pub const TRAIN_HEADER: &str =
-    "episode,stage,stage_episode,humans,epsilon,outcome,steps,time,discounted_reward,loss";
-pub const VAL_HEADER: &str = "episode,stage,stage_episode,success_rate,collision_rate,timeout_rate,nav_time,danger_per_episode,discounted_reward";
-pub const IL_HEADER: &str = "stage,epoch,loss";
-pub const TIMING_HEADER: &str = "episode,act_seconds,train_seconds";
+/// Headers of the run folder's CSV files: the schema's ([`herd_runlog::value`]).
+pub const TRAIN_HEADER: &str = herd_runlog::value::TRAIN.header;
+pub const VAL_HEADER: &str = herd_runlog::value::VAL.header;
+pub const IL_HEADER: &str = herd_runlog::value::IL.header;
+pub const TIMING_HEADER: &str = herd_runlog::value::TIMING.header;
 
 /// The four logs, open for appending.
 pub(crate) struct Logs {
@@ -54,20 +55,21 @@ fn open_append(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::
 
 impl Logs {
     pub fn open(dir: &Path) -> Result<Logs, LearnError> {
+        let open = |log: Log| open_append(&dir.join(log.file), log.header);
         Ok(Logs {
-            train: open_append(&dir.join("train.csv"), TRAIN_HEADER)?,
-            val: open_append(&dir.join("val.csv"), VAL_HEADER)?,
-            il: open_append(&dir.join("il.csv"), IL_HEADER)?,
-            timing: open_append(&dir.join("timing.csv"), TIMING_HEADER)?,
+            train: open(value::TRAIN)?,
+            val: open(value::VAL)?,
+            il: open(value::IL)?,
+            timing: open(value::TIMING)?,
         })
     }
 
     fn all(&mut self) -> [(&str, &mut std::io::BufWriter<std::fs::File>); 4] {
         [
-            ("train.csv", &mut self.train),
-            ("val.csv", &mut self.val),
-            ("il.csv", &mut self.il),
-            ("timing.csv", &mut self.timing),
+            (value::TRAIN.file, &mut self.train),
+            (value::VAL.file, &mut self.val),
+            (value::IL.file, &mut self.il),
+            (value::TIMING.file, &mut self.timing),
         ]
     }
 
@@ -90,31 +92,26 @@ impl Logs {
     }
 }
 
-/// One log file: its name, header and the numeric columns that place a row in the schedule.
+/// One log file (the schema's) and the numeric columns that place a row in the schedule.
 struct Spec {
-    file: &'static str,
-    header: &'static str,
+    log: Log,
     keys: &'static [(usize, &'static str)],
 }
 
 const TRAIN: Spec = Spec {
-    file: "train.csv",
-    header: TRAIN_HEADER,
+    log: value::TRAIN,
     keys: &[(0, "episode"), (1, "stage"), (2, "stage_episode")],
 };
 const VAL: Spec = Spec {
-    file: "val.csv",
-    header: VAL_HEADER,
+    log: value::VAL,
     keys: &[(0, "episode"), (1, "stage"), (2, "stage_episode")],
 };
 const IL: Spec = Spec {
-    file: "il.csv",
-    header: IL_HEADER,
+    log: value::IL,
     keys: &[(0, "stage"), (1, "epoch")],
 };
 const TIMING: Spec = Spec {
-    file: "timing.csv",
-    header: TIMING_HEADER,
+    log: value::TIMING,
     keys: &[(0, "episode")],
 };
 
@@ -135,7 +132,7 @@ fn parse_row(spec: &Spec, line: &str) -> Result<Vec<u64>, String> {
         return Err(format!("`{line}` is half-written (no end of line)"));
     };
     let fields: Vec<&str> = body.split(',').collect();
-    let columns = spec.header.split(',').count();
+    let columns = spec.log.columns.len();
     if fields.len() != columns {
         return Err(format!(
             "`{body}` has {} columns, not the header's {columns}",
@@ -153,14 +150,14 @@ fn parse_row(spec: &Spec, line: &str) -> Result<Vec<u64>, String> {
 }
 
 fn scan(dir: &Path, spec: &Spec, after: impl Fn(&[u64]) -> bool) -> Result<Scan, LearnError> {
-    let path = dir.join(spec.file);
+    let path = dir.join(spec.log.file);
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
         Err(e) => return Err(LearnError::io(&path, e)),
     };
     let mut lines = text.split_inclusive('\n');
-    let mut kept = format!("{}\n", spec.header);
+    let mut kept = format!("{}\n", spec.log.header);
     let mut scan = Scan {
         rows: Vec::new(),
         kept: String::new(),
@@ -170,7 +167,7 @@ fn scan(dir: &Path, spec: &Spec, after: impl Fn(&[u64]) -> bool) -> Result<Scan,
         None => {}
         Some(h) if h == kept => {}
         // A header cut short: the run was killed as it started, before any row.
-        Some(h) if !h.ends_with('\n') && spec.header.starts_with(h) => {}
+        Some(h) if !h.ends_with('\n') && spec.log.header.starts_with(h) => {}
         Some(h) => {
             return Err(LearnError::run(
                 &path,
@@ -178,7 +175,7 @@ fn scan(dir: &Path, spec: &Spec, after: impl Fn(&[u64]) -> bool) -> Result<Scan,
                     "line 1: unexpected header `{}` (expected `{}`): not a herd run log; \
                      restore the file or train into a new --out folder",
                     h.trim_end(),
-                    spec.header
+                    spec.log.header
                 ),
             ));
         }
@@ -203,7 +200,7 @@ fn scan(dir: &Path, spec: &Spec, after: impl Fn(&[u64]) -> bool) -> Result<Scan,
 /// The error of a log whose rows before the checkpoint are not what it proves.
 fn refuse(dir: &Path, spec: &Spec, at: &CheckpointState, line: usize, problem: &str) -> LearnError {
     LearnError::run(
-        &dir.join(spec.file),
+        &dir.join(spec.log.file),
         format!(
             "line {line}: {problem}, but the checkpoint (stage {}, episode {}; {} RL episodes \
              done) proves every row before it; this log cannot be repaired from the \
@@ -294,7 +291,7 @@ pub(crate) fn repair(
         })?;
     }
     for (spec, s) in [(&TRAIN, train), (&VAL, val), (&IL, il), (&TIMING, timing)] {
-        let path = dir.join(spec.file);
+        let path = dir.join(spec.log.file);
         if path.exists() {
             write_atomic(&path, s.kept.as_bytes())?;
         }
@@ -359,4 +356,19 @@ fn expected_il(scan: &Scan, c: &CheckpointState, t: &TrainConfig) -> Vec<Vec<u64
         }
     }
     expected
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{IL, Spec, TIMING, TRAIN, VAL};
+
+    #[test]
+    fn the_repair_keys_name_the_schema_columns_at_their_index() {
+        let specs: [&Spec; 4] = [&TRAIN, &VAL, &IL, &TIMING];
+        for spec in specs {
+            for &(i, name) in spec.keys {
+                assert_eq!(spec.log.columns[i], name, "{}", spec.log.file);
+            }
+        }
+    }
 }

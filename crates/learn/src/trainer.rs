@@ -45,6 +45,7 @@ use crate::logs::Logs;
 pub use crate::logs::{IL_HEADER, TIMING_HEADER, TRAIN_HEADER, VAL_HEADER};
 use crate::memory::ReplayMemory;
 use crate::policy::{EpsilonGreedy, LookaheadPolicy};
+use herd_runlog::{IlRow, Row, TimingRow, TrainRow, ValRow};
 
 /// What the trainer reports as it goes (for progress bars).
 #[derive(Clone, Debug)]
@@ -449,29 +450,26 @@ impl Trainer {
         train_time: std::time::Duration,
         act_time: std::time::Duration,
     ) -> Result<(), LearnError> {
-        writeln!(
-            self.logs.train,
-            "{},{},{},{},{},{},{},{},{},{}",
-            self.state.global_episode,
-            stage + 1,
-            self.state.stage_episode,
+        let row = TrainRow {
+            episode: self.state.global_episode,
+            stage: stage as u32 + 1,
+            stage_episode: self.state.stage_episode,
             humans,
             epsilon,
-            summary.outcome.as_str(),
-            summary.steps,
-            summary.time,
-            summary.discounted_reward,
-            loss.map_or(String::new(), |l| l.to_string()),
-        )
-        .map_err(|err| LearnError::io(&self.dir, err))?;
-        writeln!(
-            self.logs.timing,
-            "{},{:.6},{:.6}",
-            self.state.global_episode,
-            act_time.as_secs_f64(),
-            train_time.as_secs_f64()
-        )
-        .map_err(|err| LearnError::io(&self.dir, err))
+            outcome: summary.outcome,
+            steps: summary.steps,
+            time: summary.time,
+            discounted_reward: summary.discounted_reward,
+            loss,
+        };
+        writeln!(self.logs.train, "{}", row.line())
+            .map_err(|err| LearnError::io(&self.dir, err))?;
+        let row = TimingRow {
+            episode: self.state.global_episode,
+            act_seconds: act_time.as_secs_f64(),
+            train_seconds: train_time.as_secs_f64(),
+        };
+        writeln!(self.logs.timing, "{}", row.line()).map_err(|err| LearnError::io(&self.dir, err))
     }
 
     /// The stage's last validation (unless it ended at its gate's), and on to the next.
@@ -599,7 +597,12 @@ impl Trainer {
             for epoch in 0..t.il_epochs {
                 let loss = self.imitation_epoch(&mut il_opt, epoch)?;
                 self.check_loss(loss, "imitation", epoch)?;
-                writeln!(self.logs.il, "{},{},{}", stage + 1, epoch, loss)
+                let row = IlRow {
+                    stage: stage as u32 + 1,
+                    epoch,
+                    loss,
+                };
+                writeln!(self.logs.il, "{}", row.line())
                     .map_err(|e| LearnError::io(&self.dir, e))?;
                 report(Progress::Imitation { stage, epoch, loss });
             }
@@ -842,22 +845,11 @@ impl Trainer {
             Phase::Val,
             0..self.train.val_episodes,
         )?;
-        let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
-        writeln!(
-            self.logs.val,
-            "{},{},{},{},{},{},{},{},{}",
-            self.state.global_episode,
-            self.state.stage + 1,
-            self.state.stage_episode,
-            m.success_rate,
-            m.collision_rate,
-            m.timeout_rate,
-            opt(m.nav_time),
-            m.danger_per_episode,
-            m.discounted_reward
-        )
-        .and_then(|_| self.logs.val.flush())
-        .map_err(|e| LearnError::io(&self.dir, e))?;
+        let s = &self.state;
+        let row = ValRow::new(s.global_episode, s.stage as u32 + 1, s.stage_episode, &m);
+        writeln!(self.logs.val, "{}", row.line())
+            .and_then(|_| self.logs.val.flush())
+            .map_err(|e| LearnError::io(&self.dir, e))?;
         Ok(m)
     }
 }

@@ -25,6 +25,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use herd_runlog::{PpoTimingRow, PpoValRow, Row, UpdateRow};
 use herd_sim::{EnvConfig, Metrics, Phase};
 
 use super::envs::{Envs, WorldsSnapshot};
@@ -36,12 +37,12 @@ use crate::folder::RunFolder;
 use crate::learner::{Advance, Learner};
 use crate::trainer::Progress;
 
-/// The header of `updates.csv`.
-pub const UPDATES_HEADER: &str = "update,steps,lr,episodes,mean_return,success_rate,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm";
+/// The header of `updates.csv` (the schema's, [`herd_runlog::ppo`]).
+pub const UPDATES_HEADER: &str = herd_runlog::ppo::UPDATES.header;
 /// The header of a PPO run's `val.csv`.
-pub const VAL_HEADER: &str = "update,steps,success_rate,collision_rate,timeout_rate,nav_time,danger_per_episode,discounted_reward";
+pub const VAL_HEADER: &str = herd_runlog::ppo::VAL.header;
 /// The header of a PPO run's `timing.csv`.
-pub const TIMING_HEADER: &str = "update,seconds,steps_per_s";
+pub const TIMING_HEADER: &str = herd_runlog::ppo::TIMING.header;
 
 /// The files of a PPO checkpoint.
 const FILES: [&str; 3] = ["model.safetensors", "optimizer.safetensors", "worlds.json"];
@@ -70,9 +71,9 @@ pub(crate) struct PpoLearner {
 }
 
 const LOGS: [(&str, &str); 3] = [
-    ("updates.csv", UPDATES_HEADER),
-    ("val.csv", VAL_HEADER),
-    ("timing.csv", TIMING_HEADER),
+    (herd_runlog::ppo::UPDATES.file, UPDATES_HEADER),
+    (herd_runlog::ppo::VAL.file, VAL_HEADER),
+    (herd_runlog::ppo::TIMING.file, TIMING_HEADER),
 ];
 
 impl PpoLearner {
@@ -152,21 +153,10 @@ impl PpoLearner {
     fn validate(&mut self) -> Result<Metrics, LearnError> {
         let cases = 0..self.core.cfg.val_episodes;
         let m = self.evaluate(Phase::Val, cases)?;
-        let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
-        writeln!(
-            self.logs[1],
-            "{},{},{},{},{},{},{},{}",
-            self.update,
-            self.core.steps,
-            m.success_rate,
-            m.collision_rate,
-            m.timeout_rate,
-            opt(m.nav_time),
-            m.danger_per_episode,
-            m.discounted_reward
-        )
-        .and_then(|_| self.logs[1].flush())
-        .map_err(|e| LearnError::io(&self.dir.join("val.csv"), e))?;
+        let row = PpoValRow::new(self.update, self.core.steps, &m);
+        writeln!(self.logs[1], "{}", row.line())
+            .and_then(|_| self.logs[1].flush())
+            .map_err(|e| LearnError::io(&self.dir.join("val.csv"), e))?;
         Ok(m)
     }
 
@@ -186,29 +176,29 @@ impl PpoLearner {
     }
 
     fn log_update(&mut self, s: &UpdateStats, seconds: f64) -> Result<(), LearnError> {
-        writeln!(
-            self.logs[0],
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.update,
-            s.steps,
-            s.lr,
-            s.episodes,
-            s.mean_return,
-            s.success_rate,
-            s.policy_loss,
-            s.value_loss,
-            s.entropy,
-            s.approx_kl,
-            s.clip_fraction,
-            s.grad_norm
-        )
-        .map_err(|e| LearnError::io(&self.dir.join("updates.csv"), e))?;
-        writeln!(
-            self.logs[2],
-            "{},{:.6},{:.1}",
-            s.update, seconds, s.steps_per_s
-        )
-        .map_err(|e| LearnError::io(&self.dir.join("timing.csv"), e))
+        let row = UpdateRow {
+            update: s.update,
+            steps: s.steps,
+            lr: s.lr,
+            episodes: s.episodes,
+            mean_return: s.mean_return,
+            success_rate: s.success_rate,
+            policy_loss: s.policy_loss,
+            value_loss: s.value_loss,
+            entropy: s.entropy,
+            approx_kl: s.approx_kl,
+            clip_fraction: s.clip_fraction,
+            grad_norm: s.grad_norm,
+        };
+        writeln!(self.logs[0], "{}", row.line())
+            .map_err(|e| LearnError::io(&self.dir.join("updates.csv"), e))?;
+        let row = PpoTimingRow {
+            update: s.update,
+            seconds,
+            steps_per_s: s.steps_per_s,
+        };
+        writeln!(self.logs[2], "{}", row.line())
+            .map_err(|e| LearnError::io(&self.dir.join("timing.csv"), e))
     }
 }
 
