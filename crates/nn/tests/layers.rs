@@ -564,11 +564,23 @@ fn attention64(
     lq: usize,
     lk: usize,
 ) -> Vec<f64> {
+    attention_qkv64(p, query, (kv, kv), mask, dims, (batch, lq, lk))
+}
+
+/// [`attention64`] with keys and values from different inputs.
+fn attention_qkv64(
+    p: &[Vec<f64>],
+    query: &[f64],
+    (key, value): (&[f64], &[f64]),
+    mask: &[bool],
+    dims: (usize, usize, usize, usize),
+    (batch, lq, lk): (usize, usize, usize),
+) -> Vec<f64> {
     let (qd, kd, e, nh) = dims;
     let d = e / nh;
     let qp = linear64(query, &p[0], &p[1], batch * lq, qd, e);
-    let kp = linear64(kv, &p[2], &p[3], batch * lk, kd, e);
-    let vp = linear64(kv, &p[4], &p[5], batch * lk, kd, e);
+    let kp = linear64(key, &p[2], &p[3], batch * lk, kd, e);
+    let vp = linear64(value, &p[4], &p[5], batch * lk, kd, e);
     let mut ctx = vec![0.0; batch * lq * e];
     for b in 0..batch {
         for h in 0..nh {
@@ -664,6 +676,89 @@ fn attention_gradients_match_finite_differences_with_masks() {
         assert_eq!(&y[(2 * lq + i) * e..][..e], &ob[..]);
     }
     assert!(y.iter().chain(&dq).chain(&dkv).all(|v| v.is_finite()));
+}
+
+/// Keys and values from different inputs (CrowdNav++'s self-attention feeds
+/// `q_linear(e)`, `k_linear(e)`, `v_linear(e)` to PyTorch's attention): outputs and every
+/// gradient against the f64 formula and its central differences, masks included; with
+/// `key == value` it gives `forward`'s bits, and `backward`'s `∂kv` is the sum.
+#[test]
+fn attention_with_separate_keys_and_values_matches_finite_differences() {
+    let (qd, kd, e, nh, batch, lq, lk) = (5, 4, 6, 3, 3, 3, 3);
+    let mut r = Lcg(77);
+    let mut att = MultiHeadAttention::new(qd, kd, e, nh, 4);
+    let query = rand_vec(&mut r, batch * lq * qd, -1.0, 1.0);
+    let key = rand_vec(&mut r, batch * lk * kd, -1.0, 1.0);
+    let value = rand_vec(&mut r, batch * lk * kd, -1.0, 1.0);
+    let mask = [true, true, true, false, true, true, false, false, false];
+    let c = rand_vec(&mut r, batch * lq * e, -1.0, 1.0);
+    let shape = (batch, lq, lk);
+    let y = att.forward_qkv(&query, (&key, &value), &mask, shape);
+    let (dq, dk, dv) = att.backward_qkv(&c);
+    let p = snapshot(&mut att);
+    let pv: Vec<Vec<f64>> = p.iter().map(|q| f64s(&q.1)).collect();
+    let (q64, k64, v64, c64) = (f64s(&query), f64s(&key), f64s(&value), f64s(&c));
+    let dims = (qd, kd, e, nh);
+    let f = |pv: &[Vec<f64>], q: &[f64], k: &[f64], v: &[f64]| {
+        dot(&c64, &attention_qkv64(pv, q, (k, v), &mask, dims, shape))
+    };
+    let want = attention_qkv64(&pv, &q64, (&k64, &v64), &mask, dims, shape);
+    assert_close("y", &y, &want, 1e-5);
+    assert_close(
+        "dquery",
+        &dq,
+        &numeric(&|q| f(&pv, q, &k64, &v64), &q64),
+        1e-4,
+    );
+    assert_close(
+        "dkey",
+        &dk,
+        &numeric(&|k| f(&pv, &q64, k, &v64), &k64),
+        1e-4,
+    );
+    assert_close(
+        "dvalue",
+        &dv,
+        &numeric(&|v| f(&pv, &q64, &k64, v), &v64),
+        1e-4,
+    );
+    for t in 0..pv.len() {
+        let g = |w: &[f64]| {
+            let mut pq = pv.clone();
+            pq[t] = w.to_vec();
+            f(&pq, &q64, &k64, &v64)
+        };
+        assert_close(p[t].0, &p[t].2, &numeric(&g, &pv[t]), 1e-4);
+    }
+    // Sample 2 has every key masked: out_proj.bias, and no gradient to its keys or values.
+    assert_eq!(&y[2 * lq * e..][..e], &p[7].1[..]);
+    assert!(
+        dk[2 * lk * kd..]
+            .iter()
+            .chain(&dv[2 * lk * kd..])
+            .all(|&g| g == 0.0)
+    );
+    // key == value: forward's bits, and forward's ∂kv = ∂key + ∂value.
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let y1 = att.forward_qkv(&query, (&key, &key), &mask, shape);
+    let (dq1, dk1, dv1) = att.backward_qkv(&c);
+    let y2 = att.forward(&query, &key, &mask, batch, lq, lk);
+    let (dq2, dkv2) = att.backward(&c);
+    assert_eq!(bits(&y1), bits(&y2));
+    assert_eq!(bits(&dq1), bits(&dq2));
+    let sum: Vec<f32> = dk1.iter().zip(&dv1).map(|(a, b)| a + b).collect();
+    assert_eq!(bits(&sum), bits(&dkv2));
+}
+
+#[test]
+fn attention_from_rng_draws_what_new_draws_from_its_seed() {
+    use rand::SeedableRng;
+    let mut a = MultiHeadAttention::new(3, 5, 8, 2, 13);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+    let mut b = MultiHeadAttention::from_rng(3, 5, 8, 2, &mut rng);
+    assert_eq!(snapshot(&mut a), snapshot(&mut b));
+    let mut c = MultiHeadAttention::from_rng(3, 5, 8, 2, &mut rng);
+    assert_ne!(snapshot(&mut a), snapshot(&mut c));
 }
 
 #[test]

@@ -26,6 +26,8 @@ pub enum PpoNet {
     },
     /// DS-RNN's spatio-temporal graph network ([`super::DsRnn`]), recurrent.
     Dsrnn(super::DsRnnConfig),
+    /// CrowdNav++'s self-attention network ([`super::CrowdnavPp`]), recurrent.
+    CrowdnavPp(super::CrowdnavPpConfig),
 }
 
 impl PpoNet {
@@ -39,14 +41,19 @@ impl PpoNet {
             PpoNet::Dsrnn(_) => (super::dsrnn_obs_dim(humans), |j, out| {
                 super::dsrnn_features(j.robot, j.humans, j.mask, out)
             }),
+            PpoNet::CrowdnavPp(_) => (
+                super::crowdnav_pp_obs_dim(humans),
+                super::crowdnav_pp_features,
+            ),
         }
     }
 
-    /// `"mlp"`, `"dsrnn"`: the `kind`.
+    /// `"mlp"`, `"dsrnn"`, `"crowdnav_pp"`: the `kind`.
     pub fn kind(&self) -> &'static str {
         match self {
             PpoNet::Mlp { .. } => "mlp",
             PpoNet::Dsrnn(_) => "dsrnn",
+            PpoNet::CrowdnavPp(_) => "crowdnav_pp",
         }
     }
 }
@@ -188,13 +195,14 @@ impl PpoConfig {
         if let Some(space) = self.action_space {
             space.check(env.kinematics, "train.action_space")?;
         }
-        if let PpoNet::Dsrnn(c) = &self.net
-            && c.humans != env.max_humans()
+        if let PpoNet::Dsrnn(super::DsRnnConfig { humans, .. })
+        | PpoNet::CrowdnavPp(super::CrowdnavPpConfig { humans, .. }) = &self.net
+            && *humans != env.max_humans()
         {
             return Err(format!(
                 "train.net.humans = {}: the world has {} human slots (env.humans + \
                  env.static_humans); set train.net.humans = {}",
-                c.humans,
+                humans,
                 env.max_humans(),
                 env.max_humans()
             ));
@@ -261,8 +269,13 @@ impl PpoConfig {
                     ));
                 }
             }
-            PpoNet::Dsrnn(c) => {
-                c.validate("ppo.net.")?;
+            recurrent @ (PpoNet::Dsrnn(_) | PpoNet::CrowdnavPp(_)) => {
+                if let PpoNet::Dsrnn(c) = recurrent {
+                    c.validate("ppo.net.")?;
+                }
+                if let PpoNet::CrowdnavPp(c) = recurrent {
+                    c.validate("ppo.net.")?;
+                }
                 if !self.n_envs.is_multiple_of(self.minibatches) {
                     return Err(format!(
                         "ppo.minibatches = {}: a recurrent network's minibatches are whole \

@@ -214,7 +214,7 @@ fn tower(width: usize, out: usize, rng: &mut ChaCha8Rng) -> Vec<Box<dyn Layer>> 
 }
 
 /// Rows `[a | b]` of widths `wa`, `wb`.
-fn concat_rows(a: &[f32], wa: usize, b: &[f32], wb: usize) -> Vec<f32> {
+pub(super) fn concat_rows(a: &[f32], wa: usize, b: &[f32], wb: usize) -> Vec<f32> {
     let mut out = Vec::with_capacity(a.len() + b.len());
     for (ra, rb) in a.chunks(wa).zip(b.chunks(wb)) {
         out.extend_from_slice(ra);
@@ -224,7 +224,7 @@ fn concat_rows(a: &[f32], wa: usize, b: &[f32], wb: usize) -> Vec<f32> {
 }
 
 /// Splits rows of width `wa + wb` into `(a, b)`.
-fn split_rows(x: &[f32], wa: usize, wb: usize) -> (Vec<f32>, Vec<f32>) {
+pub(super) fn split_rows(x: &[f32], wa: usize, wb: usize) -> (Vec<f32>, Vec<f32>) {
     let rows = x.len() / (wa + wb);
     let (mut a, mut b) = (Vec::with_capacity(rows * wa), Vec::with_capacity(rows * wb));
     for r in x.chunks(wa + wb) {
@@ -268,7 +268,7 @@ fn scatter(state: &mut [f32], sd: usize, off: usize, w: usize, h: &[f32]) {
 /// One GRU unrolled over `steps` steps of `rows_per_step` rows (`x` step-major), its
 /// state `h` (`[rows_per_step, H]`, updated) zeroed per sequence where `starts` says
 /// (`group` rows per sequence); returns every step's output, step-major, and the caches.
-fn unroll(
+pub(super) fn unroll(
     gru: &mut GruCell,
     x: &[f32],
     h: &mut Vec<f32>,
@@ -290,7 +290,7 @@ fn unroll(
 }
 
 /// Backward through [`unroll`]: `dy` is `∂L/∂outputs` (step-major); returns `∂L/∂x`.
-fn unroll_back(
+pub(super) fn unroll_back(
     gru: &mut GruCell,
     caches: &[GruCache],
     dy: &[f32],

@@ -6,6 +6,7 @@
 //!
 //! ```text
 //! Q = q_proj(query), K = k_proj(kv), V = v_proj(kv)           (each `Linear`)
+//!   (or K = k_proj(key), V = v_proj(value): [`MultiHeadAttention::forward_qkv`])
 //! s_ij = (Q_i · K_j) / √d                                   for valid keys j only
 //! α_ij = e^{s_ij − max_j s_ij} / Σ_j e^{s_ij − max_j s_ij}     (masked keys: α = 0 exactly)
 //! c_i  = Σ_j α_ij V_j;   y = out_proj(c)
@@ -43,7 +44,10 @@ struct AttnCache {
     lq: usize,
     lk: usize,
     query: Vec<f32>,
+    /// The keys' input (`kv`, or `key` of [`MultiHeadAttention::forward_qkv`]).
     kv: Vec<f32>,
+    /// The values' input when it is not `kv` (`forward_qkv`).
+    value: Option<Vec<f32>>,
     mask: Vec<bool>,
     qp: Vec<f32>,
     kp: Vec<f32>,
@@ -61,16 +65,31 @@ impl MultiHeadAttention {
     /// # Panics
     /// If `embed` is not a multiple of `heads` or `heads == 0`.
     pub fn new(q_dim: usize, kv_dim: usize, embed: usize, heads: usize, seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        MultiHeadAttention::from_rng(q_dim, kv_dim, embed, heads, &mut rng)
+    }
+
+    /// As [`MultiHeadAttention::new`], drawing from `rng` (to build a network from one
+    /// stream).
+    ///
+    /// # Panics
+    /// If `embed` is not a multiple of `heads` or `heads == 0`.
+    pub fn from_rng(
+        q_dim: usize,
+        kv_dim: usize,
+        embed: usize,
+        heads: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Self {
         assert!(
             heads > 0 && embed.is_multiple_of(heads),
             "embed must split into heads"
         );
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut mk = |inp: usize, out: usize| {
             let mut d = Dense::zeros(inp, out);
             let k = 1.0f32 / (inp as f32).sqrt();
-            d.init_weight(&mut rng, k);
-            d.init_bias(&mut rng, k);
+            d.init_weight(rng, k);
+            d.init_bias(rng, k);
             d
         };
         let (q, k, v, o) = (
@@ -113,13 +132,40 @@ impl MultiHeadAttention {
         lq: usize,
         lk: usize,
     ) -> Vec<f32> {
+        self.attend(query, (kv, None), mask, (batch, lq, lk))
+    }
+
+    /// As [`MultiHeadAttention::forward`] with keys and values from different inputs
+    /// (PyTorch's `forward(query, key, value)`): `key`, `value` `[batch, lk, kv_dim]`.
+    /// Backward with [`MultiHeadAttention::backward_qkv`].
+    ///
+    /// # Panics
+    /// On wrong lengths.
+    pub fn forward_qkv(
+        &mut self,
+        query: &[f32],
+        (key, value): (&[f32], &[f32]),
+        mask: &[bool],
+        (batch, lq, lk): (usize, usize, usize),
+    ) -> Vec<f32> {
+        assert_eq!(key.len(), value.len(), "attention: key and value lengths");
+        self.attend(query, (key, Some(value)), mask, (batch, lq, lk))
+    }
+
+    fn attend(
+        &mut self,
+        query: &[f32],
+        (kv, value): (&[f32], Option<&[f32]>),
+        mask: &[bool],
+        (batch, lq, lk): (usize, usize, usize),
+    ) -> Vec<f32> {
         assert_eq!(mask.len(), batch * lk, "attention: mask length");
         let (e, nh) = (self.embed(), self.heads);
         let d = e / nh;
         let scale = 1.0 / (d as f32).sqrt();
         let qp = self.q.forward(query, batch * lq);
         let kp = self.k.forward(kv, batch * lk);
-        let vp = self.v.forward(kv, batch * lk);
+        let vp = self.v.forward(value.unwrap_or(kv), batch * lk);
         let mut alpha = vec![0.0; batch * nh * lq * lk];
         let mut ctx = vec![0.0; batch * lq * e];
         let mut s = vec![0.0f32; lk];
@@ -163,6 +209,7 @@ impl MultiHeadAttention {
             lk,
             query: query.to_vec(),
             kv: kv.to_vec(),
+            value: value.map(<[f32]>::to_vec),
             mask: mask.to_vec(),
             qp,
             kp,
@@ -179,6 +226,20 @@ impl MultiHeadAttention {
     /// # Panics
     /// If no forward ran or on a wrong length.
     pub fn backward(&mut self, dy: &[f32]) -> (Vec<f32>, Vec<f32>) {
+        let (dquery, mut dkv, dv) = self.backward_qkv(dy);
+        for (o, x) in dkv.iter_mut().zip(dv) {
+            *o += x;
+        }
+        (dquery, dkv)
+    }
+
+    /// Given `∂L/∂y` for the last forward, adds the parameter gradients and returns
+    /// `(∂L/∂query, ∂L/∂key, ∂L/∂value)` (after [`MultiHeadAttention::forward`], key and
+    /// value are both `kv`: its gradient is their sum).
+    ///
+    /// # Panics
+    /// If no forward ran or on a wrong length.
+    pub fn backward_qkv(&mut self, dy: &[f32]) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
         let c = self
             .cache
             .as_ref()
@@ -230,11 +291,11 @@ impl MultiHeadAttention {
             }
         }
         let dquery = self.q.backward(&c.query, &dq, batch * lq);
-        let mut dkv = self.k.backward(&c.kv, &dk, batch * lk);
-        for (o, x) in dkv.iter_mut().zip(self.v.backward(&c.kv, &dv, batch * lk)) {
-            *o += x;
-        }
-        (dquery, dkv)
+        let dkey = self.k.backward(&c.kv, &dk, batch * lk);
+        let dvalue = self
+            .v
+            .backward(c.value.as_deref().unwrap_or(&c.kv), &dv, batch * lk);
+        (dquery, dkey, dvalue)
     }
 }
 
