@@ -586,15 +586,30 @@ fn reproduce_runs_end_to_end_and_resumes_by_skipping_finished_runs() {
 
 #[test]
 fn the_trainer_writes_the_csv_headers_the_plotter_reads() {
-    // Two crates meet at these files: a header drift must fail here, not in a user's plot.
+    // The learners, the plotter and the Python package meet at these files: every header
+    // is the one schema's (herd_runlog), and what a training run writes is that schema.
+    use herd_runlog::value;
+    assert_eq!(herd_learn::trainer::TRAIN_HEADER, value::TRAIN.header);
+    assert_eq!(herd_learn::trainer::VAL_HEADER, value::VAL.header);
+    assert_eq!(herd_learn::trainer::IL_HEADER, value::IL.header);
+    assert_eq!(herd_learn::trainer::TIMING_HEADER, value::TIMING.header);
+    assert_eq!(herd_viz::TRAIN_HEADER, value::TRAIN.columns);
+    assert_eq!(herd_viz::VAL_HEADER, value::VAL.columns);
     assert_eq!(
-        herd_learn::trainer::TRAIN_HEADER,
-        herd_viz::TRAIN_HEADER.join(",")
+        herd_learn::ppo::UPDATES_HEADER,
+        herd_runlog::ppo::UPDATES.header
     );
+    assert_eq!(herd_learn::ppo::VAL_HEADER, herd_runlog::ppo::VAL.header);
     assert_eq!(
-        herd_learn::trainer::VAL_HEADER,
-        herd_viz::VAL_HEADER.join(",")
+        herd_learn::ppo::TIMING_HEADER,
+        herd_runlog::ppo::TIMING.header
     );
+    // A committed run's logs, as written, begin with the schema's headers.
+    let run = std::path::PathBuf::from(repo("results/beyond/rl-her-future-gated-seed0"));
+    for log in value::ALL {
+        let text = std::fs::read_to_string(run.join(log.file)).unwrap();
+        assert_eq!(text.lines().next(), Some(log.header), "{}", log.file);
+    }
 }
 
 #[test]
