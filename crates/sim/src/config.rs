@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::SimError;
 use crate::humans::{HumanModel, HumanModels};
 use crate::layout::{GoalChange, ObstacleConfig, SpawnConfig};
+use crate::metrics::IntrusionMetric;
 use crate::sensing::SensorConfig;
 
 /// How humans are placed (SPEC §2).
@@ -80,6 +81,81 @@ pub struct RewardConfig {
     /// Not written when unset, so resolved configs keep their bytes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub potential: Option<f64>,
+    /// HEIGHT's clip of the potential term (reward units, > 0; HEIGHT 0.1): the last
+    /// branch's `k·(d_prev − d)` is clamped to `±potential_clip` (its `max_abs_pot_reward`).
+    /// Needs `potential`. Not written when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub potential_clip: Option<f64>,
+    /// A penalty on the step's turn Δθ (rad), `−factor·Δθ²` (factor in 1/rad²), added to
+    /// every step's training reward, each branch (the sources add it after the branches):
+    /// DS-RNN's unicycle `factor = 2`, CrowdNav++'s `factor = 4.5`. Δθ is the commanded
+    /// change of heading (`Delta`'s dr, `Rot`'s r; the TurtleBot's ω·dt). Needs `potential`
+    /// and a robot with a heading. Not written when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading_change_penalty: Option<MotionPenalty>,
+    /// A penalty on the robot's angular velocity ω (rad/s) in the step, `−factor·ω²`
+    /// (factor in s²/rad²), clipped to `±clip`, every step: HEIGHT's `factor = 0.05,
+    /// clip = 0.05` (its `spin_factor`, `max_abs_rot_penalty`). Needs `potential` and a
+    /// robot with a heading. Not written when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spin_penalty: Option<MotionPenalty>,
+    /// A penalty on driving backwards, `−factor·|v|` when the step's signed speed v (m/s)
+    /// is negative (factor in s/m), clipped to `±clip`, every step: DS-RNN's and CrowdNav++'s
+    /// `factor = 2`; HEIGHT's `factor = 0.1, clip = 0.05`. Needs `potential` and a robot
+    /// with a heading. Not written when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backward_penalty: Option<MotionPenalty>,
+    /// A cost subtracted from every step's training reward (reward units, ≥ 0): HEIGHT's
+    /// `constant_penalty = -0.025` is `step_cost = 0.025`. Needs `potential`. Not written
+    /// when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_cost: Option<f64>,
+    /// CrowdNav++'s prediction penalty ([`PredictionPenalty`]), added to every step's
+    /// training reward. Needs `potential`. Not written when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prediction_penalty: Option<PredictionPenalty>,
+}
+
+/// A penalty on one quantity of the robot's motion: `−factor·x` (x per field), clipped to
+/// `±clip` when `clip` is set ([`RewardConfig::heading_change_penalty`], `spin_penalty`,
+/// `backward_penalty`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionPenalty {
+    /// The factor (≥ 0; units per field).
+    pub factor: f64,
+    /// The largest size of the penalty (reward units, > 0); absent: unclipped.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clip: Option<f64>,
+}
+
+impl MotionPenalty {
+    /// `−factor·x`, clipped to `±clip`.
+    pub fn of(&self, x: f64) -> f64 {
+        let p = -self.factor * x;
+        match self.clip {
+            Some(c) => p.clamp(-c, c),
+            None => p,
+        }
+    }
+}
+
+/// CrowdNav++'s prediction penalty (its `CrowdSimPred.calc_reward` and the GST wrapper's
+/// `VecPretextNormalize.process_obs_rew`): after the step, for every human the robot's
+/// sensor detects and k = 1..=`steps`, the constant-velocity prediction `p_h + k·dt·v_h` (the
+/// human's position and velocity after the step) is within `radius` of the robot's position
+/// (centre distance `< radius`) → `−base/2^(k+1)`; the step's penalty is the smallest
+/// (most negative) of these, 0 if none. CrowdNav++: `steps = 5, radius = 0.6` (robot and
+/// human radius, fixed), `base = 20` (−collision_penalty): −5, −2.5, …, −0.3125.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PredictionPenalty {
+    /// Predicted steps (1 to 16).
+    pub steps: u32,
+    /// The intrusion distance between centres (m, > 0).
+    pub radius: f64,
+    /// The penalty's scale: `−base/2^(k+1)` at predicted step k (reward units, ≥ 0).
+    pub base: f64,
 }
 
 impl Default for RewardConfig {
@@ -95,6 +171,12 @@ impl Default for RewardConfig {
             shaped_collision_penalty: -1.0,
             shaping_alpha: 0.002,
             potential: None,
+            potential_clip: None,
+            heading_change_penalty: None,
+            spin_penalty: None,
+            backward_penalty: None,
+            step_cost: None,
+            prediction_penalty: None,
         }
     }
 }
@@ -127,6 +209,139 @@ impl RewardConfig {
                 k,
                 "unset while env.reward.discomfort_scale = \"paper\" (the potential reward's \
                  Danger term is scaled by dt): set env.reward.discomfort_scale = \"time_step\"",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The protocols' terms beyond the potential that are set, by config path.
+    fn protocol_terms_set(&self) -> impl Iterator<Item = &'static str> {
+        [
+            ("env.reward.potential_clip", self.potential_clip.is_some()),
+            (
+                "env.reward.heading_change_penalty",
+                self.heading_change_penalty.is_some(),
+            ),
+            ("env.reward.spin_penalty", self.spin_penalty.is_some()),
+            (
+                "env.reward.backward_penalty",
+                self.backward_penalty.is_some(),
+            ),
+            ("env.reward.step_cost", self.step_cost.is_some()),
+            (
+                "env.reward.prediction_penalty",
+                self.prediction_penalty.is_some(),
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(f, set)| set.then_some(f))
+    }
+
+    /// Checks the protocols' terms beyond the potential: each only with `potential` set,
+    /// the motion penalties only for a robot with a heading, every number in range.
+    fn validate_protocol_terms(&self, kinematics: Kinematics) -> Result<(), SimError> {
+        if self.potential.is_none()
+            && let Some(field) = self.protocol_terms_set().next()
+        {
+            return Err(SimError::invalid(
+                field,
+                "set",
+                "unset without env.reward.potential (it adds to the protocols' potential \
+                 training reward): set env.reward.potential, or leave it out",
+            ));
+        }
+        let motion = [
+            (
+                "env.reward.heading_change_penalty",
+                &self.heading_change_penalty,
+            ),
+            ("env.reward.spin_penalty", &self.spin_penalty),
+            ("env.reward.backward_penalty", &self.backward_penalty),
+        ];
+        for (field, p) in motion {
+            let Some(p) = p else { continue };
+            p.validate(field)?;
+            if !kinematics.has_heading() {
+                return Err(SimError::invalid(
+                    field,
+                    "set",
+                    "unset for a holonomic robot (the protocols' unicycle terms): set \
+                     env.kinematics to a robot with a heading (dsrnn_unicycle, \
+                     crowdnav_pp_unicycle, turtlebot, unicycle), or leave it out",
+                ));
+            }
+        }
+        if let Some(c) = self.potential_clip
+            && !(c.is_finite() && c > 0.0)
+        {
+            return Err(SimError::invalid(
+                "env.reward.potential_clip",
+                c,
+                "a finite number > 0 (HEIGHT: 0.1)",
+            ));
+        }
+        if let Some(c) = self.step_cost
+            && !(c.is_finite() && c >= 0.0)
+        {
+            return Err(SimError::invalid(
+                "env.reward.step_cost",
+                c,
+                "a finite number ≥ 0, subtracted every step (HEIGHT: 0.025)",
+            ));
+        }
+        match &self.prediction_penalty {
+            Some(p) => p.validate(),
+            None => Ok(()),
+        }
+    }
+}
+
+impl MotionPenalty {
+    /// Checks a finite `factor ≥ 0` and a finite `clip > 0`; `field` is its config path.
+    fn validate(&self, field: &str) -> Result<(), SimError> {
+        if !(self.factor.is_finite() && self.factor >= 0.0) {
+            return Err(SimError::invalid(
+                &format!("{field}.factor"),
+                self.factor,
+                "a finite number ≥ 0 (the penalty is −factor·x)",
+            ));
+        }
+        if let Some(c) = self.clip
+            && !(c.is_finite() && c > 0.0)
+        {
+            return Err(SimError::invalid(
+                &format!("{field}.clip"),
+                c,
+                "a finite number > 0, or leave clip out (unclipped)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl PredictionPenalty {
+    /// Checks `steps` in 1..=16, a finite `radius > 0` and a finite `base ≥ 0`.
+    fn validate(&self) -> Result<(), SimError> {
+        const FIELD: &str = "env.reward.prediction_penalty";
+        if !(1..=16).contains(&self.steps) {
+            return Err(SimError::invalid(
+                &format!("{FIELD}.steps"),
+                self.steps,
+                "1 to 16 (CrowdNav++: 5)",
+            ));
+        }
+        if !(self.radius.is_finite() && self.radius > 0.0) {
+            return Err(SimError::invalid(
+                &format!("{FIELD}.radius"),
+                self.radius,
+                "a finite distance > 0 (m; CrowdNav++: 0.6)",
+            ));
+        }
+        if !(self.base.is_finite() && self.base >= 0.0) {
+            return Err(SimError::invalid(
+                &format!("{FIELD}.base"),
+                self.base,
+                "a finite number ≥ 0 (CrowdNav++: 20, the penalty −base/2^(k+1))",
             ));
         }
         Ok(())
@@ -203,6 +418,12 @@ pub struct EnvConfig {
     /// How humans' goals change during an episode ([`crate::layout::GoalChange`]).
     #[serde(skip_serializing_if = "GoalChange::is_default")]
     pub goals: GoalChange,
+    /// CrowdNav++'s intrusion ratio in the episode summaries and metrics
+    /// ([`crate::metrics::IntrusionMetric`]; its world: `{ steps = 5, radius = 0.6 }`).
+    /// Absent: not computed, and absent from every summary and metrics file. Not written
+    /// when unset, so resolved configs keep their bytes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrusion_metric: Option<IntrusionMetric>,
 }
 
 /// The largest absolute value of `p`'s coordinates.
@@ -242,6 +463,7 @@ impl Default for EnvConfig {
             spawn: SpawnConfig::default(),
             obstacles: ObstacleConfig::default(),
             goals: GoalChange::default(),
+            intrusion_metric: None,
         }
     }
 }
@@ -293,6 +515,10 @@ impl EnvConfig {
             ));
         }
         r.validate_potential()?;
+        r.validate_protocol_terms(self.kinematics)?;
+        if let Some(m) = &self.intrusion_metric {
+            m.validate()?;
+        }
         if self.humans > 1000 {
             return Err(SimError::invalid(
                 "env.humans",

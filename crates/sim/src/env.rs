@@ -103,6 +103,9 @@ pub struct CrowdEnv {
     /// after each step whose training reward took the potential's last branch
     /// ([`crate::RewardConfig::potential`]). Only `step` changes it, never a peek.
     potential_prev: f64,
+    /// Who the sensor detects after a step, for CrowdNav++'s prediction penalty (scratch of
+    /// `advance`, which a peek runs too; the robot's own reading stays in `sensed`).
+    prediction_mask: Vec<bool>,
 }
 
 /// The episode's obstacles in the forms the world uses: RVO2 obstacles (f32, for ORCA),
@@ -162,6 +165,7 @@ impl CrowdEnv {
             sees_all,
             goal_changes: GoalChanges::default(),
             potential_prev: 0.0,
+            prediction_mask: Vec::new(),
         };
         env.set_scene(scene);
         env
@@ -500,13 +504,44 @@ impl CrowdEnv {
         } else {
             Event::Nothing
         };
+        let mut train_reward =
+            reward_cfg.training_from(&event, dt, goal_distance, self.potential_prev);
+        if reward_cfg.potential.is_some() && reward_cfg.has_motion_terms() {
+            let motion = self
+                .cfg
+                .kinematics
+                .step_motion(&self.robot, action, next, dt);
+            train_reward += reward_cfg.motion_terms(&motion);
+        }
         StepResult {
             event,
             reward: reward_cfg.sparse(&event, dt),
-            train_reward: reward_cfg.training_from(&event, dt, goal_distance, self.potential_prev),
+            train_reward,
             done: event.is_terminal(),
             dmin,
         }
+    }
+
+    /// CrowdNav++'s prediction penalty of the state after a step (everyone moved, before the
+    /// goal changes: CrowdNav++ computes it from the observation its step makes before
+    /// them), for the humans the sensor detects in it ([`crate::config::PredictionPenalty`]).
+    fn prediction_penalty(&mut self, p: &crate::config::PredictionPenalty) -> f64 {
+        let detected = if self.sees_all {
+            None
+        } else {
+            let pose = self.pose();
+            sensing::detect(
+                &pose,
+                &self.observables,
+                &self.cfg.sensor,
+                &self.statics.edges,
+                &mut self.sensed.scratch,
+                &mut self.prediction_mask,
+            );
+            Some(&self.prediction_mask[..])
+        };
+        let robot = [self.robot.px, self.robot.py];
+        p.of(robot, &self.observables, detected, self.cfg.time_step)
     }
 
     /// One step of the world with the robot taking `action` (a command its kinematics
@@ -552,6 +587,13 @@ impl CrowdEnv {
         }
         self.refresh_observables();
         self.global_time += dt;
+        let mut result = result;
+        if let (Some(p), Some(_)) = (
+            self.cfg.reward.prediction_penalty,
+            self.cfg.reward.potential,
+        ) {
+            result.train_reward += self.prediction_penalty(&p);
+        }
         result
     }
 

@@ -281,6 +281,48 @@ impl Kinematics {
         next
     }
 
+    /// The robot's motion in the step from `robot` to `next` under `action` (as
+    /// [`Kinematics::propagate`] was given it), as the protocols' motion penalties read it
+    /// ([`crate::RewardConfig::heading_change_penalty`]): the commanded signed speed, turn
+    /// and angular velocity of the fitted command ([`Kinematics::fit_state`]), computed as
+    /// `propagate` computes them.
+    pub fn step_motion(
+        self,
+        robot: &FullState,
+        action: &Action,
+        next: &FullState,
+        dt: f64,
+    ) -> StepMotion {
+        match (self, self.fit_state(action, robot, dt)) {
+            (Kinematics::Unicycle, Action::Rot { v, r }) => StepMotion {
+                speed: v,
+                turn: r,
+                omega: r / dt,
+            },
+            (
+                Kinematics::DsrnnUnicycle | Kinematics::CrowdnavPpUnicycle,
+                Action::Delta { dv, dr },
+            ) => {
+                let (lo, hi) = self.speed_range(robot.v_pref);
+                StepMotion {
+                    speed: (signed_speed(robot) + dv).clamp(lo, hi),
+                    turn: dr,
+                    omega: next.omega,
+                }
+            }
+            (Kinematics::Turtlebot, Action::Delta { dv, .. }) => StepMotion {
+                speed: (signed_speed(robot) + dv).clamp(-TURTLEBOT_MAX_SPEED, TURTLEBOT_MAX_SPEED),
+                turn: next.omega * dt,
+                omega: next.omega,
+            },
+            _ => StepMotion {
+                speed: next.vx.hypot(next.vy),
+                turn: 0.0,
+                omega: 0.0,
+            },
+        }
+    }
+
     /// DS-RNN's `compute_position` and `step` for the (fitted) change `dv`, `dr` (Δθ).
     fn arc(self, robot: &FullState, dv: f64, dr: f64, dt: f64, next: &mut FullState) {
         let (lo, hi) = self.speed_range(robot.v_pref);
@@ -298,6 +340,17 @@ impl Kinematics {
         next.vy = v * next.theta.sin();
         next.omega = dr / dt;
     }
+}
+
+/// The robot's motion in one step ([`Kinematics::step_motion`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepMotion {
+    /// Signed speed along the heading (m/s; the holonomic robot's is its speed, ≥ 0).
+    pub speed: f64,
+    /// Change of heading (rad; 0 for the holonomic robot).
+    pub turn: f64,
+    /// Angular velocity (rad/s; 0 for the holonomic robot).
+    pub omega: f64,
 }
 
 /// The TurtleBot's step for the (fitted) change `dv`, `dr` (Δω): exact differential drive.

@@ -74,13 +74,15 @@ pub mod state;
 
 pub use actions::ActionSpace;
 pub use batch::{Autoreset, Command, Commands, ObsLayout, ObsOut, Worlds};
-pub use config::{DiscomfortScale, EnvConfig, RewardConfig, ScenarioKind};
+pub use config::{
+    DiscomfortScale, EnvConfig, MotionPenalty, PredictionPenalty, RewardConfig, ScenarioKind,
+};
 pub use env::{CrowdEnv, Peek, StepResult};
 pub use error::SimError;
 pub use evaluate::{EpisodeSink, PerEpisodeLines, RecordDir, evaluate};
 pub use humans::{HumanModel, HumanModels};
-pub use kinematics::{Kinematics, MAX_TURN};
-pub use metrics::{EpisodeSummary, Metrics};
+pub use kinematics::{Kinematics, MAX_TURN, StepMotion};
+pub use metrics::{EpisodeSummary, IntrusionCounter, IntrusionMetric, Metrics};
 pub use policy::{LinearPolicy, OrcaPolicy, RandomPolicy, RobotPolicy};
 pub use record::{EpisodeRecord, Frame, StepAnnotation, StepRecord};
 pub use reward::{Collider, Event, Outcome};

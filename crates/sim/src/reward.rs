@@ -9,11 +9,17 @@
 //! DS-RNN / CrowdNav++ / HEIGHT family's, training only) is Timeout 0, Collision
 //! `collision_penalty`, ReachGoal `success_reward`, Danger as above, otherwise
 //! `k·(d_prev − d)`, `d_prev` the distance to the goal after the last step of that branch
-//! (kept by [`crate::CrowdEnv`]).
+//! (kept by [`crate::CrowdEnv`]). With it, the protocols' other terms are added to every
+//! branch (each source adds them after its branches): HEIGHT's clip of the potential term
+//! (`potential_clip`, the last branch only), the motion penalties (`heading_change_penalty`,
+//! `spin_penalty`, `backward_penalty`), HEIGHT's `step_cost` and CrowdNav++'s
+//! `prediction_penalty`, in that order.
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{DiscomfortScale, RewardConfig};
+use crate::config::{DiscomfortScale, PredictionPenalty, RewardConfig};
+use crate::kinematics::StepMotion;
+use crate::state::ObservableState;
 
 /// What happened in one step.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -163,8 +169,43 @@ impl RewardConfig {
             }
             Event::ReachGoal => self.success_reward,
             Event::Danger { dmin } => self.discomfort(dmin, time_step),
-            Event::Nothing => k * (prev_goal_distance - goal_distance),
+            Event::Nothing => {
+                let r = k * (prev_goal_distance - goal_distance);
+                match self.potential_clip {
+                    Some(c) => r.clamp(-c, c),
+                    None => r,
+                }
+            }
         }
+    }
+
+    /// Whether a motion penalty or the step cost is set ([`RewardConfig::motion_terms`]).
+    pub fn has_motion_terms(&self) -> bool {
+        self.heading_change_penalty.is_some()
+            || self.spin_penalty.is_some()
+            || self.backward_penalty.is_some()
+            || self.step_cost.is_some()
+    }
+
+    /// The motion penalties and the step cost of a step with motion `m`, summed in this
+    /// order: `−f·Δθ²`, `−f·ω²`, `−f·|v|` if v < 0 (each clipped by its `clip`), `−step_cost`.
+    pub fn motion_terms(&self, m: &StepMotion) -> f64 {
+        let mut t = 0.0;
+        if let Some(p) = &self.heading_change_penalty {
+            t += p.of(m.turn * m.turn);
+        }
+        if let Some(p) = &self.spin_penalty {
+            t += p.of(m.omega * m.omega);
+        }
+        if let Some(p) = &self.backward_penalty
+            && m.speed < 0.0
+        {
+            t += p.of(-m.speed);
+        }
+        if let Some(c) = self.step_cost {
+            t -= c;
+        }
+        t
     }
 
     /// Whether an event's step updates the potential's d_prev (its last branch only: the
@@ -178,6 +219,42 @@ impl RewardConfig {
         match self.discomfort_scale {
             DiscomfortScale::TimeStep => base * time_step,
             DiscomfortScale::Paper => base,
+        }
+    }
+}
+
+impl PredictionPenalty {
+    /// The penalty of the state after a step ([`PredictionPenalty`]): the robot at `robot`,
+    /// the humans (positions and velocities after the step) with `detected[i]` (all when
+    /// `None`), over steps of `dt` (s). `−base/2^(k+1)` for the least k = 1..=steps at which
+    /// some detected human's prediction `p + k·dt·v` is within `radius` (the least k gives
+    /// the smallest penalty), else 0.
+    pub fn of(
+        &self,
+        robot: [f64; 2],
+        humans: &[ObservableState],
+        detected: Option<&[bool]>,
+        dt: f64,
+    ) -> f64 {
+        let mut first = None;
+        for (i, h) in humans.iter().enumerate() {
+            if detected.is_some_and(|d| !d[i]) {
+                continue;
+            }
+            let upto = first.unwrap_or(self.steps + 1);
+            for k in 1..upto {
+                let t = k as f64 * dt;
+                let dx = h.px + t * h.vx - robot[0];
+                let dy = h.py + t * h.vy - robot[1];
+                if (dx * dx + dy * dy).sqrt() < self.radius {
+                    first = Some(k);
+                    break;
+                }
+            }
+        }
+        match first {
+            Some(k) => -self.base / f64::powi(2.0, k as i32 + 1),
+            None => 0.0,
         }
     }
 }

@@ -10,7 +10,7 @@
 use crate::actions::ActionSpace;
 use crate::env::{CrowdEnv, StepResult};
 use crate::error::SimError;
-use crate::metrics::EpisodeSummary;
+use crate::metrics::{EpisodeSummary, IntrusionCounter};
 use crate::policy::RobotPolicy;
 use crate::record::{EpisodeRecord, Frame, StepAnnotation, StepRecord};
 use crate::reward::{Event, Outcome};
@@ -98,6 +98,9 @@ pub struct SummaryObserver {
     summary: EpisodeSummary,
     dt: f64,
     v_pref: f64,
+    /// The intrusion ratio's counter, in worlds with `intrusion_metric` (kept across
+    /// episodes, so its ring is allocated once).
+    intrusion: Option<IntrusionCounter>,
 }
 
 impl SummaryObserver {
@@ -117,9 +120,11 @@ impl SummaryObserver {
                 path_length: 0.0,
                 collider: None,
                 obstacle_world: false,
+                intrusion_steps: None,
             },
             dt: 0.0,
             v_pref: 0.0,
+            intrusion: None,
         }
     }
 
@@ -133,7 +138,16 @@ impl SummaryObserver {
     /// Starts a new summary at the first state of `env` (what [`EpisodeObserver::start`]
     /// does, for loops that step a world without a [`RobotPolicy`], like the Python envs').
     pub fn begin(&mut self, env: &CrowdEnv) {
+        let counter = self.intrusion.take();
         *self = SummaryObserver::new(self.gamma);
+        if let Some(metric) = env.config().intrusion_metric {
+            let mut c = counter
+                .filter(|c| c.metric() == metric)
+                .unwrap_or_else(|| IntrusionCounter::new(metric));
+            c.begin(env.robot(), env.humans(), env.detected());
+            self.summary.intrusion_steps = Some(0);
+            self.intrusion = Some(c);
+        }
         self.summary.case = env.case();
         self.summary.seed = env.seed();
         self.dt = env.config().time_step;
@@ -157,6 +171,10 @@ impl SummaryObserver {
             s.outcome = outcome;
             s.time = env.global_time();
             s.collider = step.result.event.collider().filter(|_| s.obstacle_world);
+        }
+        if let Some(c) = &mut self.intrusion {
+            c.step(env.robot(), env.humans(), env.detected(), step.result.done);
+            s.intrusion_steps = Some(c.count());
         }
     }
 }
