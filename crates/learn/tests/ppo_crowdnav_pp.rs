@@ -124,11 +124,14 @@ fn masked_softmax(s: &[f64], valid: &[bool]) -> Vec<f64> {
         .collect()
 }
 
+/// One row per slot.
+type Slots = [Vec<f64>];
+
 /// PyTorch's multi-head attention (`p`: q, k, v, out projections' weight, bias) of the
 /// slots' queries `q`, keys `k`, values `v` (each one row per slot), keys masked.
 fn mha(
     p: &[Vec<f64>],
-    (q, k, v): (&[Vec<f64>], &[Vec<f64>], &[Vec<f64>]),
+    (q, k, v): (&Slots, &Slots, &Slots),
     valid: &[bool],
     heads: usize,
 ) -> Vec<Vec<f64>> {
@@ -527,4 +530,31 @@ fn crowdnav_pp_features_on_a_hand_worked_joint_state() {
     // Another prediction step: 0.5 s apart.
     crowdnav_pp_features_dt(&j, 0.5, &mut out);
     assert_eq!(&edges(&out, 0)[..6], &[0.5, 0.0, 0.0, 0.0, -0.5, 0.0]);
+}
+
+/// `[train.net] kind = "crowdnav_pp"`: its features and network, and `humans` checked
+/// against the world's slots, naming the field and the fix.
+#[test]
+fn kind_crowdnav_pp_builds_its_network_and_checks_the_world_s_humans() {
+    use herd_learn::ppo::{Head, PpoConfig, PpoPolicy};
+    use herd_nn::layers::DiagGaussian;
+    let cfg: PpoConfig = toml::from_str("[net]\nkind = \"crowdnav_pp\"\nhumans = 4").unwrap();
+    assert_eq!(cfg.net.kind(), "crowdnav_pp");
+    assert_eq!(cfg.net.features(4).0, crowdnav_pp_obs_dim(4));
+    let policy = PpoPolicy::new(&cfg, 4, Head::Gaussian(DiagGaussian::new(2, 0.0)));
+    assert_eq!(policy.net.obs_dim(), crowdnav_pp_obs_dim(4));
+    assert_eq!(policy.net.state_dim(), 128);
+    let env = herd_sim::EnvConfig {
+        humans: 4,
+        ..herd_sim::EnvConfig::default()
+    };
+    assert_eq!(cfg.validate_for(&env), Ok(()));
+    let env5 = herd_sim::EnvConfig { humans: 5, ..env };
+    let e = cfg.validate_for(&env5).unwrap_err();
+    assert!(
+        e.contains("train.net.humans = 4") && e.contains("set train.net.humans = 5"),
+        "{e}"
+    );
+    let bad: PpoConfig = toml::from_str("[net]\nkind = \"crowdnav_pp\"\nheads = 3").unwrap();
+    assert!(bad.validate().unwrap_err().starts_with("ppo.net.self_attn"));
 }
