@@ -66,8 +66,10 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
                 bail!("--policy learned needs --model RUN_DIR (a folder written by `herd train`)");
             };
             let (run, mut p) = herd_learn::load_policy(dir)?;
+            p.check_world(&args.world.apply(run.env.clone())?)
+                .map_err(|m| anyhow::anyhow!("{}: {m}", dir.display()))?;
             base = run.env;
-            p.annotate = args.output.records_anything();
+            p.set_annotate(args.output.records_anything());
             Box::new(p)
         }
         PolicyKind::Orca => Box::new(OrcaPolicy::new(args.safety_space)),

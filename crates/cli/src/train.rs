@@ -168,7 +168,8 @@ pub struct TestArgs {
     #[arg(long)]
     pub model: PathBuf,
     /// Test with another value of an env.* or policy.* field of the run's config (repeatable;
-    /// e.g. policy.lookahead_reward=sparse, env.reward.discomfort_scale=paper).
+    /// e.g. policy.lookahead_reward=sparse, env.reward.discomfort_scale=paper). A PPO run
+    /// has no [policy]: env.* only.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     #[command(flatten)]
@@ -179,7 +180,10 @@ pub struct TestArgs {
 
 pub fn run_test(args: TestArgs) -> anyhow::Result<()> {
     let (run, mut policy) = load_policy_with(&args.model, &args.sets)?;
-    policy.annotate = args.output.records_anything();
+    policy.set_annotate(args.output.records_anything());
     let env = args.world.apply(run.env)?;
+    policy
+        .check_world(&env)
+        .map_err(|m| anyhow::anyhow!("{}: {m}", args.model.display()))?;
     run_cases(env, &mut policy, &args.world, &args.output)
 }

@@ -16,7 +16,8 @@
 //!   curriculum stages, validation, final test) in a run folder held by its [`Lease`]:
 //!   `logs` (the CSV logs, checked against the checkpoint on resume) and `checkpoint`
 //!   (atomic, SHA-256 digests), resumable bit-exactly.
-//! - [`load_policy`]: a finished run folder back as a [`LookaheadPolicy`] (its digest checked).
+//! - [`load_policy`]: a finished run folder back as its trained robot ([`TrainedPolicy`]: a
+//!   value run's [`LookaheadPolicy`] or a PPO run's `ppo::PpoRobot`; its digest checked).
 //! - [`reproduce`]: a results table (Table I, CrowdNav's comparison) over recipes and seeds.
 //!
 //! `RunConfig → train → (rollout: CrowdEnv + LookaheadPolicy → Trace → ReplayMemory →
@@ -55,5 +56,5 @@ pub use model::{CadrlModel, ModelConfig, OmSarlConfig};
 pub use policy::{
     ConstantVelocity, EpsilonGreedy, LookaheadPolicy, Prediction, TrueStep, WorldModel,
 };
-pub use run::{load_policy, load_policy_with, load_run, load_run_with};
+pub use run::{TrainedPolicy, load_policy, load_policy_with, load_run, load_run_with};
 pub use trainer::{Progress, TestReport, TrainEnd, TrainOptions, evaluate};

@@ -62,7 +62,9 @@ pub struct Row {
     pub robot: String,
     /// The run folder (None for ORCA).
     pub run: Option<PathBuf>,
-    pub worlds: Vec<(String, Metrics)>,
+    /// Each world's metrics; None (`null`, "—" in the table) where the robot cannot act
+    /// there (a PPO network's fixed human slots in the 10-human world).
+    pub worlds: Vec<(String, Option<Metrics>)>,
 }
 
 fn row(
@@ -70,13 +72,17 @@ fn row(
     run: Option<&Path>,
     base: &EnvConfig,
     policy: &mut dyn RobotPolicy,
+    fits: &dyn Fn(&EnvConfig) -> bool,
     episodes: u64,
 ) -> Result<Row, ReportError> {
     let mut worlds = Vec::new();
     for w in &WORLDS {
         let mut env = base.clone();
         (w.change)(&mut env);
-        let m = evaluate(&env, policy, Phase::Test, 0..episodes, &mut [])?;
+        let m = match fits(&env) {
+            true => Some(evaluate(&env, policy, Phase::Test, 0..episodes, &mut [])?),
+            false => None,
+        };
         worlds.push((w.name.to_string(), m));
     }
     Ok(Row {
@@ -93,11 +99,21 @@ pub fn generalisation(runs: &[(String, PathBuf)], episodes: u64) -> Result<Vec<R
         None,
         &EnvConfig::default(),
         &mut OrcaPolicy::new(0.0),
+        &|_| true,
         episodes,
     )?];
     for (label, dir) in runs {
         let (run, mut policy) = herd_learn::load_policy(dir)?;
-        rows.push(row(label, Some(dir), &run.env, &mut policy, episodes)?);
+        let slots = policy.max_humans();
+        let fits = move |e: &EnvConfig| slots.is_none_or(|h| e.max_humans() <= h);
+        rows.push(row(
+            label,
+            Some(dir),
+            &run.env,
+            &mut policy,
+            &fits,
+            episodes,
+        )?);
     }
     Ok(rows)
 }
@@ -114,6 +130,10 @@ pub fn markdown(rows: &[Row], episodes: u64) -> String {
     for r in rows {
         s.push_str(&format!("| {} |", r.robot));
         for (_, m) in &r.worlds {
+            let Some(m) = m else {
+                s.push_str(" — |");
+                continue;
+            };
             let time = m.nav_time.map_or("—".to_string(), |t| format!("{t:.2}"));
             s.push_str(&format!(
                 " {:.3} / {:.3} / {time} |",
@@ -131,6 +151,15 @@ pub fn markdown(rows: &[Row], episodes: u64) -> String {
          among ORCA humans). ORCA is CrowdNav's ORCA robot.\n",
         episodes - 1
     ));
+    if rows
+        .iter()
+        .any(|r| r.worlds.iter().any(|(_, m)| m.is_none()))
+    {
+        s.push_str(
+            "\n— : a world the robot cannot act in (a PPO network observes as many humans as \
+             its training world had).\n",
+        );
+    }
     s
 }
 

@@ -74,6 +74,28 @@ impl<P: BorrowMut<PpoPolicy>> PpoRobot<P> {
         self.policy.borrow_mut()
     }
 
+    /// Human slots of the observation (the training world's `max_humans`): a world with
+    /// more humans cannot be observed.
+    pub fn humans(&self) -> usize {
+        self.humans.len() / herd_sim::batch::JOINT_HUMAN
+    }
+
+    /// Values of one world's recurrent state (0 for a feed-forward network).
+    pub fn state_dim(&self) -> usize {
+        self.state.len()
+    }
+
+    /// The head's mode (an action index, or a `[−1, 1]²` command) for `env`, with the
+    /// recurrent state `state` ([`PpoRobot::state_dim`] values) that the network starts
+    /// afresh when `start`: how [`RobotPolicy::act`] decides, for a caller keeping one
+    /// state per world of many (the Python vector env).
+    pub fn decide(&mut self, env: &CrowdEnv, state: &mut [f32], start: bool) -> Actions {
+        self.observe(env);
+        let p = self.policy.borrow_mut();
+        let out = p.net.forward(&self.obs, 1, 1, state, &[start]);
+        p.head.mode(&out.head, 1)
+    }
+
     fn observe(&mut self, env: &CrowdEnv) {
         let masked = !self.mask.is_empty();
         let mask = masked.then_some(&mut self.mask[..]);
@@ -101,13 +123,12 @@ impl<P: BorrowMut<PpoPolicy>> RobotPolicy for PpoRobot<P> {
         self.fresh = true;
     }
     fn act(&mut self, env: &mut CrowdEnv) -> Action {
-        self.observe(env);
-        let starts = [self.fresh];
-        self.fresh = false;
-        let p = self.policy.borrow_mut();
-        let out = p.net.forward(&self.obs, 1, 1, &mut self.state, &starts);
+        let start = std::mem::replace(&mut self.fresh, false);
+        let mut state = std::mem::take(&mut self.state);
+        let actions = self.decide(env, &mut state, start);
+        self.state = state;
         let v_pref = env.robot().v_pref;
-        match p.head.mode(&out.head, 1) {
+        match actions {
             Actions::Discrete(k) => {
                 let space = self.space.expect("a categorical head has an action set");
                 space.build(v_pref)[k[0]]
