@@ -28,6 +28,8 @@ pub enum PpoNet {
     Dsrnn(super::DsRnnConfig),
     /// CrowdNav++'s self-attention network ([`super::CrowdnavPp`]), recurrent.
     CrowdnavPp(super::CrowdnavPpConfig),
+    /// HEIGHT's self-attention and lidar network ([`super::HeightNet`]), recurrent.
+    Height(super::HeightConfig),
 }
 
 impl PpoNet {
@@ -45,15 +47,20 @@ impl PpoNet {
                 super::crowdnav_pp_obs_dim(humans),
                 super::crowdnav_pp_features,
             ),
+            PpoNet::Height(c) => (
+                super::height_obs_dim(humans, c.rays),
+                super::height_features,
+            ),
         }
     }
 
-    /// `"mlp"`, `"dsrnn"`, `"crowdnav_pp"`: the `kind`.
+    /// `"mlp"`, `"dsrnn"`, `"crowdnav_pp"`, `"height"`: the `kind`.
     pub fn kind(&self) -> &'static str {
         match self {
             PpoNet::Mlp { .. } => "mlp",
             PpoNet::Dsrnn(_) => "dsrnn",
             PpoNet::CrowdnavPp(_) => "crowdnav_pp",
+            PpoNet::Height(_) => "height",
         }
     }
 }
@@ -196,7 +203,8 @@ impl PpoConfig {
             space.check(env.kinematics, "train.action_space")?;
         }
         if let PpoNet::Dsrnn(super::DsRnnConfig { humans, .. })
-        | PpoNet::CrowdnavPp(super::CrowdnavPpConfig { humans, .. }) = &self.net
+        | PpoNet::CrowdnavPp(super::CrowdnavPpConfig { humans, .. })
+        | PpoNet::Height(super::HeightConfig { humans, .. }) = &self.net
             && *humans != env.max_humans()
         {
             return Err(format!(
@@ -206,6 +214,9 @@ impl PpoConfig {
                 env.max_humans(),
                 env.max_humans()
             ));
+        }
+        if let PpoNet::Height(c) = &self.net {
+            check_rays(c.rays, env)?;
         }
         let cap = herd_sim::scenario::CASE_CAPACITY;
         for (f, v) in [
@@ -269,11 +280,14 @@ impl PpoConfig {
                     ));
                 }
             }
-            recurrent @ (PpoNet::Dsrnn(_) | PpoNet::CrowdnavPp(_)) => {
+            recurrent @ (PpoNet::Dsrnn(_) | PpoNet::CrowdnavPp(_) | PpoNet::Height(_)) => {
                 if let PpoNet::Dsrnn(c) = recurrent {
                     c.validate("ppo.net.")?;
                 }
                 if let PpoNet::CrowdnavPp(c) = recurrent {
+                    c.validate("ppo.net.")?;
+                }
+                if let PpoNet::Height(c) = recurrent {
                     c.validate("ppo.net.")?;
                 }
                 if !self.n_envs.is_multiple_of(self.minibatches) {
@@ -324,5 +338,22 @@ impl PpoConfig {
             ));
         }
         Ok(())
+    }
+}
+
+/// HEIGHT's network reads `rays` lidar ranges: the world's lidar must give as many.
+fn check_rays(rays: usize, env: &herd_sim::EnvConfig) -> Result<(), String> {
+    match env.sensor.lidar {
+        Some(l) if l.rays as usize == rays => Ok(()),
+        Some(l) => Err(format!(
+            "train.net.rays = {rays}: the world's lidar has {} rays (env.sensor.lidar.rays); \
+             set train.net.rays = {}",
+            l.rays, l.rays
+        )),
+        None => Err(format!(
+            "train.net.rays = {rays}: the world has no lidar; give it one \
+             (env.sensor.lidar = {{ rays = {rays}, range = 25.0 }}, as scenario \"height\") \
+             or pick another train.net.kind"
+        )),
     }
 }

@@ -80,6 +80,7 @@ mod crowdnav_pp;
 mod dsrnn;
 mod envs;
 mod gae;
+mod height;
 pub mod loss;
 mod net;
 mod policy;
@@ -97,6 +98,10 @@ pub use envs::{
     features,
 };
 pub use gae::{gae, normalise};
+pub use height::{
+    HEIGHT_EDGE, HEIGHT_ROBOT, HeightConfig, HeightNet, LIDAR_KERNELS, LIDAR_STRIDE, MIN_RAYS,
+    height_features, height_obs_dim, lidar_len_out,
+};
 pub use loss::{Actions, Head, LossCoefs, LossGrad, LossParts, Targets, ppo_loss};
 pub use net::{ACTOR_OUT_SCALE, MlpActorCritic, NetOut, PolicyNet};
 pub use policy::PpoRobot;

@@ -16,6 +16,7 @@ use super::crowdnav_pp::CrowdnavPp;
 use super::dsrnn::DsRnn;
 use super::envs::Envs;
 use super::gae::{gae, normalise};
+use super::height::HeightNet;
 use super::loss::{Actions, Head, LossCoefs, LossParts, Targets, ppo_loss};
 use super::net::{MlpActorCritic, PolicyNet};
 use crate::error::LearnError;
@@ -47,6 +48,7 @@ impl PpoPolicy {
             }
             PpoNet::Dsrnn(c) => Box::new(DsRnn::new(c, head.dim(), seed)),
             PpoNet::CrowdnavPp(c) => Box::new(CrowdnavPp::new(c, head.dim(), seed)),
+            PpoNet::Height(c) => Box::new(HeightNet::new(c, head.dim(), seed)),
         };
         PpoPolicy { net, head }
     }

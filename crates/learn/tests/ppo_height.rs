@@ -1,0 +1,637 @@
+//! HEIGHT's actor-critic (`herd_learn::ppo::HeightNet`): outputs and gradients through
+//! time against the formula in f64 and its central finite differences, the sequence form
+//! against step-by-step calls, episode starts against a zero state, seeding, masked and
+//! undetected humans, the lidar's sizes, the observation on a hand-worked state, and the
+//! config's checks against the world.
+
+use herd_learn::ppo::{
+    HeightConfig, HeightNet, Joint, MIN_RAYS, PolicyNet, PpoConfig, PpoNet, height_features,
+    height_obs_dim, lidar_len_out,
+};
+use herd_nn::layers::Params;
+use rand::{RngExt as _, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Sizes small enough for finite differences in every weight; 82 rays leave the lidar
+/// 82 → 37 → 17 → 7 → 2 long, so the flatten's channel-major order is exercised.
+fn tiny() -> HeightConfig {
+    HeightConfig {
+        humans: 3,
+        rays: 82,
+        robot_embed: 3,
+        self_attn: 4,
+        heads: 2,
+        human_embed: 3,
+        attention: 3,
+        lidar_channels: [2, 2, 3, 2],
+        lidar_embed: 3,
+        node_embed: 4,
+        node_hidden: 4,
+        head_hidden: 5,
+    }
+}
+
+fn uniform(rng: &mut ChaCha8Rng, n: usize, lo: f32, hi: f32) -> Vec<f32> {
+    (0..n).map(|_| rng.random_range(lo..hi)).collect()
+}
+
+/// Observations (random values, masks 0/1 with some rows detecting nobody), an initial
+/// state and per-row loss weights.
+struct Batch {
+    obs: Vec<f32>,
+    state: Vec<f32>,
+    w: Vec<f32>,
+    u: Vec<f32>,
+}
+
+fn batch(net: &HeightNet, steps: usize, seqs: usize, seed: u64) -> Batch {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let rows = steps * seqs;
+    let n = net.config().humans;
+    let mut obs = uniform(&mut rng, rows * net.obs_dim(), -1.5, 1.5);
+    for (r, row) in obs.chunks_mut(net.obs_dim()).enumerate() {
+        let detected = (r * 2 + 1) % (n + 2); // 1, 3, 0, 2, 4 → capped at n
+        for (j, m) in row[5 + 4 * n..5 + 5 * n].iter_mut().enumerate() {
+            *m = if j < detected { 1.0 } else { 0.0 };
+        }
+        for l in &mut row[5 + 5 * n..] {
+            *l = l.abs() * 3.0; // ranges ≥ 0
+        }
+    }
+    Batch {
+        obs,
+        state: uniform(&mut rng, seqs * net.state_dim(), -0.8, 0.8),
+        w: uniform(&mut rng, rows * net.head_dim(), -1.0, 1.0),
+        u: uniform(&mut rng, rows, -1.0, 1.0),
+    }
+}
+
+fn f64s(v: &[f32]) -> Vec<f64> {
+    v.iter().map(|&x| x as f64).collect()
+}
+
+fn lin(x: &[f64], w: &[f64], b: &[f64]) -> Vec<f64> {
+    b.iter()
+        .enumerate()
+        .map(|(o, &bo)| {
+            bo + x
+                .iter()
+                .zip(&w[o * x.len()..])
+                .map(|(a, c)| a * c)
+                .sum::<f64>()
+        })
+        .collect()
+}
+
+fn relu(x: Vec<f64>) -> Vec<f64> {
+    x.into_iter().map(|v| v.max(0.0)).collect()
+}
+
+fn tanh(x: Vec<f64>) -> Vec<f64> {
+    x.into_iter().map(f64::tanh).collect()
+}
+
+fn sig(x: f64) -> f64 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Softmax of `s` over the entries `m` marks (others 0; all 0 when none is marked).
+fn masked_softmax(s: &[f64], m: &[bool]) -> Vec<f64> {
+    if !m.iter().any(|&v| v) {
+        return vec![0.0; s.len()];
+    }
+    let mx = s
+        .iter()
+        .zip(m)
+        .filter(|p| *p.1)
+        .fold(f64::NEG_INFINITY, |a, (&v, _)| a.max(v));
+    let e: Vec<f64> = s
+        .iter()
+        .zip(m)
+        .map(|(&v, &k)| if k { (v - mx).exp() } else { 0.0 })
+        .collect();
+    let t: f64 = e.iter().sum();
+    e.into_iter().map(|v| v / t).collect()
+}
+
+/// PyTorch's GRU cell (gates r, z, n) from `[weight_ih, weight_hh, bias_ih, bias_hh]`.
+fn gru(p: &[Vec<f64>], x: &[f64], h: &[f64]) -> Vec<f64> {
+    let (gi, gh) = (lin(x, &p[0], &p[2]), lin(h, &p[1], &p[3]));
+    let hd = h.len();
+    (0..hd)
+        .map(|j| {
+            let r = sig(gi[j] + gh[j]);
+            let z = sig(gi[hd + j] + gh[hd + j]);
+            let n = (gi[2 * hd + j] + r * gh[2 * hd + j]).tanh();
+            (1.0 - z) * n + z * h[j]
+        })
+        .collect()
+}
+
+/// Rows of one set.
+type Rows = [Vec<f64>];
+
+/// PyTorch's `nn.MultiheadAttention` over one set (`q`, `k`, `v` rows of width E, key
+/// mask), from `[q_proj.w, q_proj.b, k…, v…, out_proj.w, out_proj.b]`; a query with no
+/// valid key gets `out_proj`'s bias.
+fn mha(
+    p: &[Vec<f64>],
+    heads: usize,
+    (q, k, v): (&Rows, &Rows, &Rows),
+    m: &[bool],
+) -> Vec<Vec<f64>> {
+    let qp: Vec<Vec<f64>> = q.iter().map(|x| lin(x, &p[0], &p[1])).collect();
+    let kp: Vec<Vec<f64>> = k.iter().map(|x| lin(x, &p[2], &p[3])).collect();
+    let vp: Vec<Vec<f64>> = v.iter().map(|x| lin(x, &p[4], &p[5])).collect();
+    let e = qp[0].len();
+    let d = e / heads;
+    qp.iter()
+        .map(|qi| {
+            let mut c = vec![0.0; e];
+            for h in 0..heads {
+                let cols = h * d..(h + 1) * d;
+                let s: Vec<f64> = kp
+                    .iter()
+                    .map(|kj| dot(&qi[cols.clone()], &kj[cols.clone()]) / (d as f64).sqrt())
+                    .collect();
+                let a = masked_softmax(&s, m);
+                for (j, vj) in vp.iter().enumerate() {
+                    for col in cols.clone() {
+                        c[col] += a[j] * vj[col];
+                    }
+                }
+            }
+            lin(&c, &p[6], &p[7])
+        })
+        .collect()
+}
+
+/// PyTorch's `nn.Conv1d` (stride 2, no padding) on `x` `[in, len]` with `w`
+/// `[out, in, k]`: `[out, len_out]`, channel-major.
+fn conv(x: &[f64], ch: usize, w: &[f64], b: &[f64], k: usize) -> Vec<f64> {
+    let len = x.len() / ch;
+    let lo = (len - k) / 2 + 1;
+    let mut y = vec![0.0; b.len() * lo];
+    for (o, &bo) in b.iter().enumerate() {
+        for t in 0..lo {
+            let mut acc = bo;
+            for c in 0..ch {
+                for kk in 0..k {
+                    acc += w[(o * ch + c) * k + kk] * x[c * len + t * 2 + kk];
+                }
+            }
+            y[o * lo + t] = acc;
+        }
+    }
+    y
+}
+
+/// The module docs' formula in f64, row by row, from the parameters in
+/// `params_and_grads` order: `(head, value)` of every row.
+fn reference(
+    p: &[Vec<f64>],
+    cfg: &HeightConfig,
+    (obs, state): (&[f64], &[f64]),
+    (steps, seqs): (usize, usize),
+    starts: &[bool],
+) -> (Vec<f64>, Vec<f64>) {
+    let n = cfg.humans;
+    let od = height_obs_dim(n, cfg.rays);
+    let mut st: Vec<Vec<f64>> = state.chunks(cfg.node_hidden).map(|s| s.to_vec()).collect();
+    let (mut head, mut value) = (Vec::new(), Vec::new());
+    for t in 0..steps {
+        for (i, s) in st.iter_mut().enumerate() {
+            let row = &obs[(t * seqs + i) * od..][..od];
+            if starts[t * seqs + i] {
+                s.fill(0.0);
+            }
+            let r = relu(lin(&row[..5], &p[0], &p[1]));
+            let m: Vec<bool> = row[5 + 4 * n..5 + 5 * n].iter().map(|&v| v > 0.5).collect();
+            let e: Vec<Vec<f64>> = (0..n)
+                .map(|j| relu(lin(&row[5 + 4 * j..9 + 4 * j], &p[2], &p[3])))
+                .collect();
+            let q: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[4], &p[5])).collect();
+            let k: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[6], &p[7])).collect();
+            let v: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[8], &p[9])).collect();
+            let z = mha(&p[10..18], cfg.heads, (&q, &k, &v), &m);
+            let sj: Vec<Vec<f64>> = z.iter().map(|x| relu(lin(x, &p[18], &p[19]))).collect();
+            let qa = lin(&r, &p[20], &p[21]);
+            let temp = n as f64 / (cfg.attention as f64).sqrt();
+            let sc: Vec<f64> = sj
+                .iter()
+                .map(|x| dot(&qa, &lin(x, &p[22], &p[23])) * temp)
+                .collect();
+            let alpha = masked_softmax(&sc, &m);
+            let att: Vec<f64> = (0..cfg.human_embed)
+                .map(|c| (0..n).map(|j| alpha[j] * sj[j][c]).sum())
+                .collect();
+            let mut x = row[5 + 5 * n..].to_vec();
+            let mut ch = 1;
+            for (c, &kk) in [10, 5, 5, 5].iter().enumerate() {
+                x = relu(conv(&x, ch, &p[24 + 2 * c], &p[25 + 2 * c], kk));
+                ch = cfg.lidar_channels[c];
+            }
+            let l = relu(lin(&x, &p[32], &p[33]));
+            let u = relu(lin(&r, &p[34], &p[35]));
+            let g = relu(lin(&att, &p[36], &p[37]));
+            let o = relu(lin(&l, &p[38], &p[39]));
+            let h = gru(&p[40..44], &[u, g, o].concat(), s);
+            let tower = |k: usize| {
+                let a = tanh(lin(&h, &p[k], &p[k + 1]));
+                let a = tanh(lin(&a, &p[k + 2], &p[k + 3]));
+                lin(&a, &p[k + 4], &p[k + 5])
+            };
+            head.extend(tower(44));
+            value.extend(tower(50));
+            *s = h;
+        }
+    }
+    (head, value)
+}
+
+fn dot64(a: &[f64], b: &[f32]) -> f64 {
+    a.iter().zip(b).map(|(&x, &y)| x * y as f64).sum()
+}
+
+/// The whole network — self-attention, robot–human attention with masked and undetected
+/// humans, the lidar's convolutions, the GRU through time, both towers — over 3 steps × 2
+/// sequences with an episode starting in sequence 0 at step 1 and a nonzero initial state:
+/// its outputs against the module docs' formula in f64, and the gradient of
+/// `Σ w ⊙ head + Σ u ⊙ value` in every parameter against central differences of that
+/// formula (f64, step `1e-6·max(1, |θ|)`, as `herd_nn`'s layer tests).
+#[test]
+fn height_gradient_through_time_matches_finite_differences() {
+    let (steps, seqs) = (3, 2);
+    let mut starts = vec![false; steps * seqs];
+    starts[seqs] = true;
+    let cfg = tiny();
+    let mut net = HeightNet::new(&cfg, 3, 3);
+    // Tensors: 44 before the towers, then the actor's three Linears (weight, bias), then
+    // the critic's. Undo the actor output's 0.01 scale so its path is not all near 0.
+    assert_eq!(net.params_and_grads().len(), 56);
+    for p in net.params_and_grads().iter_mut().skip(48).take(2) {
+        p.value.iter_mut().for_each(|v| *v *= 100.0);
+    }
+    let b = batch(&net, steps, seqs, 17);
+    net.zero_grad();
+    let mut state = b.state.clone();
+    let out = net.forward(&b.obs, steps, seqs, &mut state, &starts);
+    net.backward(&b.w, &b.u);
+    let (analytic, mut p): (Vec<Vec<f32>>, Vec<Vec<f64>>) = net
+        .params_and_grads()
+        .iter()
+        .map(|p| (p.grad.to_vec(), f64s(p.value)))
+        .unzip();
+    let (obs, state0) = (f64s(&b.obs), f64s(&b.state));
+    let (head, value) = reference(&p, &cfg, (&obs, &state0), (steps, seqs), &starts);
+    for (what, got, want) in [("head", &out.head, &head), ("value", &out.value, &value)] {
+        for (k, (&g, &w)) in got.iter().zip(want).enumerate() {
+            assert!(
+                (g as f64 - w).abs() <= 1e-5 * (1.0 + w.abs()),
+                "{what}[{k}]: {g} vs {w}"
+            );
+        }
+    }
+    let loss = |p: &[Vec<f64>]| {
+        let (h, v) = reference(p, &cfg, (&obs, &state0), (steps, seqs), &starts);
+        dot64(&h, &b.w) + dot64(&v, &b.u)
+    };
+    let mut worst = 0.0f64;
+    let mut nonzero = 0;
+    for (k, g) in analytic.iter().enumerate() {
+        for (i, &gi) in g.iter().enumerate() {
+            let x0 = p[k][i];
+            let h = 1e-6 * x0.abs().max(1.0);
+            p[k][i] = x0 + h;
+            let up = loss(&p);
+            p[k][i] = x0 - h;
+            let dn = loss(&p);
+            p[k][i] = x0;
+            let want = (up - dn) / (2.0 * h);
+            let err = (gi as f64 - want).abs();
+            worst = worst.max(err / (1e-6 + want.abs()));
+            nonzero += usize::from(want.abs() > 1e-6);
+            assert!(
+                err <= 1e-6 + 1e-3 * want.abs(),
+                "tensor {k} [{i}]: analytic {gi} vs numeric {want}"
+            );
+        }
+    }
+    let total: usize = analytic.iter().map(Vec::len).sum();
+    println!("worst relative error {worst:.2e}, {nonzero} of {total} gradients nonzero");
+    assert!(nonzero * 2 > total, "most parameters must matter");
+}
+
+/// The same rows, steps and starts in one call and in one call per step carrying `state`.
+#[test]
+fn three_steps_at_once_equal_three_single_steps_bit_for_bit() {
+    let (steps, seqs) = (3, 2);
+    let starts = [false, false, true, false, false, true];
+    let mut net = HeightNet::new(&tiny(), 3, 8);
+    let b = batch(&net, steps, seqs, 4);
+    let mut all_state = b.state.clone();
+    let all = net.forward(&b.obs, steps, seqs, &mut all_state, &starts);
+    let (od, hd) = (net.obs_dim(), net.head_dim());
+    let mut state = b.state.clone();
+    let (mut head, mut value) = (Vec::new(), Vec::new());
+    for t in 0..steps {
+        let rows = t * seqs..(t + 1) * seqs;
+        let obs = &b.obs[rows.start * od..rows.end * od];
+        let o = net.forward(obs, 1, seqs, &mut state, &starts[rows]);
+        head.extend(o.head);
+        value.extend(o.value);
+    }
+    assert_eq!(head.len(), steps * seqs * hd);
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&head), bits(&all.head));
+    assert_eq!(bits(&value), bits(&all.value));
+    assert_eq!(bits(&state), bits(&all_state));
+    assert_ne!(state, b.state, "the state moved");
+}
+
+/// A row that starts an episode sees a zero state, whatever `state` held.
+#[test]
+fn an_episode_start_gives_what_a_zero_state_gives() {
+    let (steps, seqs) = (3, 2);
+    let mut net = HeightNet::new(&tiny(), 3, 5);
+    let sd = net.state_dim();
+    let b = batch(&net, steps, seqs, 6);
+    let mut starts = vec![false; steps * seqs];
+    starts[0] = true;
+    let mut state = b.state.clone();
+    let got = net.forward(&b.obs, steps, seqs, &mut state, &starts);
+    let mut zeroed = b.state.clone();
+    zeroed[..sd].fill(0.0);
+    let mut zstate = zeroed.clone();
+    let want = net.forward(&b.obs, steps, seqs, &mut zstate, &[]);
+    assert_eq!(got, want);
+    assert_eq!(state, zstate);
+    let mut s = b.state.clone();
+    let carried = net.forward(&b.obs, steps, seqs, &mut s, &[]);
+    assert_ne!(carried.value[0], want.value[0]);
+    assert_eq!(carried.value[1], want.value[1]);
+}
+
+/// An episode starting mid-batch: the rows from the start on equal a fresh run of those
+/// rows from a zero state.
+#[test]
+fn an_episode_start_mid_batch_forgets_the_rows_before_it() {
+    let (steps, seqs) = (3, 1);
+    let mut net = HeightNet::new(&tiny(), 3, 9);
+    let b = batch(&net, steps, seqs, 10);
+    let od = net.obs_dim();
+    let mut state = b.state.clone();
+    let got = net.forward(&b.obs, steps, seqs, &mut state, &[false, true, false]);
+    let mut fresh = vec![0.0; net.state_dim()];
+    let want = net.forward(&b.obs[od..], 2, seqs, &mut fresh, &[]);
+    assert_eq!(&got.value[1..], &want.value[..]);
+    assert_eq!(&got.head[3..], &want.head[..]);
+    assert_eq!(state, fresh);
+}
+
+fn weights(net: &mut HeightNet) -> Vec<Vec<f32>> {
+    net.params_and_grads()
+        .iter()
+        .map(|p| p.value.to_vec())
+        .collect()
+}
+
+#[test]
+fn the_same_seed_gives_the_same_weights_and_another_seed_does_not() {
+    let cfg = tiny();
+    let a = weights(&mut HeightNet::new(&cfg, 3, 1));
+    assert_eq!(a, weights(&mut HeightNet::new(&cfg, 3, 1)));
+    let b = weights(&mut HeightNet::new(&cfg, 3, 2));
+    assert_eq!(a.len(), b.len());
+    for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert_ne!(x, y, "tensor {k} ignores the seed");
+    }
+}
+
+/// Every slot undetected (a row HEIGHT's env never gives: it reports one dummy human):
+/// finite outputs and gradients, and the humans' values do not matter.
+#[test]
+fn every_human_masked_gives_finite_outputs_that_ignore_the_humans() {
+    let cfg = HeightConfig::default();
+    let mut net = HeightNet::new(&cfg, 9, 4);
+    let n = cfg.humans;
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut obs = uniform(&mut rng, net.obs_dim(), 0.0, 5.0);
+    obs[5 + 4 * n..5 + 5 * n].fill(0.0);
+    let mut state = vec![0.0; net.state_dim()];
+    let out = net.forward(&obs, 1, 1, &mut state, &[]);
+    assert!(out.head.iter().chain(&out.value).all(|v| v.is_finite()));
+    net.zero_grad();
+    net.backward(&[1.0; 9], &[1.0]);
+    for p in net.params_and_grads() {
+        assert!(p.grad.iter().all(|g| g.is_finite()), "{}", p.name);
+    }
+    obs[5..5 + 4 * n].fill(15.0);
+    let mut s2 = vec![0.0; net.state_dim()];
+    assert_eq!(net.forward(&obs, 1, 1, &mut s2, &[]), out);
+    assert_eq!(s2, state);
+}
+
+/// With some humans detected, what an undetected slot holds changes nothing; what a
+/// detected one holds does.
+#[test]
+fn an_undetected_slot_is_ignored_and_a_detected_one_is_not() {
+    let cfg = tiny();
+    let mut net = HeightNet::new(&cfg, 3, 6);
+    let n = cfg.humans;
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut obs = uniform(&mut rng, net.obs_dim(), 0.0, 2.0);
+    obs[5 + 4 * n..5 + 5 * n].copy_from_slice(&[1.0, 1.0, 0.0]);
+    let run = |net: &mut HeightNet, o: &[f32]| {
+        let mut s = vec![0.0; net.state_dim()];
+        net.forward(o, 1, 1, &mut s, &[])
+    };
+    let base = run(&mut net, &obs);
+    let mut other = obs.clone();
+    other[5 + 8..5 + 12].copy_from_slice(&[9.0, -3.0, 2.0, 7.0]); // slot 2, masked
+    assert_eq!(run(&mut net, &other), base);
+    other[5] += 0.5; // slot 0, detected
+    assert_ne!(run(&mut net, &other).value, base.value);
+}
+
+#[test]
+fn the_full_size_network_has_height_s_shapes() {
+    assert_eq!(lidar_len_out(180), Some(8));
+    assert_eq!(lidar_len_out(MIN_RAYS), Some(1));
+    assert_eq!(lidar_len_out(MIN_RAYS - 1), None);
+    let cfg = HeightConfig::default();
+    assert_eq!(cfg.lidar_flat(), 256, "PROTOCOLS.md's Linear(256, 64)");
+    let mut net = HeightNet::new(&cfg, 9, 0);
+    assert_eq!((net.obs_dim(), net.state_dim()), (5 + 11 * 5 + 180, 128));
+    let shapes: Vec<Vec<usize>> = net
+        .params_and_grads()
+        .iter()
+        .map(|p| p.shape.clone())
+        .collect();
+    assert_eq!(shapes.len(), 56);
+    assert_eq!(shapes[0], vec![64, 5]); // robot
+    assert_eq!(shapes[2], vec![128, 4]); // human embedding
+    assert_eq!(
+        (shapes[4].clone(), shapes[10].clone()),
+        (vec![128, 128], vec![128, 128])
+    );
+    assert_eq!(shapes[18], vec![64, 128]); // spatial
+    assert_eq!(
+        (shapes[20].clone(), shapes[22].clone()),
+        (vec![128, 64], vec![128, 64])
+    );
+    assert_eq!(shapes[24], vec![16, 1, 10]);
+    assert_eq!(shapes[26], vec![32, 16, 5]);
+    assert_eq!(
+        (shapes[28].clone(), shapes[30].clone()),
+        (vec![32, 32, 5], vec![32, 32, 5])
+    );
+    assert_eq!(shapes[32], vec![64, 256]); // lidar Linear
+    assert_eq!(shapes[34], vec![32, 64]); // fusion: robot
+    assert_eq!(shapes[36], vec![32, 64]); // humans
+    assert_eq!(shapes[38], vec![64, 64]); // lidar
+    assert_eq!(
+        (shapes[40].clone(), shapes[41].clone()),
+        (vec![384, 128], vec![384, 128])
+    );
+    assert_eq!(
+        (shapes[44].clone(), shapes[46].clone()),
+        (vec![256, 128], vec![256, 256])
+    );
+    assert_eq!(
+        (shapes[48].clone(), shapes[54].clone()),
+        (vec![9, 256], vec![1, 256])
+    );
+}
+
+#[test]
+fn height_config_checks_name_the_field() {
+    let ok = HeightConfig::default();
+    assert_eq!(ok.validate("ppo.net."), Ok(()));
+    let bad = |f: fn(&mut HeightConfig), want: &str| {
+        let mut c = HeightConfig::default();
+        f(&mut c);
+        let e = c.validate("ppo.net.").unwrap_err();
+        assert!(e.starts_with(want), "{e}");
+    };
+    bad(|c| c.rays = 65, "ppo.net.rays = 65");
+    bad(|c| c.heads = 3, "ppo.net.self_attn = 128");
+    bad(|c| c.node_embed = 63, "ppo.net.node_embed = 63");
+    bad(|c| c.lidar_channels[2] = 0, "ppo.net.lidar_channels");
+    bad(|c| c.humans = 0, "ppo.net.humans = 0");
+    let parsed: HeightConfig = toml::from_str("rays = 90\nhumans = 4").unwrap();
+    assert_eq!((parsed.rays, parsed.humans, parsed.heads), (90, 4, 8));
+    assert!(toml::from_str::<HeightConfig>("ray = 90").is_err());
+}
+
+/// In HEIGHT's world the defaults fit; a wrong slot count or ray count is named with the
+/// fix, and a world without a lidar is refused.
+#[test]
+fn height_net_must_match_the_world_s_humans_and_rays() {
+    let env = herd_sim::scenarios::env_config("height", &toml::Table::new()).unwrap();
+    let mut cfg = PpoConfig {
+        n_envs: 28,
+        net: PpoNet::Height(HeightConfig::default()),
+        ..PpoConfig::default()
+    };
+    assert_eq!(cfg.net.kind(), "height");
+    assert_eq!(cfg.validate_for(&env), Ok(()));
+    cfg.net = PpoNet::Height(HeightConfig {
+        rays: 90,
+        ..HeightConfig::default()
+    });
+    let e = cfg.validate_for(&env).unwrap_err();
+    assert!(
+        e.contains("train.net.rays = 90") && e.contains("set train.net.rays = 180"),
+        "{e}"
+    );
+    cfg.net = PpoNet::Height(HeightConfig {
+        humans: 9,
+        ..HeightConfig::default()
+    });
+    let e = cfg.validate_for(&env).unwrap_err();
+    assert!(e.contains("set train.net.humans = 11"), "{e}");
+    cfg.net = PpoNet::Height(HeightConfig {
+        humans: 5,
+        ..HeightConfig::default()
+    });
+    let plain = herd_sim::EnvConfig::default();
+    let e = cfg.validate_for(&plain).unwrap_err();
+    assert!(
+        e.contains("train.net.rays = 180: the world has no lidar"),
+        "{e}"
+    );
+    let (dim, _) = PpoNet::Height(HeightConfig::default()).features(11);
+    assert_eq!(dim, 240);
+}
+
+#[test]
+fn height_features_on_a_hand_worked_joint_state() {
+    // px, py, vx, vy, r, gx, gy, v_pref, θ = 0 (heading +x; HEIGHT's frame puts it at +y)
+    let robot = [1.0, 2.0, 0.5, -0.5, 0.2, 4.0, 5.0, 0.5, 0.0];
+    let humans = [
+        2.0, 4.0, 0.1, 0.2, 0.25, // slot 0: rel (1, 2), distance 2.24
+        -1.0, 0.5, 0.0, 0.0, 0.25, // slot 1: rel (-2, -1.5), distance 2.5
+        9.0, 9.0, 1.0, 1.0, 0.25, // slot 2: undetected
+        1.5, 2.0, 0.5, -0.25, 0.25, // slot 3: rel (0.5, 0), distance 0.5
+    ];
+    let lidar = [3.0, 2.5, 25.0, 0.75];
+    let mask = [true, true, false, true];
+    assert_eq!(height_obs_dim(4, 4), 29);
+    let mut out = vec![f32::NAN; 29];
+    let j = Joint {
+        robot: &robot,
+        humans: &humans,
+        mask: Some(&mask),
+        lidar: &lidar,
+    };
+    height_features(&j, &mut out);
+    // Robot frame at θ = 0: (x, y) → (−y, x).
+    let want = [
+        1.0, 2.0, 4.0, 5.0, 0.0, // robot_node
+        0.0, 0.5, 0.25, 0.5, // slot 3, nearest
+        -2.0, 1.0, -0.2, 0.1, // slot 0
+        1.5, -2.0, 0.0, 0.0, // slot 1
+        15.0, 15.0, 15.0, 15.0, // undetected
+        1.0, 1.0, 1.0, 0.0, // mask
+        3.0, 2.5, 25.0, 0.75, // lidar
+    ];
+    assert_eq!(out, want);
+    // Without a mask every slot is detected: slot 2 comes last (farthest).
+    height_features(&Joint { mask: None, ..j }, &mut out);
+    assert_eq!(&out[17..21], &[-7.0, 8.0, -1.0, 1.0]);
+    assert_eq!(&out[21..25], &[1.0; 4]);
+    // At any heading a human straight ahead is at +y, one to the left at −x.
+    let th = 0.7f64;
+    let r = [0.0, 0.0, 0.0, 0.0, 0.2, 1.0, 1.0, 0.5, th];
+    let (s, c) = th.sin_cos();
+    let h = [
+        2.0 * c,
+        2.0 * s,
+        c,
+        s,
+        0.25,
+        -3.0 * s,
+        3.0 * c,
+        0.0,
+        0.0,
+        0.25,
+    ];
+    let mut o = vec![0.0; height_obs_dim(2, 0)];
+    height_features(
+        &Joint {
+            robot: &r,
+            humans: &h,
+            mask: None,
+            lidar: &[],
+        },
+        &mut o,
+    );
+    let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+    assert!(close(&o[5..9], &[0.0, 2.0, 0.0, 1.0]), "{:?}", &o[5..9]);
+    assert!(close(&o[9..11], &[-3.0, 0.0]), "{:?}", &o[9..11]);
+}
