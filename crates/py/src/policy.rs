@@ -1,8 +1,15 @@
-//! `Policy`: a trained run's robot (`herd_learn::LookaheadPolicy`) for Python, acting on
-//! every world of a `Worlds` in one call with the GIL released, exactly as `herd test` acts.
+//! `Policy`: a trained run's robot (`herd_learn::TrainedPolicy`: a value run's
+//! `LookaheadPolicy` or a PPO run's `PpoRobot`) for Python, acting on every world of a
+//! `Worlds` in one call with the GIL released, exactly as `herd test` acts.
+//!
+//! A PPO policy keeps one recurrent state per world index of the `Worlds` it acts on,
+//! started afresh whenever that world's episode is at its first step (time 0): what
+//! `RobotPolicy::begin_episode` does in `herd test`.
 
+use herd_learn::ppo::Actions;
 use herd_learn::{
-    ConstantVelocity, Lookahead, LookaheadPolicy, LookaheadReward, RunConfig, TrueStep, load_policy,
+    ConstantVelocity, Lookahead, LookaheadPolicy, LookaheadReward, RunConfig, TrainedPolicy,
+    TrueStep, load_policy,
 };
 use herd_sim::{
     Autoreset, Command, Commands, FullState, Kinematics, ObsLayout, ObsOut, ObservableState,
@@ -17,21 +24,32 @@ use pyo3::types::{PyBytes, PyDict};
 use crate::worlds::PyWorlds;
 use crate::{guard, try_lock, value_error};
 
-/// A trained robot: its value network, encoder, action set and lookahead.
+/// A trained robot: a value run's network, encoder, action set and lookahead, or a PPO
+/// run's policy network and head.
 #[pyclass(module = "herd._herd", name = "Policy", frozen)]
 pub struct PyPolicy {
     run: RunConfig,
     /// Behind a mutex taken with [`crate::try_lock`] because a Python object may be shared
     /// between threads (the network is `Send`, not `Sync`) and decisions release the GIL: a
     /// second thread gets [`NOT_THREAD_SAFE`] rather than waiting with the GIL held.
-    policy: Mutex<LookaheadPolicy>,
+    policy: Mutex<Held>,
     /// The run folder it reports as `run_dir`.
     dir: String,
     /// The policy's fixed facts, kept outside the mutex so that reading them never fails:
-    /// its action set's name, its lookahead's name and its network's parameter count.
-    action_space: &'static str,
-    lookahead: &'static str,
+    /// its network kind, its action set's name (None: a PPO policy's continuous commands),
+    /// its lookahead's name (None for PPO) and its network's parameter count.
+    kind: &'static str,
+    action_space: Option<&'static str>,
+    lookahead: Option<&'static str>,
     num_params: usize,
+    /// A PPO run's `model.safetensors` as loaded (what `model_bytes` returns).
+    ppo_model: Option<Vec<u8>>,
+}
+
+/// The policy and, for a PPO policy, the recurrent state of each world it acts on.
+struct Held {
+    policy: TrainedPolicy,
+    states: Vec<Vec<f32>>,
 }
 
 /// What a second thread calling a busy policy is told.
@@ -49,39 +67,72 @@ type Decisions<'py> = (
 
 #[pymethods]
 impl PyPolicy {
-    /// The final policy of a finished run folder of `herd train` (any network kind);
-    /// `origin` is the run folder to report as `run_dir` when `run_dir` is a copy of it (an
-    /// unpickled policy is loaded from a temporary copy).
+    /// The final policy of a finished run folder of `herd train` (any network kind, either
+    /// learner); `origin` is the run folder to report as `run_dir` when `run_dir` is a copy
+    /// of it (an unpickled policy is loaded from a temporary copy).
     #[staticmethod]
     #[pyo3(signature = (run_dir, origin=None))]
     fn load(run_dir: &str, origin: Option<&str>) -> PyResult<Self> {
         guard(|| {
-            let (run, policy) = load_policy(std::path::Path::new(run_dir)).map_err(value_error)?;
-            let lookahead = match policy.config().lookahead {
-                Lookahead::Cvm => "cvm",
-                Lookahead::QueryEnv => "query_env",
+            let dir = std::path::Path::new(run_dir);
+            let (run, mut policy) = load_policy(dir).map_err(value_error)?;
+            let (kind, action_space, lookahead, num_params, ppo_model) = match &mut policy {
+                TrainedPolicy::Value(p) => (
+                    run.model.kind(),
+                    Some(p.config().action_space.as_str()),
+                    Some(match p.config().lookahead {
+                        Lookahead::Cvm => "cvm",
+                        Lookahead::QueryEnv => "query_env",
+                    }),
+                    p.net().num_params(),
+                    None,
+                ),
+                TrainedPolicy::Ppo { robot, cfg } => {
+                    let path = dir.join("model.safetensors");
+                    let bytes = std::fs::read(&path)
+                        .map_err(|e| value_error(format!("{}: {e}", path.display())))?;
+                    let params = robot.policy().params_and_grads();
+                    let n = params.iter().map(|p| p.value.len()).sum();
+                    (
+                        cfg.net.kind(),
+                        cfg.action_space.map(|a| a.as_str()),
+                        None,
+                        n,
+                        Some(bytes),
+                    )
+                }
             };
             Ok(PyPolicy {
-                action_space: policy.config().action_space.as_str(),
+                kind,
+                action_space,
                 lookahead,
-                num_params: policy.net().num_params(),
+                num_params,
+                ppo_model,
                 run,
-                policy: Mutex::new(policy),
+                policy: Mutex::new(Held {
+                    policy,
+                    states: Vec::new(),
+                }),
                 dir: origin.unwrap_or(run_dir).to_string(),
             })
         })
     }
 
+    /// `"value"` or `"ppo"`: the run's learner.
     #[getter]
-    fn kind(&self) -> &'static str {
-        self.run.model.kind()
+    fn algorithm(&self) -> &'static str {
+        self.run.train.algorithm()
     }
     #[getter]
-    fn action_space(&self) -> &'static str {
+    fn kind(&self) -> &'static str {
+        self.kind
+    }
+    #[getter]
+    fn action_space(&self) -> Option<&'static str> {
         self.action_space
     }
     #[getter]
-    fn lookahead(&self) -> &'static str {
+    fn lookahead(&self) -> Option<&'static str> {
         self.lookahead
     }
     #[getter]
@@ -91,7 +142,11 @@ impl PyPolicy {
     /// The network's checkpoint (`model.safetensors`) as bytes: with `config_toml`, all
     /// that `load` needs to rebuild this policy (how it pickles).
     fn model_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
-        let bytes = self.lock()?.net().to_bytes();
+        if let Some(b) = &self.ppo_model {
+            return Ok(PyBytes::new(py, b));
+        }
+        let held = self.lock()?;
+        let bytes = value_of(&held.policy)?.net().to_bytes();
         Ok(PyBytes::new(py, &bytes))
     }
     #[getter]
@@ -109,11 +164,19 @@ impl PyPolicy {
         serde_json::to_string(&self.run.env).expect("serialisable")
     }
 
-    /// The network's tensors by name, in PyTorch layout.
+    /// The network's tensors by name, in PyTorch layout (a PPO policy's by their names in
+    /// `model.safetensors`: `000.weight`, …, the head's log-std last).
     fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        let policy = self.lock()?;
-        let net = policy.net();
+        let mut held = self.lock()?;
+        if let Some((robot, _)) = held.policy.as_ppo_mut() {
+            for (k, p) in robot.policy().params_and_grads().into_iter().enumerate() {
+                let a = PyArray1::from_slice(py, p.value).reshape(p.shape.clone())?;
+                d.set_item(format!("{k:03}.{}", p.name), a)?;
+            }
+            return Ok(d);
+        }
+        let net = value_of(&held.policy)?.net();
         for name in net.tensor_names() {
             if let Some((shape, data)) = net.tensor(&name) {
                 let a = PyArray1::from_vec(py, data).reshape(shape)?;
@@ -126,7 +189,7 @@ impl PyPolicy {
     /// The greedy action index for every world of `worlds` (one decision per world, as
     /// `herd test` decides), with the lookahead values `(n, actions)` and attention weights
     /// `(n, humans)` when `annotate` (NaN where a world had none: at the goal, or a network
-    /// without attention).
+    /// without attention; None for a PPO policy, which has neither).
     #[pyo3(signature = (worlds, annotate=false))]
     fn act_worlds<'py>(
         &self,
@@ -137,7 +200,19 @@ impl PyPolicy {
         guard(|| {
             let mut locked = self.lock()?;
             let mut worlds = worlds.lock()?;
-            let space = locked.config().action_space;
+            if locked.policy.algorithm() == "ppo" {
+                let idx = match ppo_decide(&mut locked, &mut worlds, py)? {
+                    PpoDecisions::Indices(idx) => idx,
+                    PpoDecisions::Commands(_) => {
+                        return Err(value_error(
+                            "this PPO policy commands continuous actions: use act_commands",
+                        ));
+                    }
+                };
+                return Ok((PyArray1::from_vec(py, idx), None, None));
+            }
+            let policy = value_of_mut(&mut locked.policy)?;
+            let space = policy.config().action_space;
             if worlds.command() != Command::Discrete(space) {
                 return Err(value_error(format!(
                     "the policy picks from the \"{}\" action set; make the env with \
@@ -151,7 +226,6 @@ impl PyPolicy {
             let mut idx = vec![0i64; n];
             let mut values = vec![f32::NAN; if annotate { n * n_actions } else { 0 }];
             let mut attention = vec![f32::NAN; if annotate { n * humans } else { 0 }];
-            let policy = &mut *locked;
             policy.annotate = annotate;
             let inner = &mut *worlds;
             py.detach(|| {
@@ -176,9 +250,36 @@ impl PyPolicy {
         })
     }
 
+    /// A continuous PPO policy's command `(n, 2)` (the Gaussian's mean; the env clips it to
+    /// `[−1, 1]²`) for every world of `worlds` (made with `continuous=True`).
+    fn act_commands<'py>(
+        &self,
+        py: Python<'py>,
+        worlds: PyRef<'py, PyWorlds>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        guard(|| {
+            let mut locked = self.lock()?;
+            let mut worlds = worlds.lock()?;
+            if locked.policy.algorithm() != "ppo" {
+                return Err(value_error(
+                    "act_commands is a continuous PPO policy's; this policy picks action \
+                     indices: use act_worlds",
+                ));
+            }
+            let n = worlds.len();
+            match ppo_decide(&mut locked, &mut worlds, py)? {
+                PpoDecisions::Commands(c) => Ok(PyArray1::from_vec(py, c).reshape([n, 2])?),
+                PpoDecisions::Indices(_) => Err(value_error(
+                    "this PPO policy picks action indices: use act_worlds",
+                )),
+            }
+        })
+    }
+
     /// The greedy action index for a world-frame joint state: `robot` = `[px, py, vx, vy,
     /// radius, gx, gy, v_pref, θ]`, `humans` = `(N, 5)` rows of `[px, py, vx, vy, radius]`
-    /// (the env's dict observation), predicting humans at constant velocity.
+    /// (the env's dict observation), predicting humans at constant velocity. Value
+    /// policies only (a PPO policy acts on the env).
     #[pyo3(signature = (robot, humans, time_step=0.25, kinematics=None))]
     fn act_joint(
         &self,
@@ -188,7 +289,8 @@ impl PyPolicy {
         kinematics: Option<&str>,
     ) -> PyResult<i64> {
         guard(|| {
-            let mut policy = self.lock()?;
+            let mut held = self.lock()?;
+            let policy = value_of_mut(&mut held.policy)?;
             if policy.config().lookahead == Lookahead::QueryEnv {
                 return Err(value_error(format!(
                     "this {} policy looks ahead with the true simulator (lookahead = \
@@ -205,6 +307,70 @@ impl PyPolicy {
             Ok(k as i64)
         })
     }
+}
+
+/// What a PPO policy decided for every world.
+enum PpoDecisions {
+    Indices(Vec<i64>),
+    /// `(n, 2)` commands, row-major.
+    Commands(Vec<f32>),
+}
+
+/// A PPO policy's decision for every world of `worlds`, each with its own recurrent state
+/// (started afresh at a world's first step), as `PpoRobot::act` decides in `herd test`.
+fn ppo_decide(held: &mut Held, worlds: &mut Worlds, py: Python<'_>) -> PyResult<PpoDecisions> {
+    held.policy
+        .check_world(worlds.config())
+        .map_err(value_error)?;
+    let Held { policy, states } = held;
+    let (robot, cfg) = policy.as_ppo_mut().expect("a PPO policy");
+    if worlds.command() != cfg.command() {
+        return Err(value_error(match cfg.action_space {
+            Some(space) => format!(
+                "the policy picks from the \"{0}\" action set; make the env with \
+                 action_space=\"{0}\" (and discrete actions)",
+                space.as_str()
+            ),
+            None => "the policy commands continuous actions; make the env with \
+                     continuous=True"
+                .to_string(),
+        }));
+    }
+    let n = worlds.len();
+    states.resize_with(n, Vec::new);
+    let sd = robot.state_dim();
+    let discrete = cfg.action_space.is_some();
+    let mut idx = vec![0i64; if discrete { n } else { 0 }];
+    let mut cmds = vec![0f32; if discrete { 0 } else { 2 * n }];
+    py.detach(|| {
+        for (i, state) in states.iter_mut().enumerate() {
+            state.resize(sd, 0.0);
+            let env = worlds.env_mut(i);
+            let start = env.global_time() == 0.0;
+            match robot.decide(env, state, start) {
+                Actions::Discrete(k) => idx[i] = k[0] as i64,
+                Actions::Continuous(a) => cmds[2 * i..2 * i + 2].copy_from_slice(&a[..2]),
+            }
+        }
+    });
+    Ok(match discrete {
+        true => PpoDecisions::Indices(idx),
+        false => PpoDecisions::Commands(cmds),
+    })
+}
+
+/// The value policy, or an error saying that a PPO policy cannot do this.
+fn value_of(p: &TrainedPolicy) -> PyResult<&LookaheadPolicy> {
+    p.as_value().ok_or_else(|| {
+        value_error("a PPO policy has no value network or lookahead: this is a value policy's")
+    })
+}
+
+/// [`value_of`], mutable.
+fn value_of_mut(p: &mut TrainedPolicy) -> PyResult<&mut LookaheadPolicy> {
+    p.as_value_mut().ok_or_else(|| {
+        value_error("a PPO policy has no value network or lookahead: this is a value policy's")
+    })
 }
 
 /// The policy's choice for world `i` of `worlds`, as `RobotPolicy::act` makes it in `herd test`.
@@ -238,7 +404,8 @@ pub fn rust_policy_rate(
     steps: usize,
 ) -> PyResult<f64> {
     guard(|| {
-        let mut p = policy.lock()?;
+        let mut held = policy.lock()?;
+        let p = value_of_mut(&mut held.policy)?;
         let space = p.config().action_space;
         let mut w = Worlds::new(
             &policy.run.env,
@@ -248,7 +415,6 @@ pub fn rust_policy_rate(
             Autoreset::NextStep,
         )
         .map_err(value_error)?;
-        let p = &mut *p;
         p.annotate = false;
         py.detach(|| {
             let mut rows = vec![0f32; num_envs * w.config().max_humans() * herd_sim::observe::ROW];
@@ -273,7 +439,7 @@ pub fn rust_policy_rate(
 
 impl PyPolicy {
     /// The policy, or [`NOT_THREAD_SAFE`] while another thread is deciding with it.
-    fn lock(&self) -> PyResult<MutexGuard<'_, LookaheadPolicy>> {
+    fn lock(&self) -> PyResult<MutexGuard<'_, Held>> {
         try_lock(&self.policy, NOT_THREAD_SAFE)
     }
 }

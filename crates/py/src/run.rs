@@ -59,6 +59,29 @@ fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDi
             let metrics = py.import("json")?.call_method1("loads", (text,))?;
             d.set_item("metrics", metrics)?;
         }
+        Progress::UpdateValidation { update, metrics } => {
+            d.set_item("event", "validation")?;
+            d.set_item("update", update)?;
+            let text = serde_json::to_string(metrics).expect("serialisable");
+            let metrics = py.import("json")?.call_method1("loads", (text,))?;
+            d.set_item("metrics", metrics)?;
+        }
+        Progress::Update {
+            update,
+            updates,
+            steps,
+            episodes,
+            success_rate,
+            mean_return,
+        } => {
+            d.set_item("event", "update")?;
+            d.set_item("update", update + 1)?;
+            d.set_item("updates", updates)?;
+            d.set_item("steps", steps)?;
+            d.set_item("episodes", episodes)?;
+            d.set_item("success_rate", success_rate)?;
+            d.set_item("mean_return", mean_return)?;
+        }
         Progress::Testing => d.set_item("event", "testing")?,
     }
     Ok(d)

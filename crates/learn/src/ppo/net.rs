@@ -27,7 +27,7 @@ pub struct NetOut {
 /// `starts` entry is true begins an episode, so the network zeroes that sequence's state
 /// before it (PyTorch-a2c-ppo's `masks`). A feed-forward network has `state_dim() == 0`,
 /// ignores `state` and `starts`, and sees `steps·batch` independent rows.
-pub trait PolicyNet: Params {
+pub trait PolicyNet: Params + Send {
     /// Values per observation row.
     fn obs_dim(&self) -> usize;
     /// Values per row of [`NetOut::head`].

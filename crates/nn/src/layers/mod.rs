@@ -86,8 +86,9 @@ pub trait Params {
     fn zero_grad(&mut self);
 }
 
-/// A layer mapping `[batch, in_dim]` rows to `[batch, out_dim]` rows.
-pub trait Layer: Params {
+/// A layer mapping `[batch, in_dim]` rows to `[batch, out_dim]` rows (`Send`, so that a
+/// network of layers can act with the GIL released in the Python bindings).
+pub trait Layer: Params + Send {
     /// Width of one input row.
     fn in_dim(&self) -> usize;
     /// Width of one output row.

@@ -33,7 +33,10 @@ def _worlds_of(env: Any) -> _herd.Worlds | None:
 
 
 class Policy:
-    """A trained robot: value network, encoder, action set and one-step lookahead."""
+    """A trained robot: a value run's network, encoder, action set and one-step lookahead, or
+    a PPO run's policy network (its deterministic action: the categorical's argmax or the
+    Gaussian's mean). A recurrent PPO network (DS-RNN) keeps one state per world, started
+    afresh at each episode's first step."""
 
     def __init__(self, inner: _herd.Policy):
         self._p = inner
@@ -61,17 +64,25 @@ class Policy:
         return self._p.run_dir
 
     @property
+    def algorithm(self) -> str:
+        """The run's learner: ``"value"`` or ``"ppo"``."""
+        return self._p.algorithm
+
+    @property
     def kind(self) -> str:
-        """``"sarl"``, ``"cadrl"``, ``"lstm_rl"`` or ``"om_sarl"``."""
+        """The network: ``"sarl"``, ``"cadrl"``, ``"lstm_rl"`` or ``"om_sarl"`` (value runs),
+        ``"mlp"`` or ``"dsrnn"`` (PPO runs)."""
         return self._p.kind
 
     @property
-    def action_space(self) -> str:
+    def action_space(self) -> str | None:
+        """The action set it picks from; None for a PPO policy of continuous commands."""
         return self._p.action_space
 
     @property
-    def lookahead(self) -> str:
-        """``"cvm"`` (humans at constant velocity) or ``"query_env"`` (the true simulator)."""
+    def lookahead(self) -> str | None:
+        """``"cvm"`` (humans at constant velocity) or ``"query_env"`` (the true simulator);
+        None for a PPO policy."""
         return self._p.lookahead
 
     @property
@@ -85,8 +96,12 @@ class Policy:
 
     def env_options(self) -> dict[str, Any]:
         """Options for ``gymnasium.make("herd/CrowdNav-v0", **options)`` giving the world the
-        run was trained and tested in, with the policy's action set."""
-        return {**json.loads(self._p.env_json), "action_space": self.action_space}
+        run was trained and tested in, with the policy's action set (``continuous=True`` for a
+        PPO policy of continuous commands)."""
+        env: dict[str, Any] = json.loads(self._p.env_json)
+        if self.action_space is None:
+            return {**env, "continuous": True}
+        return {**env, "action_space": self.action_space}
 
     def weights(self) -> dict[str, npt.NDArray[np.float32]]:
         """The network's tensors by name (PyTorch layout, float32 copies)."""
@@ -94,11 +109,18 @@ class Policy:
 
     def act(self, env_or_obs: Any, annotate: bool = False) -> Any:
         """The greedy action index: for a herd env (an ``int``), a herd vector env (an int64
-        array, one per world), or a dict observation ``{"robot": (9,), "humans": (N, 5)}``."""
+        array, one per world), or a dict observation ``{"robot": (9,), "humans": (N, 5)}``
+        (value policies). A PPO policy of continuous commands gives a float32 command
+        ``(2,)`` for an env, ``(n, 2)`` for a vector env."""
         worlds = _worlds_of(env_or_obs)
+        single = getattr(getattr(env_or_obs, "unwrapped", env_or_obs), "num_envs", None) is None
+        if worlds is not None and self.algorithm == "ppo" and self.action_space is None:
+            self.action_values = self.attention = None
+            cmds = self._p.act_commands(worlds)
+            return cmds[0] if single else cmds
         if worlds is not None:
             idx, values, attention = self._p.act_worlds(worlds, annotate)
-            if getattr(getattr(env_or_obs, "unwrapped", env_or_obs), "num_envs", None) is None:
+            if single:
                 self.action_values = None if values is None else values[0]
                 self.attention = None if attention is None else attention[0]
                 return int(idx[0])

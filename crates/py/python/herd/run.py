@@ -42,8 +42,10 @@ def train(
     ``config``: a TOML path (``configs/rl-her-cl.toml``), or a dict of overrides of SPEC's
     defaults (``{"train": {"episodes": 200}}``); ``overrides`` adds ``--set``s to a path.
     ``out``: the run folder (default ``runs/<config name>``). ``on_progress`` gets one dict
-    per event (``event``: init, imitation, episode, validation, testing). Ctrl-C stops at the
-    end of the episode in progress after writing a checkpoint, then raises KeyboardInterrupt;
+    per event (``event``: init, imitation, episode, validation, testing; a PPO run's
+    ``train.algorithm = "ppo"``: update, validation, testing; the fields are listed in
+    ``_herd.pyi``). Ctrl-C stops at the end of the episode (PPO: update) in progress after
+    writing a checkpoint, then raises KeyboardInterrupt;
     ``resume=True`` continues it to the same bytes as a run that never stopped.
     """
     sets = _flatten(overrides or {})
