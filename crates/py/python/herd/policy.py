@@ -99,6 +99,7 @@ class Policy:
         run was trained and tested in, with the policy's action set (``continuous=True`` for a
         PPO policy of continuous commands)."""
         env: dict[str, Any] = json.loads(self._p.env_json)
+        env.pop("name", None)  # a scenario world's name: its fields are all here, resolved
         if self.action_space is None:
             return {**env, "continuous": True}
         return {**env, "action_space": self.action_space}
