@@ -413,11 +413,12 @@ impl RunConfig {
                 t.checkpoint_every = t.checkpoint_every.min(100);
             }
             Learning::Ppo(p) => {
-                p.total_steps = p.total_steps.min(20 * p.batch() as u64);
-                p.val_every = p.val_every.min(10);
-                p.val_episodes = p.val_episodes.min(20);
-                p.test_episodes = p.test_episodes.min(50);
-                p.checkpoint_every = p.checkpoint_every.min(5);
+                // Five updates: CrowdNav++'s network takes about a minute each on one core.
+                p.total_steps = p.total_steps.min(5 * p.batch() as u64);
+                p.val_every = p.val_every.min(3);
+                p.val_episodes = p.val_episodes.min(10);
+                p.test_episodes = p.test_episodes.min(20);
+                p.checkpoint_every = p.checkpoint_every.min(2);
             }
         }
         self

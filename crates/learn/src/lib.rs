@@ -1,5 +1,7 @@
-//! herd-learn: value-based navigation (SARL, CADRL, LSTM-RL, OM-SARL) and the paper's
-//! training recipes, with their run folders and results tables.
+//! herd-learn: the learners — value-based navigation (SARL, CADRL, LSTM-RL, OM-SARL) with the
+//! paper's training recipes, and PPO ([`ppo`]) with the field's recurrent networks — behind
+//! one seam ([`learner::Learner`], `[train] algorithm`), with their run folders and results
+//! tables.
 //!
 //! Principal types and the flow between them:
 //! - [`RunConfig`]: one TOML file per run (`[env]`, `[policy]`, `[model]`, `[train]`), every
@@ -12,16 +14,18 @@
 //! - [`Trace`]: one training episode in world frame; [`Trace::relabel`] is HER,
 //!   [`Trace::mc_returns`] the IL targets.
 //! - [`ReplayMemory`]: the ring buffer of transitions the trainer samples.
-//! - [`train`]: the whole run (memory init, IL, RL with target network and ε schedule,
-//!   curriculum stages, validation, final test) in a run folder held by its [`Lease`]:
-//!   `logs` (the CSV logs, checked against the checkpoint on resume) and `checkpoint`
-//!   (atomic, SHA-256 digests), resumable bit-exactly.
+//! - [`train`]: the whole run in a run folder held by its [`Lease`], by the learner of
+//!   [`Learning`] (`[train] algorithm`): the value learner (memory init, IL, RL with target
+//!   network and ε schedule, curriculum stages; `logs`, its CSV logs checked against the
+//!   checkpoint on resume) or PPO (updates over `herd_sim::Worlds`); checkpoints atomic with
+//!   SHA-256 digests, validation, the final test, resumable bit-exactly.
 //! - [`load_policy`]: a finished run folder back as its trained robot ([`TrainedPolicy`]: a
 //!   value run's [`LookaheadPolicy`] or a PPO run's `ppo::PpoRobot`; its digest checked).
 //! - [`reproduce`]: a results table (Table I, CrowdNav's comparison) over recipes and seeds.
 //!
-//! `RunConfig → train → (rollout: CrowdEnv + LookaheadPolicy → Trace → ReplayMemory →
-//! ValueNet::train_step) → model.safetensors + test.json → load_policy`.
+//! `RunConfig → train → Learner::advance (value: CrowdEnv + LookaheadPolicy → Trace →
+//! ReplayMemory → ValueNet::train_step; PPO: Worlds + PolicyNet → GAE → Adam) →
+//! model.safetensors + test.json → load_policy`.
 
 #![forbid(unsafe_code)]
 
