@@ -64,6 +64,22 @@ pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
     }
 }
 
+/// The run folder's logs, as `herd_runlog` defines them: learner (`"value"`, `"ppo"`) →
+/// file name → its columns in order. Python reads the logs by these names.
+#[pyfunction]
+fn log_columns() -> std::collections::BTreeMap<
+    &'static str,
+    std::collections::BTreeMap<&'static str, Vec<&'static str>>,
+> {
+    herd_runlog::LEARNERS
+        .iter()
+        .map(|(learner, logs)| {
+            let files = logs.iter().map(|l| (l.file, l.columns.to_vec())).collect();
+            (*learner, files)
+        })
+        .collect()
+}
+
 #[pymodule]
 fn _herd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<worlds::PyWorlds>()?;
@@ -80,6 +96,7 @@ fn _herd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(crowd::crowd_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios::scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios::scenario_env, m)?)?;
+    m.add_function(wrap_pyfunction!(log_columns, m)?)?;
     m.add("EVENT_NAMES", herd_sim::batch::EVENT_NAMES.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import shutil
 import signal
 import subprocess
@@ -194,3 +195,22 @@ def test_a_two_node_cluster_finishes_a_sweep_after_losing_a_node(tmp_path):
     finally:
         ray.shutdown()
         cluster.shutdown()
+
+
+def test_the_val_csv_the_sweep_reads_is_the_rust_schemas(tmp_path: pathlib.Path) -> None:
+    """The columns Python reads are the ones the learners write (``herd_runlog``)."""
+    cols = _herd.log_columns()
+    assert sorted(cols) == ["ppo", "value"]
+    assert cols["ppo"]["val.csv"][0] == "update"
+    for files in cols.values():
+        assert set(sw.VAL_COLUMNS) <= set(files["val.csv"])
+    committed = os.path.join(ROOT, "results/beyond/rl-her-future-gated-seed0")
+    for name, columns in cols["value"].items():
+        with open(os.path.join(committed, name)) as f:
+            assert f.readline().rstrip("\n") == ",".join(columns)
+    assert sw._read_val(os.path.join(committed, "val.csv"))[-1]["stage"] == "2"
+    bad = str(tmp_path / "val.csv")
+    with open(bad, "w") as f:
+        f.write("episode,success\n0,1\n")
+    with pytest.raises(ValueError, match=r"val\.csv"):
+        sw._read_val(bad)

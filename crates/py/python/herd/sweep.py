@@ -64,10 +64,25 @@ def _val_metrics(row: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+#: The columns of ``val.csv`` that :func:`_val_metrics` reads.
+VAL_COLUMNS = ("success_rate", "collision_rate", "nav_time")
+
+
+def _read_val(path: str) -> list[dict[str, str]]:
+    """The rows of a run's ``val.csv`` (a value or a PPO run's), its header checked against
+    the Rust schema (``_herd.log_columns()``)."""
+    schemas = [files["val.csv"] for files in _herd.log_columns().values()]
+    with open(path) as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames not in schemas:
+            expected = " or ".join(",".join(c) for c in schemas)
+            raise ValueError(f"{path}: header {reader.fieldnames} is not a herd run's val.csv (expected {expected})")
+        return list(reader)
+
+
 def _final(run_dir: str) -> dict[str, Any]:
     """The last validation (so that searches see their metric at the end too) and the test."""
-    with open(os.path.join(run_dir, "val.csv")) as f:
-        last = list(csv.DictReader(f))[-1]
+    last = _read_val(os.path.join(run_dir, "val.csv"))[-1]
     with open(os.path.join(run_dir, "test.json")) as f:
         test = json.load(f)
     return _val_metrics(last) | {f"test_{k}": v for k, v in test.items() if v is not None} | {"done": True}
