@@ -9,6 +9,15 @@
 //! where `mask?` optionally zeroes `C[i, j]` unless `M[i·ldm + j] > 0` (the ReLU
 //! derivative when `M` is the layer's ReLU output).
 //!
+//! With segments of `seg` rows of `B` ([`Gemm::segments`]), each segment's chain starts
+//! from zero and is then added to `C` in turn (what one accumulating call per segment
+//! into a zeroed buffer, then `C += buffer`, computes), with `C` kept in cache across the
+//! segments:
+//!
+//! ```text
+//! C[i, j] = (…((C[i, j] + S_0) + S_1) + …),   S_s = 0 ⊕_{p in segment s} A(i, p)·B[p, j]
+//! ```
+//!
 //! where `A(i, p) = a[i·rsa + p·csa]` (any strides, read as broadcast scalars),
 //! `B` is row-major with row stride `ldb` (contiguous in `j`), and `C` is row-major
 //! with row stride `ldc`. `⊕` is a *sequential* chain of fused multiply-adds in
@@ -19,8 +28,11 @@
 //!
 //! The SIMD paths need `n` to be a multiple of 16 (callers pad feature dimensions);
 //! the scalar path accepts any `n`. The kernel is register-blocked (`MR` rows ×
-//! `NV` vectors of output held in registers over the whole `k` loop) without packing:
-//! the matrices of the SARL network are small enough to live in L1/L2.
+//! `NV` vectors of output held in registers over the whole `k` loop). `B` is not packed
+//! (the matrices of the SARL network are small enough to live in L1/L2); `A` strided in
+//! `p` (the `Aᵀ·B` weight gradients) is copied once into panels of `MR` rows read in
+//! order of `p`, and a segmented GEMM runs in blocks of whole segments over `p` whose
+//! panels fit in L1. Neither changes a value or the order of any operation.
 
 /// Which GEMM implementation runs. Chosen at run time by CPU feature detection
 /// (cached by `std`), unless a thread overrides it with [`on_path`].
@@ -28,7 +40,9 @@
 pub enum KernelPath {
     /// AVX-512F, 16-lane vectors, 6 rows × 4 vectors register block.
     Avx512,
-    /// AVX2 + FMA, 8-lane vectors, 4 rows × 3 vectors register block.
+    /// AVX2 + FMA, 8-lane vectors, 6 rows × 2 vectors register block (12 accumulators,
+    /// two B vectors and a broadcast: 15 of the 16 registers; 4 × 3 took all 16 and the
+    /// compiler spilled an accumulator to the stack in the inner loop, at half the speed).
     Avx2Fma,
     /// Portable scalar loops with `f32::mul_add` (same bits, slower).
     Scalar,
@@ -128,6 +142,10 @@ pub fn detected_path() -> KernelPath {
     KernelPath::Scalar
 }
 
+/// Rows of B (values of `p`) per block of a segmented GEMM (whole segments; see
+/// [`Gemm::run_with`]): 192 rows of a 16-wide B panel and a 6-row A panel take 17 KiB.
+const K_BLOCK: usize = 192;
+
 /// Arguments of one GEMM call (see the module docs for the formula).
 #[derive(Clone, Copy)]
 pub(crate) struct Gemm {
@@ -146,6 +164,8 @@ pub(crate) struct Gemm {
     pub accumulate: bool,
     /// Apply ReLU after the bias.
     pub relu: bool,
+    /// Segment length in `p` (0: one chain over all of `k`); see the module docs.
+    pub seg: usize,
 }
 
 impl Gemm {
@@ -161,6 +181,7 @@ impl Gemm {
             ldc,
             accumulate: false,
             relu: false,
+            seg: 0,
         }
     }
 
@@ -176,6 +197,7 @@ impl Gemm {
             ldc,
             accumulate: false,
             relu: false,
+            seg: 0,
         }
     }
 
@@ -186,6 +208,14 @@ impl Gemm {
 
     pub fn acc(mut self) -> Self {
         self.accumulate = true;
+        self
+    }
+
+    /// Chains of `seg` values of `p` (the last may be shorter), each from zero, added to `C`
+    /// one after another (module docs); `seg > 0`, without bias, ReLU or mask.
+    pub fn segments(mut self, seg: usize) -> Self {
+        assert!(seg > 0, "gemm: segment length 0");
+        self.seg = seg;
         self
     }
 
@@ -229,7 +259,40 @@ impl Gemm {
         if let Some((m, ldm)) = mask {
             assert!((g.m - 1) * ldm + g.n <= m.len(), "gemm: mask too short");
         }
+        assert!(
+            g.seg == 0 || (bias.is_none() && mask.is_none() && !g.relu),
+            "gemm: segments take no bias, ReLU or mask"
+        );
         count_call(path);
+        if g.seg > 0 && g.k > K_BLOCK {
+            // Blocks of whole segments with C stored between them: every element still adds
+            // its segments in order, and a block's panels of A and B stay in L1.
+            let kb = g.seg * (K_BLOCK / g.seg).max(1);
+            for p0 in (0..g.k).step_by(kb) {
+                let acc = g.accumulate || p0 > 0;
+                let sub = Gemm {
+                    k: kb.min(g.k - p0),
+                    accumulate: acc,
+                    ..g
+                };
+                sub.dispatch(path, &a[p0 * g.csa..], &b[p0 * g.ldb..], c, None, None);
+            }
+            return;
+        }
+        g.dispatch(path, a, b, c, bias, mask)
+    }
+
+    /// [`Gemm::run_with`] after its checks.
+    fn dispatch(
+        &self,
+        path: KernelPath,
+        a: &[f32],
+        b: &[f32],
+        c: &mut [f32],
+        bias: Option<&[f32]>,
+        mask: Option<(&[f32], usize)>,
+    ) {
+        let g = *self;
         let bias_ptr = bias.map_or(std::ptr::null(), |s| s.as_ptr());
         let (mask_ptr, ldm) = mask.map_or((std::ptr::null(), 0), |(m, l)| (m.as_ptr(), l));
         match path {
@@ -287,8 +350,17 @@ fn scalar(
         for j in 0..g.n {
             let ci = i * g.ldc + j;
             let mut s = if g.accumulate { c[ci] } else { 0.0 };
-            for p in 0..g.k {
-                s = a[i * g.rsa + p * g.csa].mul_add(b[p * g.ldb + j], s);
+            if g.seg == 0 {
+                for p in 0..g.k {
+                    s = a[i * g.rsa + p * g.csa].mul_add(b[p * g.ldb + j], s);
+                }
+            }
+            for p0 in (0..g.k).step_by(g.seg.max(1)).filter(|_| g.seg > 0) {
+                let mut t = 0.0f32;
+                for p in p0..(p0 + g.seg).min(g.k) {
+                    t = a[i * g.rsa + p * g.csa].mul_add(b[p * g.ldb + j], t);
+                }
+                s += t;
             }
             if let Some(bias) = bias {
                 s += bias[j];
@@ -333,6 +405,65 @@ macro_rules! simd_gemm {
 
             const LANES: usize = $lanes;
             const MR: usize = $mr;
+
+            /// The segmented form of [`micro`] (see the module docs): per segment, a chain
+            /// from zero in registers, then added to the `R × V` block of C.
+            ///
+            /// # Safety
+            /// As [`micro`].
+            #[target_feature(enable = $feat)]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn micro_seg<const R: usize, const V: usize>(
+                k: usize,
+                seg: usize,
+                a: *const f32,
+                (rsa, csa): (usize, usize),
+                b: *const f32,
+                ldb: usize,
+                c: *mut f32,
+                ldc: usize,
+                accumulate: bool,
+            ) {
+                unsafe {
+                    if !accumulate {
+                        for i in 0..R {
+                            for j in 0..V {
+                                $store(c.add(i * ldc + j * LANES), $zero());
+                            }
+                        }
+                    }
+                    let mut off = [0usize; R];
+                    for i in 0..R {
+                        off[i] = i * rsa;
+                    }
+                    let (mut ap, mut bp, mut left) = (a, b, k);
+                    while left > 0 {
+                        let len = seg.min(left);
+                        let mut acc: [[$vt; V]; R] = [[$zero(); V]; R];
+                        for _ in 0..len {
+                            let mut bv: [$vt; V] = [$zero(); V];
+                            for j in 0..V {
+                                bv[j] = $load(bp.add(j * LANES));
+                            }
+                            for i in 0..R {
+                                let av = $set1(*ap.add(off[i]));
+                                for j in 0..V {
+                                    acc[i][j] = $fma(av, bv[j], acc[i][j]);
+                                }
+                            }
+                            ap = ap.add(csa);
+                            bp = bp.add(ldb);
+                        }
+                        for i in 0..R {
+                            for j in 0..V {
+                                let cp = c.add(i * ldc + j * LANES);
+                                $store(cp, $add($load(cp), acc[i][j]));
+                            }
+                        }
+                        left -= len;
+                    }
+                }
+            }
 
             /// Register-blocked micro-kernel: `R` rows × `V` vectors of C.
             ///
@@ -438,21 +569,35 @@ macro_rules! simd_gemm {
             ) {
                 macro_rules! go {
                     ($v:literal) => {
-                        micro::<R, $v>(
-                            g.k,
-                            a,
-                            g.rsa,
-                            g.csa,
-                            b,
-                            g.ldb,
-                            c,
-                            g.ldc,
-                            g.accumulate,
-                            bias,
-                            g.relu,
-                            mask,
-                            ldm,
-                        )
+                        if g.seg > 0 {
+                            micro_seg::<R, $v>(
+                                g.k,
+                                g.seg,
+                                a,
+                                (g.rsa, g.csa),
+                                b,
+                                g.ldb,
+                                c,
+                                g.ldc,
+                                g.accumulate,
+                            )
+                        } else {
+                            micro::<R, $v>(
+                                g.k,
+                                a,
+                                g.rsa,
+                                g.csa,
+                                b,
+                                g.ldb,
+                                c,
+                                g.ldc,
+                                g.accumulate,
+                                bias,
+                                g.relu,
+                                mask,
+                                ldm,
+                            )
+                        }
                     };
                 }
                 unsafe {
@@ -481,6 +626,27 @@ macro_rules! simd_gemm {
             ) {
                 let nv = g.n / LANES;
                 unsafe {
+                    // A strided in `p` (`Aᵀ` products): copied once into panels of `MR` rows
+                    // read in order of `p` (the same values: no bit changes).
+                    let packed = if g.csa != 1 && g.k > 1 {
+                        super::pack_a(g, a, MR)
+                    } else {
+                        std::ptr::null()
+                    };
+                    let blk = |i: usize, r: usize| {
+                        if packed.is_null() {
+                            (a.add(i * g.rsa), *g)
+                        } else {
+                            (
+                                packed.add(i * g.k),
+                                Gemm {
+                                    rsa: 1,
+                                    csa: r,
+                                    ..*g
+                                },
+                            )
+                        }
+                    };
                     for (j0, v) in super::chunks(nv, $nvmax) {
                         let col = j0 * LANES;
                         let bj = b.add(col);
@@ -494,21 +660,22 @@ macro_rules! simd_gemm {
                         };
                         let mut i = 0;
                         while i + MR <= g.m {
-                            let (ai, ci) = (a.add(i * g.rsa), c.add(i * g.ldc + col));
-                            rows::<MR>(v, g, ai, bj, ci, biasj, mk(i), ldm);
+                            let ((ai, gi), ci) = (blk(i, MR), c.add(i * g.ldc + col));
+                            rows::<MR>(v, &gi, ai, bj, ci, biasj, mk(i), ldm);
                             i += MR;
                         }
                         let rem = g.m - i;
                         if rem > 0 {
-                            let (ai, ci, mi) = (a.add(i * g.rsa), c.add(i * g.ldc + col), mk(i));
+                            let ((ai, gi), ci, mi) = (blk(i, rem), c.add(i * g.ldc + col), mk(i));
+                            let gi = &gi;
                             match rem {
-                                1 => rows::<1>(v, g, ai, bj, ci, biasj, mi, ldm),
-                                2 => rows::<2>(v, g, ai, bj, ci, biasj, mi, ldm),
-                                3 => rows::<3>(v, g, ai, bj, ci, biasj, mi, ldm),
-                                4 => rows::<4>(v, g, ai, bj, ci, biasj, mi, ldm),
-                                5 => rows::<5>(v, g, ai, bj, ci, biasj, mi, ldm),
-                                6 => rows::<6>(v, g, ai, bj, ci, biasj, mi, ldm),
-                                7 => rows::<7>(v, g, ai, bj, ci, biasj, mi, ldm),
+                                1 => rows::<1>(v, gi, ai, bj, ci, biasj, mi, ldm),
+                                2 => rows::<2>(v, gi, ai, bj, ci, biasj, mi, ldm),
+                                3 => rows::<3>(v, gi, ai, bj, ci, biasj, mi, ldm),
+                                4 => rows::<4>(v, gi, ai, bj, ci, biasj, mi, ldm),
+                                5 => rows::<5>(v, gi, ai, bj, ci, biasj, mi, ldm),
+                                6 => rows::<6>(v, gi, ai, bj, ci, biasj, mi, ldm),
+                                7 => rows::<7>(v, gi, ai, bj, ci, biasj, mi, ldm),
                                 _ => unreachable!(),
                             }
                         }
@@ -517,6 +684,53 @@ macro_rules! simd_gemm {
             }
         }
     };
+}
+
+#[cfg(target_arch = "x86_64")]
+thread_local! {
+    /// This thread's panels of A ([`pack_a`]), grown to the largest GEMM seen and reused (so
+    /// the hot paths allocate nothing after a warm-up).
+    static PACKED_A: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Copies `A`'s `m × k` values into this thread's [`PACKED_A`] in panels of `mr` rows (the
+/// last may be shorter): rows `i0..i0 + r` at `i0·k`, laid out `[p][r]` (so a panel reads
+/// in order of `p`); returns where they start. The pointer stays valid until the next call
+/// on this thread (the GEMMs, which are not re-entrant, use it before that).
+///
+/// # Safety
+/// `a` readable at `i·rsa + p·csa` for `i < m`, `p < k`.
+#[cfg(target_arch = "x86_64")]
+unsafe fn pack_a(g: &Gemm, a: *const f32, mr: usize) -> *const f32 {
+    PACKED_A.with(|cell| {
+        let mut out = cell.borrow_mut();
+        if out.len() < g.m * g.k {
+            out.resize(g.m * g.k, 0.0);
+        }
+        // SAFETY: as this function's contract.
+        unsafe { fill_panels(g, a, mr, &mut out) };
+        out.as_ptr()
+    })
+}
+
+/// The copy of [`pack_a`] into `out` (at least `m·k` long).
+///
+/// # Safety
+/// As [`pack_a`].
+#[cfg(target_arch = "x86_64")]
+unsafe fn fill_panels(g: &Gemm, a: *const f32, mr: usize, out: &mut [f32]) {
+    for p in 0..g.k {
+        let mut i0 = 0;
+        while i0 < g.m {
+            let r = mr.min(g.m - i0);
+            let dst = &mut out[i0 * g.k + p * r..i0 * g.k + (p + 1) * r];
+            for (ii, d) in dst.iter_mut().enumerate() {
+                // SAFETY: `i0 + ii < m` and `p < k`, as the caller promises.
+                *d = unsafe { *a.add((i0 + ii) * g.rsa + p * g.csa) };
+            }
+            i0 += r;
+        }
+    }
 }
 
 /// `v` where `m > 0`, else +0.0.
@@ -565,8 +779,8 @@ simd_gemm!(
     "avx2,fma",
     __m256,
     8,
-    4,
-    3,
+    6,
+    2,
     _mm256_setzero_ps,
     _mm256_loadu_ps,
     _mm256_storeu_ps,
@@ -621,6 +835,57 @@ mod tests {
             }
         }
         v
+    }
+
+    /// Segments give what one zeroed GEMM per segment, then `C += it`, gives (on every
+    /// path, with and without `accumulate`, `k` not a multiple of the segment), and not
+    /// what one chain over all of `k` gives (so the comparison can tell them apart).
+    #[test]
+    fn segments_add_one_chain_per_segment_to_c() {
+        let mut seed = 3u64;
+        let (m, n, k, seg) = (13, 48, 23, 5);
+        let a: Vec<f32> = (0..k * m).map(|_| lcg(&mut seed)).collect();
+        let b: Vec<f32> = (0..k * n).map(|_| lcg(&mut seed)).collect();
+        let c0: Vec<f32> = (0..m * n).map(|_| lcg(&mut seed)).collect();
+        for accumulate in [false, true] {
+            let mut want = if accumulate {
+                c0.clone()
+            } else {
+                vec![0.0; m * n]
+            };
+            for p0 in (0..k).step_by(seg) {
+                let len = seg.min(k - p0);
+                let mut part = vec![0.0; m * n];
+                Gemm::tn(m, n, len, m, n, n).run_with(
+                    KernelPath::Scalar,
+                    &a[p0 * m..],
+                    &b[p0 * n..],
+                    &mut part,
+                    None,
+                    None,
+                );
+                for (w, p) in want.iter_mut().zip(&part) {
+                    *w += p;
+                }
+            }
+            let mut one = c0.clone();
+            let mut g1 = Gemm::tn(m, n, k, m, n, n);
+            g1.accumulate = accumulate;
+            g1.run_with(KernelPath::Scalar, &a, &b, &mut one, None, None);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_ne!(
+                bits(&one),
+                bits(&want),
+                "one chain and segments agree: no test"
+            );
+            let mut g = Gemm::tn(m, n, k, m, n, n).segments(seg);
+            g.accumulate = accumulate;
+            for p in paths() {
+                let mut c = c0.clone();
+                g.run_with(p, &a, &b, &mut c, None, None);
+                assert_eq!(bits(&c), bits(&want), "{p:?}, accumulate {accumulate}");
+            }
+        }
     }
 
     #[test]
