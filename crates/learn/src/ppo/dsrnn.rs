@@ -275,18 +275,8 @@ pub(super) fn unroll(
     (steps, batch, group): (usize, usize, usize),
     starts: &[bool],
 ) -> (Vec<f32>, Vec<GruCache>) {
-    let (hd, inp) = (gru.hidden(), gru.input());
-    let rows = batch * group;
-    let mut out = Vec::with_capacity(steps * rows * hd);
-    let mut caches = Vec::with_capacity(steps);
-    for t in 0..steps {
-        reset(h, starts_at(starts, t, batch), group * hd);
-        let (hn, c) = gru.forward(&x[t * rows * inp..(t + 1) * rows * inp], h, rows);
-        out.extend_from_slice(&hn);
-        *h = hn;
-        caches.push(c);
-    }
-    (out, caches)
+    let w = group * gru.hidden();
+    gru.forward_seq(x, h, steps, |t, h| reset(h, starts_at(starts, t, batch), w))
 }
 
 /// Backward through [`unroll`]: `dy` is `∂L/∂outputs` (step-major); returns `∂L/∂x`.
@@ -297,24 +287,10 @@ pub(super) fn unroll_back(
     (batch, group): (usize, usize),
     starts: &[bool],
 ) -> Vec<f32> {
-    let (hd, inp) = (gru.hidden(), gru.input());
-    let rows = batch * group;
-    let steps = caches.len();
-    let mut dx = vec![0.0; steps * rows * inp];
-    let mut carry = vec![0.0; rows * hd];
-    for t in (0..steps).rev() {
-        for (c, &d) in carry
-            .iter_mut()
-            .zip(&dy[t * rows * hd..(t + 1) * rows * hd])
-        {
-            *c += d;
-        }
-        let (dxt, mut dh) = gru.backward(&caches[t], &carry);
-        dx[t * rows * inp..(t + 1) * rows * inp].copy_from_slice(&dxt);
-        reset(&mut dh, starts_at(starts, t, batch), group * hd);
-        carry = dh;
-    }
-    dx
+    let w = group * gru.hidden();
+    gru.backward_seq(caches, dy, |t, dh| {
+        reset(dh, starts_at(starts, t, batch), w)
+    })
 }
 
 impl DsRnn {

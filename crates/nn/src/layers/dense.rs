@@ -110,30 +110,58 @@ impl Dense {
         let op = pad16(self.out);
         let mut y = vec![0.0; rows * op];
         Gemm::nn(rows, op, self.inp, self.inp, op, op).run(x, &self.wt, &mut y, Some(&self.bp));
+        if op == self.out {
+            return y;
+        }
         unpad_rows(&y, rows, self.out, op)
     }
 
     /// Adds `∂L/∂W = dyᵀ x`, `∂L/∂b = Σ_rows dy` and returns `∂L/∂x = dy W`.
     pub fn backward(&mut self, x: &[f32], dy: &[f32], rows: usize) -> Vec<f32> {
+        self.grad_segments(x, dy, rows, rows.max(1));
+        self.input_grad(dy, rows)
+    }
+
+    /// Adds `∂L/∂W` and `∂L/∂b` of `rows` rows taken in segments of `seg` rows, bit for bit
+    /// what one [`Dense::backward`] per segment, in row order, adds: per segment `∂W +=
+    /// (its own dyᵀ x, a chain from zero)`; `∂b += dy` row after row.
+    pub fn grad_segments(&mut self, x: &[f32], dy: &[f32], rows: usize, seg: usize) {
         assert_eq!(dy.len(), rows * self.out, "dense backward: grad length");
-        self.pack();
+        assert_eq!(x.len(), rows * self.inp, "dense backward: input length");
         let (inp, out) = (self.inp, self.out);
         let ip = pad16(inp);
-        let xp = pad_rows(x, rows, inp, ip);
-        let mut dw = vec![0.0; out * ip];
-        Gemm::tn(out, ip, rows, out, ip, ip).run(dy, &xp, &mut dw, None);
-        for o in 0..out {
-            for i in 0..inp {
-                self.gw[o * inp + i] += dw[o * ip + i];
-            }
+        if rows == 0 {
+            // One backward of no rows adds a zero matrix (turning −0 into +0).
+            self.gw.iter_mut().for_each(|g| *g += 0.0);
+            return;
+        }
+        let g = Gemm::tn(out, ip, rows, out, ip, ip).acc().segments(seg);
+        if ip == inp {
+            g.run(dy, x, &mut self.gw, None);
+        } else {
+            let xp = pad_rows(x, rows, inp, ip);
+            let mut gw = pad_rows(&self.gw, out, inp, ip);
+            g.run(dy, &xp, &mut gw, None);
+            self.gw = unpad_rows(&gw, out, inp, ip);
         }
         for r in 0..rows {
             for o in 0..out {
                 self.gb[o] += dy[r * out + o];
             }
         }
+    }
+
+    /// `∂L/∂x = dy W` (`dy` `[rows, out]` → `[rows, inp]`); adds no gradient.
+    pub fn input_grad(&mut self, dy: &[f32], rows: usize) -> Vec<f32> {
+        assert_eq!(dy.len(), rows * self.out, "dense backward: grad length");
+        self.pack();
+        let (inp, out) = (self.inp, self.out);
+        let ip = pad16(inp);
         let mut dx = vec![0.0; rows * ip];
         Gemm::nn(rows, ip, out, out, ip, ip).run(dy, &self.wp, &mut dx, None);
+        if ip == inp {
+            return dx;
+        }
         unpad_rows(&dx, rows, inp, ip)
     }
 

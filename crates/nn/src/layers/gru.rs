@@ -16,6 +16,9 @@
 //! The cell is stateless between steps: [`GruCell::forward`] returns a [`GruCache`] that
 //! the learner keeps per time step and hands back to [`GruCell::backward`] (in reverse
 //! time order for backpropagation through time; gradients accumulate over steps).
+//! [`GruCell::forward_seq`] and [`GruCell::backward_seq`] do the same over a whole
+//! sequence with the same bits, running the input side (`W_ih x`, `∂L/∂x`, `∂W_ih`) and
+//! `∂W_hh` as one GEMM over every step's rows instead of one per step.
 
 use super::dense::Dense;
 use super::{ParamGrad, Params};
@@ -82,9 +85,55 @@ impl GruCell {
     /// # Panics
     /// On wrong lengths.
     pub fn forward(&mut self, x: &[f32], h: &[f32], batch: usize) -> (Vec<f32>, GruCache) {
-        let hd = self.hidden();
-        assert_eq!(h.len(), batch * hd, "GruCell::forward: h length");
+        assert_eq!(h.len(), batch * self.hidden(), "GruCell::forward: h length");
         let gi = self.ih.forward(x, batch);
+        self.step(&gi, x, h, batch)
+    }
+
+    /// `steps` steps of `batch` rows (`x` `[steps·batch, input]`, step-major) from the state
+    /// `h` (`[batch, H]`, left at the last step's output); `reset(t, h)` may change the
+    /// state before step `t` (e.g. zero a sequence that starts there). Returns every step's
+    /// output (step-major) and caches: bit for bit what [`GruCell::forward`] per step gives.
+    ///
+    /// # Panics
+    /// On wrong lengths.
+    pub fn forward_seq(
+        &mut self,
+        x: &[f32],
+        h: &mut Vec<f32>,
+        steps: usize,
+        mut reset: impl FnMut(usize, &mut [f32]),
+    ) -> (Vec<f32>, Vec<GruCache>) {
+        let (hd, inp) = (self.hidden(), self.input());
+        let batch = h.len() / hd;
+        assert_eq!(h.len(), batch * hd, "GruCell::forward_seq: h length");
+        assert_eq!(
+            x.len(),
+            steps * batch * inp,
+            "GruCell::forward_seq: x length"
+        );
+        let gi = self.ih.forward(x, steps * batch);
+        let (gw, xw) = (batch * 3 * hd, batch * inp);
+        let mut out = Vec::with_capacity(steps * batch * hd);
+        let mut caches = Vec::with_capacity(steps);
+        for t in 0..steps {
+            reset(t, h);
+            let (hn, c) = self.step(
+                &gi[t * gw..(t + 1) * gw],
+                &x[t * xw..(t + 1) * xw],
+                h,
+                batch,
+            );
+            out.extend_from_slice(&hn);
+            *h = hn;
+            caches.push(c);
+        }
+        (out, caches)
+    }
+
+    /// One step given the input side `gi = W_ih x + b_ih` (`[batch, 3H]`).
+    fn step(&mut self, gi: &[f32], x: &[f32], h: &[f32], batch: usize) -> (Vec<f32>, GruCache) {
+        let hd = self.hidden();
         let gh = self.hh.forward(h, batch);
         let len = batch * hd;
         let (mut ar, mut az, mut an) = (vec![0.0; len], vec![0.0; len], vec![0.0; len]);
@@ -127,6 +176,81 @@ impl GruCell {
     /// # Panics
     /// On a wrong length.
     pub fn backward(&mut self, cache: &GruCache, dh_new: &[f32]) -> (Vec<f32>, Vec<f32>) {
+        let batch = cache.batch;
+        let (dgi, dgh, mut dh) = self.gates_back(cache, dh_new);
+        let dx = self.ih.backward(&cache.x, &dgi, batch);
+        let dhh = self.hh.backward(&cache.h, &dgh, batch);
+        for (d, e) in dh.iter_mut().zip(dhh) {
+            *d += e;
+        }
+        (dx, dh)
+    }
+
+    /// Backward through the steps of `caches` (from [`GruCell::forward_seq`] or
+    /// [`GruCell::forward`], one batch size), last step first: `dy` is `∂L/∂outputs`
+    /// (step-major), added to the gradient carried from the later step; `reset(t, dh)` may
+    /// change `∂L/∂h` before it is carried to step `t − 1` (e.g. zero it where a sequence
+    /// starts at `t`). Adds the parameter gradients and returns `∂L/∂x` (step-major): bit
+    /// for bit what [`GruCell::backward`] per step, in reverse time order, gives.
+    ///
+    /// # Panics
+    /// On wrong lengths or mixed batch sizes.
+    pub fn backward_seq(
+        &mut self,
+        caches: &[GruCache],
+        dy: &[f32],
+        mut reset: impl FnMut(usize, &mut [f32]),
+    ) -> Vec<f32> {
+        let (hd, inp, steps) = (self.hidden(), self.input(), caches.len());
+        let batch = caches.first().map_or(0, |c| c.batch);
+        assert!(
+            caches.iter().all(|c| c.batch == batch),
+            "GruCell::backward_seq: batches"
+        );
+        assert_eq!(
+            dy.len(),
+            steps * batch * hd,
+            "GruCell::backward_seq: grad length"
+        );
+        let rows = steps * batch;
+        let (mut dgi_r, mut dgh_r) = (Vec::with_capacity(rows * 3 * hd), Vec::new());
+        let (mut x_r, mut h_r) = (Vec::with_capacity(rows * inp), Vec::new());
+        let mut carry = vec![0.0f32; batch * hd];
+        for t in (0..steps).rev() {
+            for (c, &d) in carry
+                .iter_mut()
+                .zip(&dy[t * batch * hd..(t + 1) * batch * hd])
+            {
+                *c += d;
+            }
+            let (dgi, dgh, mut dh) = self.gates_back(&caches[t], &carry);
+            for (d, e) in dh.iter_mut().zip(self.hh.input_grad(&dgh, batch)) {
+                *d += e;
+            }
+            dgi_r.extend_from_slice(&dgi);
+            dgh_r.extend_from_slice(&dgh);
+            x_r.extend_from_slice(&caches[t].x);
+            h_r.extend_from_slice(&caches[t].h);
+            reset(t, &mut dh);
+            carry = dh;
+        }
+        if steps == 0 {
+            return Vec::new();
+        }
+        // The rows are in reverse time order: the order the per-step calls accumulated.
+        self.ih.grad_segments(&x_r, &dgi_r, rows, batch);
+        self.hh.grad_segments(&h_r, &dgh_r, rows, batch);
+        let dx_r = self.ih.input_grad(&dgi_r, rows);
+        let w = batch * inp;
+        let mut dx = vec![0.0f32; rows * inp];
+        for (s, t) in (0..steps).rev().enumerate() {
+            dx[t * w..(t + 1) * w].copy_from_slice(&dx_r[s * w..(s + 1) * w]);
+        }
+        dx
+    }
+
+    /// The gates' backward: `(∂L/∂(input side), ∂L/∂(hidden side), ∂h' ⊙ z)` given `∂L/∂h'`.
+    fn gates_back(&self, cache: &GruCache, dh_new: &[f32]) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
         let hd = self.hidden();
         let batch = cache.batch;
         assert_eq!(dh_new.len(), batch * hd, "GruCell::backward: grad length");
@@ -154,12 +278,7 @@ impl GruCell {
                 dgh[o + 2 * hd + j] = dan * r;
             }
         }
-        let dx = self.ih.backward(&cache.x, &dgi, batch);
-        let dhh = self.hh.backward(&cache.h, &dgh, batch);
-        for (d, e) in dh.iter_mut().zip(dhh) {
-            *d += e;
-        }
-        (dx, dh)
+        (dgi, dgh, dh)
     }
 }
 
