@@ -133,14 +133,15 @@ fn trains_resumes_and_tests(cfg: &RunConfig, name: &str, rows: usize) {
     train(cfg, &b, opts(true)).unwrap();
     assert_same(&a, &b, name);
     assert_eq!(memory_rows(&a), rows, "{name}: memory rows");
-    let (run, mut policy) = herd_learn::load_policy(&a).unwrap();
+    let (run, mut trained) = herd_learn::load_policy(&a).unwrap();
+    let policy = trained.as_value_mut().expect("a value run");
     assert_eq!(
         policy.encoder().rows(0),
         rows,
         "{name}: the loaded policy's rows"
     );
     policy.annotate = true;
-    let m = herd_learn::evaluate(&mut policy, &run.env, Phase::Test, 0..3).unwrap();
+    let m = herd_learn::evaluate(policy, &run.env, Phase::Test, 0..3).unwrap();
     assert_eq!(m.episodes, 3, "{name}");
     let sum = m.success_rate + m.collision_rate + m.timeout_rate;
     assert!((sum - 1.0).abs() < 1e-9, "{name}: {m:?}");
