@@ -383,7 +383,16 @@ impl RunConfig {
         let cfg: RunConfig =
             serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| {
                 let path = e.path().to_string();
-                err(format!("field `{path}`: {}", e.into_inner().message()))
+                let message = e.into_inner().message().to_string();
+                // `Learning` names a field inside [train] as "`her`: …": one dotted path.
+                let inner = message
+                    .strip_prefix('`')
+                    .and_then(|m| m.split_once("`: "))
+                    .filter(|_| path == "train");
+                match inner {
+                    Some((field, rest)) => err(format!("field `train.{field}`: {rest}")),
+                    None => err(format!("field `{path}`: {message}")),
+                }
             })?;
         cfg.validate().map_err(err)?;
         Ok(cfg)
