@@ -169,7 +169,7 @@ pub struct TestArgs {
     pub model: PathBuf,
     /// Test with another value of an env.* or policy.* field of the run's config (repeatable;
     /// e.g. policy.lookahead_reward=sparse, env.reward.discomfort_scale=paper). A PPO run
-    /// has no [policy]: env.* only.
+    /// has no `[policy]`: env.* only.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     #[command(flatten)]

@@ -1,4 +1,4 @@
-//! The life of a run folder, the same for every learner ([`crate::learner::Learner`]):
+//! The life of a run folder, the same for every learner (`crate::learner::Learner`):
 //! the lease, the configuration check, checkpoints (pointer, digests, the older ones
 //! pruned), resume, the final model's digest, `test.json`, progress and stop.
 //!
@@ -9,10 +9,10 @@
 //!   → learner.save_model (model.safetensors + .sha256) → learner.test → test.json
 //! ```
 //!
-//! A learner writes its checkpoint files into [`RunFolder::checkpoint_dir`] and then
-//! commits them with [`RunFolder::commit_checkpoint`], which records each file's SHA-256 in
+//! A learner writes its checkpoint files into `RunFolder::checkpoint_dir` and then
+//! commits them with `RunFolder::commit_checkpoint`, which records each file's SHA-256 in
 //! `checkpoint/latest.json` (replaced atomically) and removes the older folders. On resume
-//! [`RunFolder::read_checkpoint`] checks every digest before the learner reads a byte.
+//! `RunFolder::read_checkpoint` checks every digest before the learner reads a byte.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -51,7 +51,7 @@ impl RunFolder {
     /// Opens `dir` for `cfg`: a fresh run needs a folder without one; a resumed run needs
     /// the same configuration (but for the learning rates, which it records) and no
     /// `test.json`. Returns the folder and, when resuming, the checkpoint pointer if one
-    /// was written. `config.toml` of a fresh run is written by [`RunFolder::write_config`],
+    /// was written. `config.toml` of a fresh run is written by `RunFolder::write_config`,
     /// after the learner has cleared its logs.
     pub fn open(
         cfg: &RunConfig,

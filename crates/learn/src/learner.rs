@@ -1,14 +1,14 @@
 //! The learner seam: [`train`] runs any learner of `[train] algorithm` in a run folder.
 //!
-//! A [`Learner`] does its work in units ([`Learner::advance`]: one RL episode of the
+//! A `Learner` does its work in units (`Learner::advance`: one RL episode of the
 //! value learner, one update of PPO), saves and restores its state, writes its final
 //! model and tests it; everything else a run folder's life needs (the lease, the
 //! configuration check, the checkpoint pointer and digests, resume, the stop, `test.json`)
-//! is [`crate::folder::RunFolder`]'s and this loop's, shared by both.
+//! is `crate::folder::RunFolder`'s and this loop's, shared by both.
 //!
 //! To add a learner: its fields as a variant of [`crate::config::Learning`], a type
-//! implementing [`Learner`] (its `open` clears its logs and writes `config.toml` on a fresh
-//! start, or restores a checkpoint through [`RunFolder::read_checkpoint`]), and its arm in
+//! implementing `Learner` (its `open` clears its logs and writes `config.toml` on a fresh
+//! start, or restores a checkpoint through `RunFolder::read_checkpoint`), and its arm in
 //! [`train`]. Nothing else in the run folder's life changes.
 
 use std::path::{Path, PathBuf};
@@ -23,7 +23,7 @@ use crate::folder::{RunFolder, no_run_to_resume};
 use crate::lease::Lease;
 use crate::trainer::{Progress, TrainEnd, TrainOptions};
 
-/// What one [`Learner::advance`] did.
+/// What one `Learner::advance` did.
 pub(crate) enum Advance {
     /// More to do; `checkpoint`: the learner is at a position it wants saved.
     Continue { checkpoint: bool },
@@ -44,7 +44,7 @@ pub(crate) trait Learner {
         folder: &RunFolder,
         report: &mut dyn FnMut(Progress),
     ) -> Result<Advance, LearnError>;
-    /// Writes a checkpoint (its files, then [`RunFolder::commit_checkpoint`]).
+    /// Writes a checkpoint (its files, then `RunFolder::commit_checkpoint`).
     fn save(&mut self, folder: &RunFolder) -> Result<(), LearnError>;
     /// Writes the final network to `path` (`model.safetensors`).
     fn save_model(&mut self, path: &Path) -> Result<(), LearnError>;

@@ -1,6 +1,6 @@
 //! herd-learn: the learners — value-based navigation (SARL, CADRL, LSTM-RL, OM-SARL) with the
 //! paper's training recipes, and PPO ([`ppo`]) with the field's recurrent networks — behind
-//! one seam ([`learner::Learner`], `[train] algorithm`), with their run folders and results
+//! one seam (`learner::Learner`, `[train] algorithm`), with their run folders and results
 //! tables.
 //!
 //! Principal types and the flow between them:

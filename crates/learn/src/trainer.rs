@@ -130,7 +130,7 @@ pub struct TestReport {
 }
 
 /// The value learner (SPEC §7): memory, IL, ε-greedy RL with a target network, over the
-/// curriculum's stages; a [`Learner`] whose unit of work is one RL episode.
+/// curriculum's stages; a `Learner` whose unit of work is one RL episode.
 pub(crate) struct Trainer {
     cfg: RunConfig,
     /// `cfg.train`'s value fields.

@@ -9,7 +9,7 @@
 //! where `mask?` optionally zeroes `C[i, j]` unless `M[i·ldm + j] > 0` (the ReLU
 //! derivative when `M` is the layer's ReLU output).
 //!
-//! With segments of `seg` rows of `B` ([`Gemm::segments`]), each segment's chain starts
+//! With segments of `seg` rows of `B` (`Gemm::segments`), each segment's chain starts
 //! from zero and is then added to `C` in turn (what one accumulating call per segment
 //! into a zeroed buffer, then `C += buffer`, computes), with `C` kept in cache across the
 //! segments:

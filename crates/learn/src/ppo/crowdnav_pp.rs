@@ -188,7 +188,7 @@ pub fn crowdnav_pp_features(j: &Joint<'_>, out: &mut [f32]) {
 /// * `spatial_edges`, N rows of [`HUMAN_EDGE`]: for each detected human (`j.mask`, None:
 ///   every slot) `p_h + k·dt·v_h − p_r` for k = 0..=5 (x, y each; constant-velocity
 ///   prediction), the rows sorted by present distance `|p_h − p_r|`, nearest first (ties
-///   in slot order); then the undetected and absent slots, every value [`ABSENT`];
+///   in slot order); then the undetected and absent slots, every value `ABSENT` (15 m);
 /// * `mask`, N values: 1 for the rows holding a detected human (the first ones), 0 after
 ///   (CrowdNav++'s `detected_human_num` as the network's key mask).
 ///

@@ -137,7 +137,7 @@ pub fn dsrnn_obs_dim(humans: usize) -> usize {
 /// One world's DS-RNN observation from its joint observation: the robot's 9 joint values
 /// `px, py, vx, vy, r, gx, gy, v_pref, θ` (`robot`), each human slot's 5 `px, py, vx, vy, r`
 /// (`humans`) → `[px, py, r, gx, gy, v_pref, θ | vx, vy | (p_h − p_r) per slot]`, world
-/// frame, no normalisation; a slot that `mask` marks absent gets [`ABSENT`] for both
+/// frame, no normalisation; a slot that `mask` marks absent gets `ABSENT` (15 m) for both
 /// coordinates. Differences in f64, then rounded to f32. `out` holds
 /// [`dsrnn_obs_dim`]`(slots)` values.
 pub fn dsrnn_features(robot: &[f64], humans: &[f64], mask: Option<&[bool]>, out: &mut [f32]) {

@@ -248,7 +248,7 @@ fn to_robot(v: [f64; 2], th: f64) -> [f64; 2] {
 ///   every slot) `[p_h − p_r, v_h]` rotated into HEIGHT's robot frame (heading along +y,
 ///   +x to the right; the velocity the human's own, not relative to the robot's: HEIGHT's
 ///   `human_vel = 'absolute'`), the rows sorted by distance `|p_h − p_r|`, nearest first
-///   (ties in slot order); then the undetected and absent slots, every value [`ABSENT`];
+///   (ties in slot order); then the undetected and absent slots, every value `ABSENT` (15 m);
 /// * `mask`, N values: 1 for the rows holding a detected human (the first ones), 0 after
 ///   (HEIGHT's `detected_human_num` as the network's key mask, without its floor of 1);
 /// * the lidar's R ranges (m) as the world gives them (ray k at k·2π/R counter-clockwise

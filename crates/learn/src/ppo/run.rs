@@ -1,4 +1,4 @@
-//! PPO as a learner of run folders ([`crate::learner::Learner`]): one unit of work is one
+//! PPO as a learner of run folders (`crate::learner::Learner`): one unit of work is one
 //! update.
 //!
 //! A PPO run folder holds `config.toml` (`[train] algorithm = "ppo"`), `updates.csv` (one
