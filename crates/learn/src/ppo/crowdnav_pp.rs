@@ -62,15 +62,14 @@
 //! actor's three Linears, the critic's three; then the actor's last layer scaled by
 //! [`ACTOR_OUT_SCALE`].
 
-use super::dsrnn::{
-    ABSENT, ROBOT_NODE, TEMPORAL_EDGE, concat_rows, split_rows, unroll, unroll_back,
-};
+use super::dsrnn::{ABSENT, ROBOT_NODE, TEMPORAL_EDGE};
 use super::envs::Joint;
-use super::net::{ACTOR_OUT_SCALE, NetOut, PolicyNet};
-use herd_nn::layers::{
-    GruCache, GruCell, Layer, Linear, MultiHeadAttention, ParamGrad, Params, Relu, Softmax, Tanh,
-    backward_all, forward_all,
+use super::net::{NetOut, PolicyNet};
+use super::parts::{
+    RobotHumanAttention, Towers, add_into, check_batch, concat_rows, params_from_parts, split_rows,
+    unroll, unroll_back,
 };
+use herd_nn::layers::{GruCache, GruCell, Layer, Linear, MultiHeadAttention, Params, Relu};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -243,17 +242,15 @@ pub struct CrowdnavPp {
     self_attn: MultiHeadAttention,
     spatial: Linear,
     spatial_relu: Relu,
-    query: Linear,
-    key: Linear,
-    softmax: Softmax,
+    /// Query from `R`, keys and values the humans' `S_j`, undetected slots masked.
+    attention: RobotHumanAttention,
     node_robot: Linear,
     node_robot_relu: Relu,
     node_attended: Linear,
     node_attended_relu: Relu,
     node_gru: GruCell,
     node_out: Linear,
-    actor: Vec<Box<dyn Layer>>,
-    critic: Vec<Box<dyn Layer>>,
+    towers: Towers,
     cache: Option<Cache>,
 }
 
@@ -263,40 +260,6 @@ struct Cache {
     /// `starts` of the forward, `[steps·batch]` (empty: none).
     starts: Vec<bool>,
     node: Vec<GruCache>,
-    /// Which slots are detected, `[steps·batch·N]`.
-    mask: Vec<bool>,
-    /// The humans' outputs `S`, `[steps·batch·N, human_embed]`.
-    humans: Vec<f32>,
-    /// Queries `[steps·batch, attention]` and keys `[steps·batch·N, attention]`.
-    q: Vec<f32>,
-    k: Vec<f32>,
-    /// Attention weights `[steps·batch, N]`.
-    alpha: Vec<f32>,
-}
-
-fn tower(width: usize, out: usize, rng: &mut ChaCha8Rng) -> Vec<Box<dyn Layer>> {
-    vec![
-        Box::new(Linear::from_rng(width, width, rng)),
-        Box::new(Tanh::new(width)),
-        Box::new(Linear::from_rng(width, width, rng)),
-        Box::new(Tanh::new(width)),
-        Box::new(Linear::from_rng(width, out, rng)),
-    ]
-}
-
-fn add_into(a: &mut [f32], b: &[f32]) {
-    for (x, &y) in a.iter_mut().zip(b) {
-        *x += y;
-    }
-}
-
-/// `Σ a_i b_i`, sequential, multiply then add.
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut d = 0.0f32;
-    for (&x, &y) in a.iter().zip(b) {
-        d += x * y;
-    }
-    d
 }
 
 impl CrowdnavPp {
@@ -322,19 +285,12 @@ impl CrowdnavPp {
         let v_linear = Linear::from_rng(sa, sa, r);
         let self_attn = MultiHeadAttention::from_rng(sa, sa, sa, c.heads, r);
         let spatial = Linear::from_rng(sa, he, r);
-        let query = Linear::from_rng(c.robot_embed, c.attention, r);
-        let key = Linear::from_rng(he, c.attention, r);
+        let attention = RobotHumanAttention::from_rng(c.robot_embed, he, c.attention, c.humans, r);
         let node_robot = Linear::from_rng(c.robot_embed, ne, r);
         let node_attended = Linear::from_rng(he, ne, r);
         let node_gru = GruCell::from_rng(2 * ne, c.node_hidden, r);
         let node_out = Linear::from_rng(c.node_hidden, c.head_hidden, r);
-        let mut actor = tower(c.head_hidden, head_dim, r);
-        let critic = tower(c.head_hidden, 1, r);
-        if let Some(last) = actor.last_mut() {
-            for p in last.params_and_grads() {
-                p.value.iter_mut().for_each(|v| *v *= ACTOR_OUT_SCALE);
-            }
-        }
+        let towers = Towers::from_rng(c.head_hidden, &[c.head_hidden; 2], head_dim, r);
         CrowdnavPp {
             cfg: c.clone(),
             head_dim,
@@ -350,17 +306,14 @@ impl CrowdnavPp {
             self_attn,
             spatial,
             spatial_relu: Relu::new(he),
-            query,
-            key,
-            softmax: Softmax::new(c.humans),
+            attention,
             node_robot,
             node_robot_relu: Relu::new(ne),
             node_attended,
             node_attended_relu: Relu::new(ne),
             node_gru,
             node_out,
-            actor,
-            critic,
+            towers,
             cache: None,
         }
     }
@@ -370,14 +323,9 @@ impl CrowdnavPp {
         &self.cfg
     }
 
-    /// The robot–human attention's temperature `N / √attention`.
-    fn temperature(&self) -> f32 {
-        self.cfg.humans as f32 / (self.cfg.attention as f32).sqrt()
-    }
-
     /// Every layer with parameters, in the initialisation order.
     fn params_mut(&mut self) -> Vec<&mut dyn Params> {
-        let mut ps: Vec<&mut dyn Params> = vec![
+        vec![
             &mut self.robot_in,
             &mut self.embed1,
             &mut self.embed2,
@@ -386,17 +334,13 @@ impl CrowdnavPp {
             &mut self.v_linear,
             &mut self.self_attn,
             &mut self.spatial,
-            &mut self.query,
-            &mut self.key,
+            &mut self.attention,
             &mut self.node_robot,
             &mut self.node_attended,
             &mut self.node_gru,
             &mut self.node_out,
-        ];
-        for l in self.actor.iter_mut().chain(self.critic.iter_mut()) {
-            ps.push(l.as_mut());
-        }
-        ps
+            &mut self.towers,
+        ]
     }
 
     /// The per-row inputs: robot `[temporal, node]` `[rows, 9]`, spatial edges
@@ -447,110 +391,9 @@ impl CrowdnavPp {
         let de = self.embed1_relu.backward(&de);
         self.embed1.backward(&de);
     }
-
-    /// Robot–human attention over all rows: `(A [rows, human_embed], q, k, α)` from the
-    /// robot's embedding `r` `[rows, robot_embed]`, the humans' outputs `s` and `mask`.
-    fn attend(&mut self, r: &[f32], s: &[f32], mask: &[bool], rows: usize) -> [Vec<f32>; 4] {
-        let (n, h, at) = (self.cfg.humans, self.cfg.human_embed, self.cfg.attention);
-        let q = self.query.forward(r, rows);
-        let k = self.key.forward(s, rows * n);
-        let temp = self.temperature();
-        let mut sc = vec![0.0f32; rows * n];
-        for (row, sr) in sc.chunks_mut(n).enumerate() {
-            let m = &mask[row * n..(row + 1) * n];
-            if !m.iter().any(|&v| v) {
-                continue; // zeros: finite softmax input, weights set to 0 below
-            }
-            let qr = &q[row * at..(row + 1) * at];
-            for (j, sj) in sr.iter_mut().enumerate() {
-                let e = row * n + j;
-                *sj = if m[j] {
-                    dot(qr, &k[e * at..(e + 1) * at]) * temp
-                } else {
-                    f32::NEG_INFINITY
-                };
-            }
-        }
-        let mut alpha = self.softmax.forward(&sc, rows);
-        let mut att = vec![0.0f32; rows * h];
-        for (row, ar) in att.chunks_mut(h).enumerate() {
-            let w = &mut alpha[row * n..(row + 1) * n];
-            if !mask[row * n..(row + 1) * n].iter().any(|&v| v) {
-                w.fill(0.0);
-                continue;
-            }
-            for (j, &wj) in w.iter().enumerate() {
-                let sj = &s[(row * n + j) * h..(row * n + j + 1) * h];
-                for (o, &v) in ar.iter_mut().zip(sj) {
-                    *o += wj * v;
-                }
-            }
-        }
-        [att, q, k, alpha]
-    }
-
-    /// Backward through [`CrowdnavPp::attend`]: adds `∂L/∂r` into `dr` and `∂L/∂S` into
-    /// `ds` given `∂L/∂A` `datt`.
-    fn attend_back(&mut self, c: &Cache, datt: &[f32], dr: &mut [f32], ds: &mut [f32]) {
-        let (n, h, at) = (self.cfg.humans, self.cfg.human_embed, self.cfg.attention);
-        let rows = c.alpha.len() / n;
-        let mut dalpha = vec![0.0f32; rows * n];
-        for row in 0..rows {
-            let da = &datt[row * h..(row + 1) * h];
-            for j in 0..n {
-                let e = row * n + j;
-                if !c.mask[e] {
-                    continue;
-                }
-                let (sj, dsj) = (&c.humans[e * h..(e + 1) * h], &mut ds[e * h..(e + 1) * h]);
-                let w = c.alpha[e];
-                let mut d = 0.0f32;
-                for ((&g, &v), o) in da.iter().zip(sj).zip(dsj.iter_mut()) {
-                    d += g * v;
-                    *o += w * g;
-                }
-                dalpha[e] = d;
-            }
-        }
-        let dsc = self.softmax.backward(&dalpha);
-        let temp = self.temperature();
-        let (mut dq, mut dk) = (vec![0.0f32; rows * at], vec![0.0f32; rows * n * at]);
-        for row in 0..rows {
-            let (qr, dqr) = (
-                &c.q[row * at..(row + 1) * at],
-                &mut dq[row * at..(row + 1) * at],
-            );
-            for j in 0..n {
-                let e = row * n + j;
-                if !c.mask[e] {
-                    continue;
-                }
-                let g = dsc[e] * temp;
-                let (kj, dkj) = (&c.k[e * at..(e + 1) * at], &mut dk[e * at..(e + 1) * at]);
-                for a in 0..at {
-                    dqr[a] += g * kj[a];
-                    dkj[a] = g * qr[a];
-                }
-            }
-        }
-        add_into(dr, &self.query.backward(&dq));
-        add_into(ds, &self.key.backward(&dk));
-    }
 }
 
-impl Params for CrowdnavPp {
-    fn params_and_grads(&mut self) -> Vec<ParamGrad<'_>> {
-        self.params_mut()
-            .into_iter()
-            .flat_map(|p| p.params_and_grads())
-            .collect()
-    }
-    fn zero_grad(&mut self) {
-        for p in self.params_mut() {
-            p.zero_grad();
-        }
-    }
-}
+params_from_parts!(CrowdnavPp);
 
 impl PolicyNet for CrowdnavPp {
     fn obs_dim(&self) -> usize {
@@ -571,21 +414,13 @@ impl PolicyNet for CrowdnavPp {
         starts: &[bool],
     ) -> NetOut {
         let (rows, ne) = (steps * batch, self.cfg.node_embed);
-        assert_eq!(obs.len(), rows * self.obs_dim(), "CrowdnavPp: obs length");
-        assert_eq!(
-            state.len(),
-            batch * self.state_dim(),
-            "CrowdnavPp: state length"
-        );
-        assert!(
-            starts.is_empty() || starts.len() == rows,
-            "CrowdnavPp: starts length"
-        );
+        let (od, sd) = (self.obs_dim(), self.state_dim());
+        check_batch("CrowdnavPp", (obs, od), (state, sd), starts, (steps, batch));
         let (robot, spatial, mask) = self.split_obs(obs);
         let r = self.robot_in.forward(&robot, rows);
         let r = self.robot_relu.forward(&r, rows);
         let humans = self.humans_forward(&spatial, &mask, rows);
-        let [att, q, k, alpha] = self.attend(&r, &humans, &mask, rows);
+        let att = self.attention.forward(&r, humans, Some(mask), rows);
         let u = self.node_robot.forward(&r, rows);
         let u = self.node_robot_relu.forward(&u, rows);
         let g = self.node_attended.forward(&att, rows);
@@ -595,19 +430,13 @@ impl PolicyNet for CrowdnavPp {
         let (hnode, node) = unroll(&mut self.node_gru, &x, &mut h, (steps, batch, 1), starts);
         state.copy_from_slice(&h);
         let o = self.node_out.forward(&hnode, rows);
-        let head = forward_all(&mut self.actor, &o, rows);
-        let value = forward_all(&mut self.critic, &o, rows);
+        let out = self.towers.forward(&o, rows);
         self.cache = Some(Cache {
             batch,
             starts: starts.to_vec(),
             node,
-            mask,
-            humans,
-            q,
-            k,
-            alpha,
         });
-        NetOut { head, value }
+        out
     }
     fn backward(&mut self, d_head: &[f32], d_value: &[f32]) {
         let c = self
@@ -615,8 +444,7 @@ impl PolicyNet for CrowdnavPp {
             .take()
             .expect("CrowdnavPp::backward before forward");
         let ne = self.cfg.node_embed;
-        let mut d_o = backward_all(&mut self.actor, d_head);
-        add_into(&mut d_o, &backward_all(&mut self.critic, d_value));
+        let d_o = self.towers.backward(d_head, d_value);
         let dh = self.node_out.backward(&d_o);
         let dx = unroll_back(&mut self.node_gru, &c.node, &dh, (c.batch, 1), &c.starts);
         let (du, dg) = split_rows(&dx, ne, ne);
@@ -624,8 +452,8 @@ impl PolicyNet for CrowdnavPp {
         let mut dr = self.node_robot.backward(&du);
         let dg = self.node_attended_relu.backward(&dg);
         let datt = self.node_attended.backward(&dg);
-        let mut ds = vec![0.0f32; c.humans.len()];
-        self.attend_back(&c, &datt, &mut dr, &mut ds);
+        let mut ds = vec![0.0f32; self.attention.values_len()];
+        self.attention.backward(&datt, &mut dr, &mut ds);
         self.humans_backward(&ds);
         let dr = self.robot_relu.backward(&dr);
         self.robot_in.backward(&dr);

@@ -47,11 +47,12 @@
 //! Linear(3, node_embed), edge Linear, node GRU, output Linear, the actor's three Linears,
 //! the critic's three; then the actor's last layer scaled by [`ACTOR_OUT_SCALE`].
 
-use super::net::{ACTOR_OUT_SCALE, NetOut, PolicyNet};
-use herd_nn::layers::{
-    GruCache, GruCell, Layer, Linear, ParamGrad, Params, Relu, Softmax, Tanh, backward_all,
-    forward_all,
+use super::net::{NetOut, PolicyNet};
+use super::parts::{
+    RobotHumanAttention, Towers, check_batch, concat_rows, params_from_parts, split_rows, unroll,
+    unroll_back,
 };
+use herd_nn::layers::{GruCache, GruCell, Layer, Linear, Params, Relu};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -170,9 +171,8 @@ pub struct DsRnn {
     spatial_in: Linear,
     spatial_relu: Relu,
     spatial_gru: GruCell,
-    query: Linear,
-    key: Linear,
-    softmax: Softmax,
+    /// Query from `h_T`, keys and values the `h_j`.
+    attention: RobotHumanAttention,
     node_in: Linear,
     node_embed: Linear,
     node_relu: Relu,
@@ -180,74 +180,18 @@ pub struct DsRnn {
     edge_relu: Relu,
     node_gru: GruCell,
     node_out: Linear,
-    actor: Vec<Box<dyn Layer>>,
-    critic: Vec<Box<dyn Layer>>,
+    towers: Towers,
     cache: Option<Cache>,
 }
 
 /// What backward needs beyond the layers' own caches.
 struct Cache {
-    steps: usize,
     batch: usize,
     /// `starts` of the forward, `[steps·batch]` (empty: none).
     starts: Vec<bool>,
     temporal: Vec<GruCache>,
     spatial: Vec<GruCache>,
     node: Vec<GruCache>,
-    /// Spatial hidden states after each row, `[steps·batch·N, edge_hidden]`.
-    hs: Vec<f32>,
-    /// Queries `[steps·batch, attention]` and keys `[steps·batch·N, attention]`.
-    q: Vec<f32>,
-    k: Vec<f32>,
-    /// Attention weights `[steps·batch, N]`.
-    alpha: Vec<f32>,
-}
-
-fn tower(width: usize, out: usize, rng: &mut ChaCha8Rng) -> Vec<Box<dyn Layer>> {
-    vec![
-        Box::new(Linear::from_rng(width, width, rng)),
-        Box::new(Tanh::new(width)),
-        Box::new(Linear::from_rng(width, width, rng)),
-        Box::new(Tanh::new(width)),
-        Box::new(Linear::from_rng(width, out, rng)),
-    ]
-}
-
-/// Rows `[a | b]` of widths `wa`, `wb`.
-pub(super) fn concat_rows(a: &[f32], wa: usize, b: &[f32], wb: usize) -> Vec<f32> {
-    let mut out = Vec::with_capacity(a.len() + b.len());
-    for (ra, rb) in a.chunks(wa).zip(b.chunks(wb)) {
-        out.extend_from_slice(ra);
-        out.extend_from_slice(rb);
-    }
-    out
-}
-
-/// Splits rows of width `wa + wb` into `(a, b)`.
-pub(super) fn split_rows(x: &[f32], wa: usize, wb: usize) -> (Vec<f32>, Vec<f32>) {
-    let rows = x.len() / (wa + wb);
-    let (mut a, mut b) = (Vec::with_capacity(rows * wa), Vec::with_capacity(rows * wb));
-    for r in x.chunks(wa + wb) {
-        a.extend_from_slice(&r[..wa]);
-        b.extend_from_slice(&r[wa..]);
-    }
-    (a, b)
-}
-
-/// Zeroes sequence `i`'s block of width `w` in `h` (`[batch, w]`) where `starts[i]`.
-fn reset(h: &mut [f32], starts: Option<&[bool]>, w: usize) {
-    if let Some(s) = starts {
-        for (row, &st) in h.chunks_mut(w).zip(s) {
-            if st {
-                row.fill(0.0);
-            }
-        }
-    }
-}
-
-/// `starts` of step `t` (`None`: no episode begins in the batch).
-fn starts_at(starts: &[bool], t: usize, batch: usize) -> Option<&[bool]> {
-    (!starts.is_empty()).then(|| &starts[t * batch..(t + 1) * batch])
 }
 
 /// Columns `off..off + w` of every row of `state` (`[batch, sd]`).
@@ -263,34 +207,6 @@ fn scatter(state: &mut [f32], sd: usize, off: usize, w: usize, h: &[f32]) {
     for (r, v) in state.chunks_mut(sd).zip(h.chunks(w)) {
         r[off..off + w].copy_from_slice(v);
     }
-}
-
-/// One GRU unrolled over `steps` steps of `rows_per_step` rows (`x` step-major), its
-/// state `h` (`[rows_per_step, H]`, updated) zeroed per sequence where `starts` says
-/// (`group` rows per sequence); returns every step's output, step-major, and the caches.
-pub(super) fn unroll(
-    gru: &mut GruCell,
-    x: &[f32],
-    h: &mut Vec<f32>,
-    (steps, batch, group): (usize, usize, usize),
-    starts: &[bool],
-) -> (Vec<f32>, Vec<GruCache>) {
-    let w = group * gru.hidden();
-    gru.forward_seq(x, h, steps, |t, h| reset(h, starts_at(starts, t, batch), w))
-}
-
-/// Backward through [`unroll`]: `dy` is `∂L/∂outputs` (step-major); returns `∂L/∂x`.
-pub(super) fn unroll_back(
-    gru: &mut GruCell,
-    caches: &[GruCache],
-    dy: &[f32],
-    (batch, group): (usize, usize),
-    starts: &[bool],
-) -> Vec<f32> {
-    let w = group * gru.hidden();
-    gru.backward_seq(caches, dy, |t, dh| {
-        reset(dh, starts_at(starts, t, batch), w)
-    })
 }
 
 impl DsRnn {
@@ -311,20 +227,14 @@ impl DsRnn {
         let temporal_gru = GruCell::from_rng(c.edge_embed, c.edge_hidden, r);
         let spatial_in = Linear::from_rng(SPATIAL_EDGE, c.edge_embed, r);
         let spatial_gru = GruCell::from_rng(c.edge_embed, c.edge_hidden, r);
-        let query = Linear::from_rng(c.edge_hidden, c.attention, r);
-        let key = Linear::from_rng(c.edge_hidden, c.attention, r);
+        let (eh, at) = (c.edge_hidden, c.attention);
+        let attention = RobotHumanAttention::from_rng(eh, eh, at, c.humans, r);
         let node_in = Linear::from_rng(ROBOT_NODE, NODE_BOTTLENECK, r);
         let node_embed = Linear::from_rng(NODE_BOTTLENECK, c.node_embed, r);
         let edge_embed = Linear::from_rng(2 * c.edge_hidden, c.node_embed, r);
         let node_gru = GruCell::from_rng(2 * c.node_embed, c.node_hidden, r);
         let node_out = Linear::from_rng(c.node_hidden, c.head_hidden, r);
-        let mut actor = tower(c.head_hidden, head_dim, r);
-        let critic = tower(c.head_hidden, 1, r);
-        if let Some(last) = actor.last_mut() {
-            for p in last.params_and_grads() {
-                p.value.iter_mut().for_each(|v| *v *= ACTOR_OUT_SCALE);
-            }
-        }
+        let towers = Towers::from_rng(c.head_hidden, &[c.head_hidden; 2], head_dim, r);
         DsRnn {
             cfg: c.clone(),
             head_dim,
@@ -334,9 +244,7 @@ impl DsRnn {
             spatial_in,
             spatial_relu: Relu::new(c.edge_embed),
             spatial_gru,
-            query,
-            key,
-            softmax: Softmax::new(c.humans),
+            attention,
             node_in,
             node_embed,
             node_relu: Relu::new(c.node_embed),
@@ -344,8 +252,7 @@ impl DsRnn {
             edge_relu: Relu::new(c.node_embed),
             node_gru,
             node_out,
-            actor,
-            critic,
+            towers,
             cache: None,
         }
     }
@@ -355,106 +262,21 @@ impl DsRnn {
         &self.cfg
     }
 
-    /// The attention's temperature `N / √attention`.
-    fn temperature(&self) -> f32 {
-        self.cfg.humans as f32 / (self.cfg.attention as f32).sqrt()
-    }
-
     /// Every layer with parameters, in the initialisation order.
     fn params_mut(&mut self) -> Vec<&mut dyn Params> {
-        let mut ps: Vec<&mut dyn Params> = vec![
+        vec![
             &mut self.temporal_in,
             &mut self.temporal_gru,
             &mut self.spatial_in,
             &mut self.spatial_gru,
-            &mut self.query,
-            &mut self.key,
+            &mut self.attention,
             &mut self.node_in,
             &mut self.node_embed,
             &mut self.edge_embed,
             &mut self.node_gru,
             &mut self.node_out,
-        ];
-        for l in self.actor.iter_mut().chain(self.critic.iter_mut()) {
-            ps.push(l.as_mut());
-        }
-        ps
-    }
-
-    /// Attention over all rows: `(a [rows, H], q, k, α)` from `ht` `[rows, H]` and `hs`
-    /// `[rows·N, H]`.
-    fn attend(&mut self, ht: &[f32], hs: &[f32], rows: usize) -> [Vec<f32>; 4] {
-        let (n, h, at) = (self.cfg.humans, self.cfg.edge_hidden, self.cfg.attention);
-        let q = self.query.forward(ht, rows);
-        let k = self.key.forward(hs, rows * n);
-        let temp = self.temperature();
-        let mut s = vec![0.0f32; rows * n];
-        for (r, sr) in s.chunks_mut(n).enumerate() {
-            let qr = &q[r * at..(r + 1) * at];
-            for (j, sj) in sr.iter_mut().enumerate() {
-                let kj = &k[(r * n + j) * at..(r * n + j + 1) * at];
-                let mut d = 0.0f32;
-                for (&a, &b) in qr.iter().zip(kj) {
-                    d += a * b;
-                }
-                *sj = d * temp;
-            }
-        }
-        let alpha = self.softmax.forward(&s, rows);
-        let mut att = vec![0.0f32; rows * h];
-        for (r, ar) in att.chunks_mut(h).enumerate() {
-            for j in 0..n {
-                let w = alpha[r * n + j];
-                let hj = &hs[(r * n + j) * h..(r * n + j + 1) * h];
-                for (o, &v) in ar.iter_mut().zip(hj) {
-                    *o += w * v;
-                }
-            }
-        }
-        [att, q, k, alpha]
-    }
-
-    /// Backward through [`DsRnn::attend`]: adds `∂L/∂h_T` into `dht` and `∂L/∂h_j` into
-    /// `dhs` given `∂L/∂a` `datt`.
-    fn attend_back(&mut self, c: &Cache, datt: &[f32], dht: &mut [f32], dhs: &mut [f32]) {
-        let (n, h, at) = (self.cfg.humans, self.cfg.edge_hidden, self.cfg.attention);
-        let rows = c.steps * c.batch;
-        let mut dalpha = vec![0.0f32; rows * n];
-        for r in 0..rows {
-            let da = &datt[r * h..(r + 1) * h];
-            for j in 0..n {
-                let e = r * n + j;
-                let (hj, dhj) = (&c.hs[e * h..(e + 1) * h], &mut dhs[e * h..(e + 1) * h]);
-                let w = c.alpha[e];
-                let mut d = 0.0f32;
-                for ((&g, &v), o) in da.iter().zip(hj).zip(dhj.iter_mut()) {
-                    d += g * v;
-                    *o += w * g;
-                }
-                dalpha[e] = d;
-            }
-        }
-        let ds = self.softmax.backward(&dalpha);
-        let temp = self.temperature();
-        let (mut dq, mut dk) = (vec![0.0f32; rows * at], vec![0.0f32; rows * n * at]);
-        for r in 0..rows {
-            let (qr, dqr) = (&c.q[r * at..(r + 1) * at], &mut dq[r * at..(r + 1) * at]);
-            for j in 0..n {
-                let e = r * n + j;
-                let g = ds[e] * temp;
-                let (kj, dkj) = (&c.k[e * at..(e + 1) * at], &mut dk[e * at..(e + 1) * at]);
-                for a in 0..at {
-                    dqr[a] += g * kj[a];
-                    dkj[a] = g * qr[a];
-                }
-            }
-        }
-        for (o, v) in dht.iter_mut().zip(self.query.backward(&dq)) {
-            *o += v;
-        }
-        for (o, v) in dhs.iter_mut().zip(self.key.backward(&dk)) {
-            *o += v;
-        }
+            &mut self.towers,
+        ]
     }
 
     /// The per-row inputs of the three branches: `(robot_node, temporal, spatial)`.
@@ -473,19 +295,7 @@ impl DsRnn {
     }
 }
 
-impl Params for DsRnn {
-    fn params_and_grads(&mut self) -> Vec<ParamGrad<'_>> {
-        self.params_mut()
-            .into_iter()
-            .flat_map(|p| p.params_and_grads())
-            .collect()
-    }
-    fn zero_grad(&mut self) {
-        for p in self.params_mut() {
-            p.zero_grad();
-        }
-    }
-}
+params_from_parts!(DsRnn);
 
 impl PolicyNet for DsRnn {
     fn obs_dim(&self) -> usize {
@@ -512,12 +322,8 @@ impl PolicyNet for DsRnn {
             self.cfg.node_embed,
         );
         let (rows, sd) = (steps * batch, self.state_dim());
-        assert_eq!(obs.len(), rows * self.obs_dim(), "DsRnn: obs length");
-        assert_eq!(state.len(), batch * sd, "DsRnn: state length");
-        assert!(
-            starts.is_empty() || starts.len() == rows,
-            "DsRnn: starts length"
-        );
+        let od = self.obs_dim();
+        check_batch("DsRnn", (obs, od), (state, sd), starts, (steps, batch));
         let [node, temporal, spatial] = self.split_obs(obs);
         let xt = self.temporal_in.forward(&temporal, rows);
         let xt = self.temporal_relu.forward(&xt, rows);
@@ -543,39 +349,30 @@ impl PolicyNet for DsRnn {
             (steps, batch, n),
             starts,
         );
-        let [att, q, k, alpha] = self.attend(&ht, &hs, rows);
+        let att = self.attention.forward(&ht, hs, None, rows);
         let g = self.edge_embed.forward(&concat_rows(&ht, h, &att, h), rows);
         let g = self.edge_relu.forward(&g, rows);
         let x = concat_rows(&u, m, &g, m);
         let (hnode, node) = unroll(&mut self.node_gru, &x, &mut h_n, (steps, batch, 1), starts);
         let o = self.node_out.forward(&hnode, rows);
-        let head = forward_all(&mut self.actor, &o, rows);
-        let value = forward_all(&mut self.critic, &o, rows);
+        let out = self.towers.forward(&o, rows);
         scatter(state, sd, 0, h, &h_t);
         scatter(state, sd, h, n * h, &h_s);
         scatter(state, sd, h + n * h, hn, &h_n);
         self.cache = Some(Cache {
-            steps,
             batch,
             starts: starts.to_vec(),
             temporal,
             spatial,
             node,
-            hs,
-            q,
-            k,
-            alpha,
         });
-        NetOut { head, value }
+        out
     }
     fn backward(&mut self, d_head: &[f32], d_value: &[f32]) {
         let c = self.cache.take().expect("DsRnn::backward before forward");
         let (n, h, m) = (self.cfg.humans, self.cfg.edge_hidden, self.cfg.node_embed);
         let (batch, starts) = (c.batch, &c.starts[..]);
-        let mut d_o = backward_all(&mut self.actor, d_head);
-        for (a, b) in d_o.iter_mut().zip(backward_all(&mut self.critic, d_value)) {
-            *a += b;
-        }
+        let d_o = self.towers.backward(d_head, d_value);
         let dhnode = self.node_out.backward(&d_o);
         let dx = unroll_back(&mut self.node_gru, &c.node, &dhnode, (batch, 1), starts);
         let (du, dg) = split_rows(&dx, m, m);
@@ -584,8 +381,8 @@ impl PolicyNet for DsRnn {
         self.node_in.backward(&du);
         let dg = self.edge_relu.backward(&dg);
         let (mut dht, datt) = split_rows(&self.edge_embed.backward(&dg), h, h);
-        let mut dhs = vec![0.0f32; c.hs.len()];
-        self.attend_back(&c, &datt, &mut dht, &mut dhs);
+        let mut dhs = vec![0.0f32; self.attention.values_len()];
+        self.attention.backward(&datt, &mut dht, &mut dhs);
         let dxs = unroll_back(&mut self.spatial_gru, &c.spatial, &dhs, (batch, n), starts);
         let dxs = self.spatial_relu.backward(&dxs);
         self.spatial_in.backward(&dxs);

@@ -76,12 +76,16 @@
 //! Linears, the GRU, the actor's three Linears, the critic's three; then the actor's last
 //! layer scaled by [`ACTOR_OUT_SCALE`].
 
-use super::dsrnn::{ABSENT, concat_rows, split_rows, unroll, unroll_back};
+use super::dsrnn::ABSENT;
 use super::envs::Joint;
-use super::net::{ACTOR_OUT_SCALE, NetOut, PolicyNet};
+use super::net::{NetOut, PolicyNet};
+use super::parts::{
+    RobotHumanAttention, Towers, add_into, check_batch, concat_rows, params_from_parts, split_rows,
+    unroll, unroll_back,
+};
 use herd_nn::layers::{
-    Conv1d, GruCache, GruCell, Layer, Linear, MultiHeadAttention, ParamGrad, Params, Relu, Softmax,
-    Tanh, backward_all, forward_all,
+    Conv1d, GruCache, GruCell, Layer, Linear, MultiHeadAttention, Params, Relu, backward_all,
+    forward_all,
 };
 use rand::{Rng as _, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -313,9 +317,8 @@ pub struct HeightNet {
     self_attn: MultiHeadAttention,
     spatial: Linear,
     spatial_relu: Relu,
-    query: Linear,
-    key: Linear,
-    softmax: Softmax,
+    /// Query from `R`, keys and values the humans' `S_j`, undetected slots masked.
+    attention: RobotHumanAttention,
     /// The four convolutions with their ReLUs, then the lidar Linear and its ReLU.
     lidar: Vec<Box<dyn Layer>>,
     node_robot: Linear,
@@ -325,8 +328,7 @@ pub struct HeightNet {
     node_lidar: Linear,
     node_lidar_relu: Relu,
     gru: GruCell,
-    actor: Vec<Box<dyn Layer>>,
-    critic: Vec<Box<dyn Layer>>,
+    towers: Towers,
     cache: Option<Cache>,
 }
 
@@ -336,25 +338,6 @@ struct Cache {
     /// `starts` of the forward, `[steps·batch]` (empty: none).
     starts: Vec<bool>,
     node: Vec<GruCache>,
-    /// Which slots are detected, `[steps·batch·N]`.
-    mask: Vec<bool>,
-    /// The humans' outputs `S`, `[steps·batch·N, human_embed]`.
-    humans: Vec<f32>,
-    /// Queries `[steps·batch, attention]` and keys `[steps·batch·N, attention]`.
-    q: Vec<f32>,
-    k: Vec<f32>,
-    /// Attention weights `[steps·batch, N]`.
-    alpha: Vec<f32>,
-}
-
-fn tower(inp: usize, width: usize, out: usize, rng: &mut ChaCha8Rng) -> Vec<Box<dyn Layer>> {
-    vec![
-        Box::new(Linear::from_rng(inp, width, rng)),
-        Box::new(Tanh::new(width)),
-        Box::new(Linear::from_rng(width, width, rng)),
-        Box::new(Tanh::new(width)),
-        Box::new(Linear::from_rng(width, out, rng)),
-    ]
 }
 
 /// The lidar branch: four convolutions with ReLU over `rays`, the Linear and its ReLU.
@@ -371,21 +354,6 @@ fn lidar_branch(cfg: &HeightConfig, rng: &mut ChaCha8Rng) -> Vec<Box<dyn Layer>>
     layers.push(Box::new(Linear::from_rng(ch * len, cfg.lidar_embed, rng)));
     layers.push(Box::new(Relu::new(cfg.lidar_embed)));
     layers
-}
-
-fn add_into(a: &mut [f32], b: &[f32]) {
-    for (x, &y) in a.iter_mut().zip(b) {
-        *x += y;
-    }
-}
-
-/// `Σ a_i b_i`, sequential, multiply then add.
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut d = 0.0f32;
-    for (&x, &y) in a.iter().zip(b) {
-        d += x * y;
-    }
-    d
 }
 
 impl HeightNet {
@@ -411,20 +379,13 @@ impl HeightNet {
         let v_linear = Linear::from_rng(sa, sa, r);
         let self_attn = MultiHeadAttention::from_rng(sa, sa, sa, c.heads, r);
         let spatial = Linear::from_rng(sa, he, r);
-        let query = Linear::from_rng(c.robot_embed, c.attention, r);
-        let key = Linear::from_rng(he, c.attention, r);
+        let attention = RobotHumanAttention::from_rng(c.robot_embed, he, c.attention, c.humans, r);
         let lidar = lidar_branch(c, r);
         let node_robot = Linear::from_rng(c.robot_embed, ne / 2, r);
         let node_humans = Linear::from_rng(he, ne / 2, r);
         let node_lidar = Linear::from_rng(c.lidar_embed, ne, r);
         let gru = GruCell::from_rng(2 * ne, c.node_hidden, r);
-        let mut actor = tower(c.node_hidden, c.head_hidden, head_dim, r);
-        let critic = tower(c.node_hidden, c.head_hidden, 1, r);
-        if let Some(last) = actor.last_mut() {
-            for p in last.params_and_grads() {
-                p.value.iter_mut().for_each(|v| *v *= ACTOR_OUT_SCALE);
-            }
-        }
+        let towers = Towers::from_rng(c.node_hidden, &[c.head_hidden; 2], head_dim, r);
         HeightNet {
             cfg: c.clone(),
             head_dim,
@@ -438,9 +399,7 @@ impl HeightNet {
             self_attn,
             spatial,
             spatial_relu: Relu::new(he),
-            query,
-            key,
-            softmax: Softmax::new(c.humans),
+            attention,
             lidar,
             node_robot,
             node_robot_relu: Relu::new(ne / 2),
@@ -449,8 +408,7 @@ impl HeightNet {
             node_lidar,
             node_lidar_relu: Relu::new(ne),
             gru,
-            actor,
-            critic,
+            towers,
             cache: None,
         }
     }
@@ -458,11 +416,6 @@ impl HeightNet {
     /// The sizes.
     pub fn config(&self) -> &HeightConfig {
         &self.cfg
-    }
-
-    /// The robot–human attention's temperature `N / √attention`.
-    fn temperature(&self) -> f32 {
-        self.cfg.humans as f32 / (self.cfg.attention as f32).sqrt()
     }
 
     /// Every layer with parameters, in the initialisation order.
@@ -475,8 +428,7 @@ impl HeightNet {
             &mut self.v_linear,
             &mut self.self_attn,
             &mut self.spatial,
-            &mut self.query,
-            &mut self.key,
+            &mut self.attention,
         ];
         for l in self.lidar.iter_mut() {
             ps.push(l.as_mut());
@@ -485,9 +437,7 @@ impl HeightNet {
         ps.push(&mut self.node_humans);
         ps.push(&mut self.node_lidar);
         ps.push(&mut self.gru);
-        for l in self.actor.iter_mut().chain(self.critic.iter_mut()) {
-            ps.push(l.as_mut());
-        }
+        ps.push(&mut self.towers);
         ps
     }
 
@@ -536,95 +486,6 @@ impl HeightNet {
         self.embed.backward(&de);
     }
 
-    /// Robot–human attention over all rows: `(A [rows, human_embed], q, k, α)` from the
-    /// robot's embedding `r` `[rows, robot_embed]`, the humans' outputs `s` and `mask`.
-    fn attend(&mut self, r: &[f32], s: &[f32], mask: &[bool], rows: usize) -> [Vec<f32>; 4] {
-        let (n, h, at) = (self.cfg.humans, self.cfg.human_embed, self.cfg.attention);
-        let q = self.query.forward(r, rows);
-        let k = self.key.forward(s, rows * n);
-        let temp = self.temperature();
-        let mut sc = vec![0.0f32; rows * n];
-        for (row, sr) in sc.chunks_mut(n).enumerate() {
-            let m = &mask[row * n..(row + 1) * n];
-            if !m.iter().any(|&v| v) {
-                continue; // zeros: finite softmax input, weights set to 0 below
-            }
-            let qr = &q[row * at..(row + 1) * at];
-            for (j, sj) in sr.iter_mut().enumerate() {
-                let e = row * n + j;
-                *sj = if m[j] {
-                    dot(qr, &k[e * at..(e + 1) * at]) * temp
-                } else {
-                    f32::NEG_INFINITY
-                };
-            }
-        }
-        let mut alpha = self.softmax.forward(&sc, rows);
-        let mut att = vec![0.0f32; rows * h];
-        for (row, ar) in att.chunks_mut(h).enumerate() {
-            let w = &mut alpha[row * n..(row + 1) * n];
-            if !mask[row * n..(row + 1) * n].iter().any(|&v| v) {
-                w.fill(0.0);
-                continue;
-            }
-            for (j, &wj) in w.iter().enumerate() {
-                let sj = &s[(row * n + j) * h..(row * n + j + 1) * h];
-                for (o, &v) in ar.iter_mut().zip(sj) {
-                    *o += wj * v;
-                }
-            }
-        }
-        [att, q, k, alpha]
-    }
-
-    /// Backward through [`HeightNet::attend`]: adds `∂L/∂r` into `dr` and `∂L/∂S` into
-    /// `ds` given `∂L/∂A` `datt`.
-    fn attend_back(&mut self, c: &Cache, datt: &[f32], dr: &mut [f32], ds: &mut [f32]) {
-        let (n, h, at) = (self.cfg.humans, self.cfg.human_embed, self.cfg.attention);
-        let rows = c.alpha.len() / n;
-        let mut dalpha = vec![0.0f32; rows * n];
-        for row in 0..rows {
-            let da = &datt[row * h..(row + 1) * h];
-            for j in 0..n {
-                let e = row * n + j;
-                if !c.mask[e] {
-                    continue;
-                }
-                let (sj, dsj) = (&c.humans[e * h..(e + 1) * h], &mut ds[e * h..(e + 1) * h]);
-                let w = c.alpha[e];
-                let mut d = 0.0f32;
-                for ((&g, &v), o) in da.iter().zip(sj).zip(dsj.iter_mut()) {
-                    d += g * v;
-                    *o += w * g;
-                }
-                dalpha[e] = d;
-            }
-        }
-        let dsc = self.softmax.backward(&dalpha);
-        let temp = self.temperature();
-        let (mut dq, mut dk) = (vec![0.0f32; rows * at], vec![0.0f32; rows * n * at]);
-        for row in 0..rows {
-            let (qr, dqr) = (
-                &c.q[row * at..(row + 1) * at],
-                &mut dq[row * at..(row + 1) * at],
-            );
-            for j in 0..n {
-                let e = row * n + j;
-                if !c.mask[e] {
-                    continue;
-                }
-                let g = dsc[e] * temp;
-                let (kj, dkj) = (&c.k[e * at..(e + 1) * at], &mut dk[e * at..(e + 1) * at]);
-                for a in 0..at {
-                    dqr[a] += g * kj[a];
-                    dkj[a] = g * qr[a];
-                }
-            }
-        }
-        add_into(dr, &self.query.backward(&dq));
-        add_into(ds, &self.key.backward(&dk));
-    }
-
     /// The GRU's input `[ReLU(W_u R), ReLU(W_g A), ReLU(W_o L)]` `[rows, 2·node_embed]`.
     fn fuse(&mut self, r: &[f32], att: &[f32], l: &[f32], rows: usize) -> Vec<f32> {
         let ne = self.cfg.node_embed;
@@ -652,19 +513,7 @@ impl HeightNet {
     }
 }
 
-impl Params for HeightNet {
-    fn params_and_grads(&mut self) -> Vec<ParamGrad<'_>> {
-        self.params_mut()
-            .into_iter()
-            .flat_map(|p| p.params_and_grads())
-            .collect()
-    }
-    fn zero_grad(&mut self) {
-        for p in self.params_mut() {
-            p.zero_grad();
-        }
-    }
-}
+params_from_parts!(HeightNet);
 
 impl PolicyNet for HeightNet {
     fn obs_dim(&self) -> usize {
@@ -684,53 +533,37 @@ impl PolicyNet for HeightNet {
         state: &mut [f32],
         starts: &[bool],
     ) -> NetOut {
-        let rows = steps * batch;
-        assert_eq!(obs.len(), rows * self.obs_dim(), "HeightNet: obs length");
-        assert_eq!(
-            state.len(),
-            batch * self.state_dim(),
-            "HeightNet: state length"
-        );
-        assert!(
-            starts.is_empty() || starts.len() == rows,
-            "HeightNet: starts length"
-        );
+        let (rows, od, sd) = (steps * batch, self.obs_dim(), self.state_dim());
+        check_batch("HeightNet", (obs, od), (state, sd), starts, (steps, batch));
         let (robot, spatial, mask, lidar) = self.split_obs(obs);
         let r = self.robot_in.forward(&robot, rows);
         let r = self.robot_relu.forward(&r, rows);
         let humans = self.humans_forward(&spatial, &mask, rows);
-        let [att, q, k, alpha] = self.attend(&r, &humans, &mask, rows);
+        let att = self.attention.forward(&r, humans, Some(mask), rows);
         let l = forward_all(&mut self.lidar, &lidar, rows);
         let x = self.fuse(&r, &att, &l, rows);
         let mut h = state.to_vec();
         let (hs, node) = unroll(&mut self.gru, &x, &mut h, (steps, batch, 1), starts);
         state.copy_from_slice(&h);
-        let head = forward_all(&mut self.actor, &hs, rows);
-        let value = forward_all(&mut self.critic, &hs, rows);
+        let out = self.towers.forward(&hs, rows);
         self.cache = Some(Cache {
             batch,
             starts: starts.to_vec(),
             node,
-            mask,
-            humans,
-            q,
-            k,
-            alpha,
         });
-        NetOut { head, value }
+        out
     }
     fn backward(&mut self, d_head: &[f32], d_value: &[f32]) {
         let c = self
             .cache
             .take()
             .expect("HeightNet::backward before forward");
-        let mut dh = backward_all(&mut self.actor, d_head);
-        add_into(&mut dh, &backward_all(&mut self.critic, d_value));
+        let dh = self.towers.backward(d_head, d_value);
         let dx = unroll_back(&mut self.gru, &c.node, &dh, (c.batch, 1), &c.starts);
         let [mut dr, datt, dl] = self.fuse_back(&dx);
         backward_all(&mut self.lidar, &dl);
-        let mut ds = vec![0.0f32; c.humans.len()];
-        self.attend_back(&c, &datt, &mut dr, &mut ds);
+        let mut ds = vec![0.0f32; self.attention.values_len()];
+        self.attention.backward(&datt, &mut dr, &mut ds);
         self.humans_backward(&ds);
         let dr = self.robot_relu.backward(&dr);
         self.robot_in.backward(&dr);

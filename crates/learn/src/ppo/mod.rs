@@ -83,6 +83,7 @@ mod gae;
 mod height;
 pub mod loss;
 mod net;
+mod parts;
 mod policy;
 pub(crate) mod run;
 mod train;

@@ -6,7 +6,8 @@
 //! CrowdNav++, HEIGHT) are other implementations: they will add their hidden state and
 //! whole-sequence minibatches behind the same outputs.
 
-use herd_nn::layers::{Layer, Linear, ParamGrad, Params, Tanh, backward_all, forward_all};
+use super::parts::Towers;
+use herd_nn::layers::{ParamGrad, Params};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -59,58 +60,31 @@ pub trait PolicyNet: Params + Send {
 pub struct MlpActorCritic {
     obs_dim: usize,
     head_dim: usize,
-    actor: Vec<Box<dyn Layer>>,
-    critic: Vec<Box<dyn Layer>>,
+    towers: Towers,
 }
 
 /// The scale of the actor's last layer at initialisation.
 pub const ACTOR_OUT_SCALE: f32 = 0.01;
-
-fn tower(inp: usize, hidden: &[usize], out: usize, rng: &mut ChaCha8Rng) -> Vec<Box<dyn Layer>> {
-    let mut layers: Vec<Box<dyn Layer>> = Vec::new();
-    let mut w = inp;
-    for &h in hidden {
-        layers.push(Box::new(Linear::from_rng(w, h, rng)));
-        layers.push(Box::new(Tanh::new(h)));
-        w = h;
-    }
-    layers.push(Box::new(Linear::from_rng(w, out, rng)));
-    layers
-}
 
 impl MlpActorCritic {
     /// An MLP actor-critic for `obs_dim` inputs and `head_dim` head values, hidden widths
     /// `hidden`, initialised from `ChaCha8Rng::seed_from_u64(seed)`.
     pub fn new(obs_dim: usize, head_dim: usize, hidden: &[usize], seed: u64) -> MlpActorCritic {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut actor = tower(obs_dim, hidden, head_dim, &mut rng);
-        let critic = tower(obs_dim, hidden, 1, &mut rng);
-        if let Some(last) = actor.last_mut() {
-            for p in last.params_and_grads() {
-                p.value.iter_mut().for_each(|v| *v *= ACTOR_OUT_SCALE);
-            }
-        }
         MlpActorCritic {
             obs_dim,
             head_dim,
-            actor,
-            critic,
+            towers: Towers::from_rng(obs_dim, hidden, head_dim, &mut rng),
         }
     }
 }
 
 impl Params for MlpActorCritic {
     fn params_and_grads(&mut self) -> Vec<ParamGrad<'_>> {
-        let mut ps = Vec::new();
-        for l in self.actor.iter_mut().chain(self.critic.iter_mut()) {
-            ps.extend(l.params_and_grads());
-        }
-        ps
+        self.towers.params_and_grads()
     }
     fn zero_grad(&mut self) {
-        for l in self.actor.iter_mut().chain(self.critic.iter_mut()) {
-            l.zero_grad();
-        }
+        self.towers.zero_grad();
     }
 }
 
@@ -138,13 +112,9 @@ impl PolicyNet for MlpActorCritic {
             batch * self.obs_dim,
             "MlpActorCritic: obs length"
         );
-        NetOut {
-            head: forward_all(&mut self.actor, obs, batch),
-            value: forward_all(&mut self.critic, obs, batch),
-        }
+        self.towers.forward(obs, batch)
     }
     fn backward(&mut self, d_head: &[f32], d_value: &[f32]) {
-        backward_all(&mut self.actor, d_head);
-        backward_all(&mut self.critic, d_value);
+        self.towers.backward(d_head, d_value);
     }
 }
