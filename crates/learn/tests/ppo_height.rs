@@ -9,8 +9,16 @@ use herd_learn::ppo::{
     height_obs_dim, lidar_len_out,
 };
 use herd_nn::layers::Params;
-use rand::{RngExt as _, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+
+mod common;
+
+use common::{
+    Batch, attend, batch_with, check_gradients, check_mid_batch_start_forgets, check_seeding,
+    check_start_gives_zero_state, check_steps_at_once_equal_single_steps, f64s, gru, lin, mha,
+    relu, scale, towers, uniform, unscale_actor_out,
+};
 
 /// Sizes small enough for finite differences in every weight; 82 rays leave the lidar
 /// 82 → 37 → 17 → 7 → 2 long, so the flatten's channel-major order is exercised.
@@ -31,25 +39,11 @@ fn tiny() -> HeightConfig {
     }
 }
 
-fn uniform(rng: &mut ChaCha8Rng, n: usize, lo: f32, hi: f32) -> Vec<f32> {
-    (0..n).map(|_| rng.random_range(lo..hi)).collect()
-}
-
-/// Observations (random values, masks 0/1 with some rows detecting nobody), an initial
-/// state and per-row loss weights.
-struct Batch {
-    obs: Vec<f32>,
-    state: Vec<f32>,
-    w: Vec<f32>,
-    u: Vec<f32>,
-}
-
+/// Observations (random values, masks 0/1 with some rows detecting nobody, ranges ≥ 0),
+/// an initial state and per-row loss weights.
 fn batch(net: &HeightNet, steps: usize, seqs: usize, seed: u64) -> Batch {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let rows = steps * seqs;
     let n = net.config().humans;
-    let mut obs = uniform(&mut rng, rows * net.obs_dim(), -1.5, 1.5);
-    for (r, row) in obs.chunks_mut(net.obs_dim()).enumerate() {
+    batch_with(net, (steps, seqs), seed, |r, row| {
         let detected = (r * 2 + 1) % (n + 2); // 1, 3, 0, 2, 4 → capped at n
         for (j, m) in row[5 + 4 * n..5 + 5 * n].iter_mut().enumerate() {
             *m = if j < detected { 1.0 } else { 0.0 };
@@ -57,117 +51,7 @@ fn batch(net: &HeightNet, steps: usize, seqs: usize, seed: u64) -> Batch {
         for l in &mut row[5 + 5 * n..] {
             *l = l.abs() * 3.0; // ranges ≥ 0
         }
-    }
-    Batch {
-        obs,
-        state: uniform(&mut rng, seqs * net.state_dim(), -0.8, 0.8),
-        w: uniform(&mut rng, rows * net.head_dim(), -1.0, 1.0),
-        u: uniform(&mut rng, rows, -1.0, 1.0),
-    }
-}
-
-fn f64s(v: &[f32]) -> Vec<f64> {
-    v.iter().map(|&x| x as f64).collect()
-}
-
-fn lin(x: &[f64], w: &[f64], b: &[f64]) -> Vec<f64> {
-    b.iter()
-        .enumerate()
-        .map(|(o, &bo)| {
-            bo + x
-                .iter()
-                .zip(&w[o * x.len()..])
-                .map(|(a, c)| a * c)
-                .sum::<f64>()
-        })
-        .collect()
-}
-
-fn relu(x: Vec<f64>) -> Vec<f64> {
-    x.into_iter().map(|v| v.max(0.0)).collect()
-}
-
-fn tanh(x: Vec<f64>) -> Vec<f64> {
-    x.into_iter().map(f64::tanh).collect()
-}
-
-fn sig(x: f64) -> f64 {
-    1.0 / (1.0 + (-x).exp())
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// Softmax of `s` over the entries `m` marks (others 0; all 0 when none is marked).
-fn masked_softmax(s: &[f64], m: &[bool]) -> Vec<f64> {
-    if !m.iter().any(|&v| v) {
-        return vec![0.0; s.len()];
-    }
-    let mx = s
-        .iter()
-        .zip(m)
-        .filter(|p| *p.1)
-        .fold(f64::NEG_INFINITY, |a, (&v, _)| a.max(v));
-    let e: Vec<f64> = s
-        .iter()
-        .zip(m)
-        .map(|(&v, &k)| if k { (v - mx).exp() } else { 0.0 })
-        .collect();
-    let t: f64 = e.iter().sum();
-    e.into_iter().map(|v| v / t).collect()
-}
-
-/// PyTorch's GRU cell (gates r, z, n) from `[weight_ih, weight_hh, bias_ih, bias_hh]`.
-fn gru(p: &[Vec<f64>], x: &[f64], h: &[f64]) -> Vec<f64> {
-    let (gi, gh) = (lin(x, &p[0], &p[2]), lin(h, &p[1], &p[3]));
-    let hd = h.len();
-    (0..hd)
-        .map(|j| {
-            let r = sig(gi[j] + gh[j]);
-            let z = sig(gi[hd + j] + gh[hd + j]);
-            let n = (gi[2 * hd + j] + r * gh[2 * hd + j]).tanh();
-            (1.0 - z) * n + z * h[j]
-        })
-        .collect()
-}
-
-/// Rows of one set.
-type Rows = [Vec<f64>];
-
-/// PyTorch's `nn.MultiheadAttention` over one set (`q`, `k`, `v` rows of width E, key
-/// mask), from `[q_proj.w, q_proj.b, k…, v…, out_proj.w, out_proj.b]`; a query with no
-/// valid key gets `out_proj`'s bias.
-fn mha(
-    p: &[Vec<f64>],
-    heads: usize,
-    (q, k, v): (&Rows, &Rows, &Rows),
-    m: &[bool],
-) -> Vec<Vec<f64>> {
-    let qp: Vec<Vec<f64>> = q.iter().map(|x| lin(x, &p[0], &p[1])).collect();
-    let kp: Vec<Vec<f64>> = k.iter().map(|x| lin(x, &p[2], &p[3])).collect();
-    let vp: Vec<Vec<f64>> = v.iter().map(|x| lin(x, &p[4], &p[5])).collect();
-    let e = qp[0].len();
-    let d = e / heads;
-    qp.iter()
-        .map(|qi| {
-            let mut c = vec![0.0; e];
-            for h in 0..heads {
-                let cols = h * d..(h + 1) * d;
-                let s: Vec<f64> = kp
-                    .iter()
-                    .map(|kj| dot(&qi[cols.clone()], &kj[cols.clone()]) / (d as f64).sqrt())
-                    .collect();
-                let a = masked_softmax(&s, m);
-                for (j, vj) in vp.iter().enumerate() {
-                    for col in cols.clone() {
-                        c[col] += a[j] * vj[col];
-                    }
-                }
-            }
-            lin(&c, &p[6], &p[7])
-        })
-        .collect()
+    })
 }
 
 /// PyTorch's `nn.Conv1d` (stride 2, no padding) on `x` `[in, len]` with `w`
@@ -219,16 +103,8 @@ fn reference(
             let v: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[8], &p[9])).collect();
             let z = mha(&p[10..18], cfg.heads, (&q, &k, &v), &m);
             let sj: Vec<Vec<f64>> = z.iter().map(|x| relu(lin(x, &p[18], &p[19]))).collect();
-            let qa = lin(&r, &p[20], &p[21]);
             let temp = n as f64 / (cfg.attention as f64).sqrt();
-            let sc: Vec<f64> = sj
-                .iter()
-                .map(|x| dot(&qa, &lin(x, &p[22], &p[23])) * temp)
-                .collect();
-            let alpha = masked_softmax(&sc, &m);
-            let att: Vec<f64> = (0..cfg.human_embed)
-                .map(|c| (0..n).map(|j| alpha[j] * sj[j][c]).sum())
-                .collect();
+            let att = attend(&p[20..24], &r, &sj, &m, temp);
             let mut x = row[5 + 5 * n..].to_vec();
             let mut ch = 1;
             for (c, &kk) in [10, 5, 5, 5].iter().enumerate() {
@@ -240,21 +116,13 @@ fn reference(
             let g = relu(lin(&att, &p[36], &p[37]));
             let o = relu(lin(&l, &p[38], &p[39]));
             let h = gru(&p[40..44], &[u, g, o].concat(), s);
-            let tower = |k: usize| {
-                let a = tanh(lin(&h, &p[k], &p[k + 1]));
-                let a = tanh(lin(&a, &p[k + 2], &p[k + 3]));
-                lin(&a, &p[k + 4], &p[k + 5])
-            };
-            head.extend(tower(44));
-            value.extend(tower(50));
+            let (hd, v) = towers(&p[44..], &h);
+            head.extend(hd);
+            value.extend(v);
             *s = h;
         }
     }
     (head, value)
-}
-
-fn dot64(a: &[f64], b: &[f32]) -> f64 {
-    a.iter().zip(b).map(|(&x, &y)| x * y as f64).sum()
 }
 
 /// The whole network — self-attention, robot–human attention with masked and undetected
@@ -273,143 +141,51 @@ fn height_gradient_through_time_matches_finite_differences() {
     // Tensors: 44 before the towers, then the actor's three Linears (weight, bias), then
     // the critic's. Undo the actor output's 0.01 scale so its path is not all near 0.
     assert_eq!(net.params_and_grads().len(), 56);
-    for p in net.params_and_grads().iter_mut().skip(48).take(2) {
-        p.value.iter_mut().for_each(|v| *v *= 100.0);
-    }
+    unscale_actor_out(&mut net, 48);
+    // Sharper attention than PyTorch's init gives (its scores near 0 make every slot's
+    // self-attention output nearly the same mean, so the robot–human attention's weights
+    // would hardly matter): q_linear, k_linear, the self-attention's q and k projections
+    // and the robot–human query and key scaled up.
+    scale(&mut net, 4..8, 3.0);
+    scale(&mut net, 10..14, 3.0);
+    scale(&mut net, 20..24, 4.0);
     let b = batch(&net, steps, seqs, 17);
-    net.zero_grad();
-    let mut state = b.state.clone();
-    let out = net.forward(&b.obs, steps, seqs, &mut state, &starts);
-    net.backward(&b.w, &b.u);
-    let (analytic, mut p): (Vec<Vec<f32>>, Vec<Vec<f64>>) = net
-        .params_and_grads()
-        .iter()
-        .map(|p| (p.grad.to_vec(), f64s(p.value)))
-        .unzip();
     let (obs, state0) = (f64s(&b.obs), f64s(&b.state));
-    let (head, value) = reference(&p, &cfg, (&obs, &state0), (steps, seqs), &starts);
-    for (what, got, want) in [("head", &out.head, &head), ("value", &out.value, &value)] {
-        for (k, (&g, &w)) in got.iter().zip(want).enumerate() {
-            assert!(
-                (g as f64 - w).abs() <= 1e-5 * (1.0 + w.abs()),
-                "{what}[{k}]: {g} vs {w}"
-            );
-        }
-    }
-    let loss = |p: &[Vec<f64>]| {
-        let (h, v) = reference(p, &cfg, (&obs, &state0), (steps, seqs), &starts);
-        dot64(&h, &b.w) + dot64(&v, &b.u)
-    };
-    let mut worst = 0.0f64;
-    let mut nonzero = 0;
-    for (k, g) in analytic.iter().enumerate() {
-        for (i, &gi) in g.iter().enumerate() {
-            let x0 = p[k][i];
-            let h = 1e-6 * x0.abs().max(1.0);
-            p[k][i] = x0 + h;
-            let up = loss(&p);
-            p[k][i] = x0 - h;
-            let dn = loss(&p);
-            p[k][i] = x0;
-            let want = (up - dn) / (2.0 * h);
-            let err = (gi as f64 - want).abs();
-            worst = worst.max(err / (1e-6 + want.abs()));
-            nonzero += usize::from(want.abs() > 1e-6);
-            assert!(
-                err <= 1e-6 + 1e-3 * want.abs(),
-                "tensor {k} [{i}]: analytic {gi} vs numeric {want}"
-            );
-        }
-    }
-    let total: usize = analytic.iter().map(Vec::len).sum();
-    println!("worst relative error {worst:.2e}, {nonzero} of {total} gradients nonzero");
-    assert!(nonzero * 2 > total, "most parameters must matter");
+    let g = check_gradients(&mut net, &b, (steps, seqs), &starts, |p| {
+        reference(p, &cfg, (&obs, &state0), (steps, seqs), &starts)
+    });
+    assert!(g.nonzero * 2 > g.total, "most parameters must matter");
 }
 
 /// The same rows, steps and starts in one call and in one call per step carrying `state`.
 #[test]
 fn three_steps_at_once_equal_three_single_steps_bit_for_bit() {
-    let (steps, seqs) = (3, 2);
-    let starts = [false, false, true, false, false, true];
     let mut net = HeightNet::new(&tiny(), 3, 8);
-    let b = batch(&net, steps, seqs, 4);
-    let mut all_state = b.state.clone();
-    let all = net.forward(&b.obs, steps, seqs, &mut all_state, &starts);
-    let (od, hd) = (net.obs_dim(), net.head_dim());
-    let mut state = b.state.clone();
-    let (mut head, mut value) = (Vec::new(), Vec::new());
-    for t in 0..steps {
-        let rows = t * seqs..(t + 1) * seqs;
-        let obs = &b.obs[rows.start * od..rows.end * od];
-        let o = net.forward(obs, 1, seqs, &mut state, &starts[rows]);
-        head.extend(o.head);
-        value.extend(o.value);
-    }
-    assert_eq!(head.len(), steps * seqs * hd);
-    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&head), bits(&all.head));
-    assert_eq!(bits(&value), bits(&all.value));
-    assert_eq!(bits(&state), bits(&all_state));
-    assert_ne!(state, b.state, "the state moved");
+    let b = batch(&net, 3, 2, 4);
+    check_steps_at_once_equal_single_steps(&mut net, &b);
 }
 
 /// A row that starts an episode sees a zero state, whatever `state` held.
 #[test]
 fn an_episode_start_gives_what_a_zero_state_gives() {
-    let (steps, seqs) = (3, 2);
     let mut net = HeightNet::new(&tiny(), 3, 5);
-    let sd = net.state_dim();
-    let b = batch(&net, steps, seqs, 6);
-    let mut starts = vec![false; steps * seqs];
-    starts[0] = true;
-    let mut state = b.state.clone();
-    let got = net.forward(&b.obs, steps, seqs, &mut state, &starts);
-    let mut zeroed = b.state.clone();
-    zeroed[..sd].fill(0.0);
-    let mut zstate = zeroed.clone();
-    let want = net.forward(&b.obs, steps, seqs, &mut zstate, &[]);
-    assert_eq!(got, want);
-    assert_eq!(state, zstate);
-    let mut s = b.state.clone();
-    let carried = net.forward(&b.obs, steps, seqs, &mut s, &[]);
-    assert_ne!(carried.value[0], want.value[0]);
-    assert_eq!(carried.value[1], want.value[1]);
+    let b = batch(&net, 3, 2, 6);
+    check_start_gives_zero_state(&mut net, &b);
 }
 
 /// An episode starting mid-batch: the rows from the start on equal a fresh run of those
 /// rows from a zero state.
 #[test]
 fn an_episode_start_mid_batch_forgets_the_rows_before_it() {
-    let (steps, seqs) = (3, 1);
     let mut net = HeightNet::new(&tiny(), 3, 9);
-    let b = batch(&net, steps, seqs, 10);
-    let od = net.obs_dim();
-    let mut state = b.state.clone();
-    let got = net.forward(&b.obs, steps, seqs, &mut state, &[false, true, false]);
-    let mut fresh = vec![0.0; net.state_dim()];
-    let want = net.forward(&b.obs[od..], 2, seqs, &mut fresh, &[]);
-    assert_eq!(&got.value[1..], &want.value[..]);
-    assert_eq!(&got.head[3..], &want.head[..]);
-    assert_eq!(state, fresh);
-}
-
-fn weights(net: &mut HeightNet) -> Vec<Vec<f32>> {
-    net.params_and_grads()
-        .iter()
-        .map(|p| p.value.to_vec())
-        .collect()
+    let b = batch(&net, 3, 1, 10);
+    check_mid_batch_start_forgets(&mut net, &b);
 }
 
 #[test]
 fn the_same_seed_gives_the_same_weights_and_another_seed_does_not() {
     let cfg = tiny();
-    let a = weights(&mut HeightNet::new(&cfg, 3, 1));
-    assert_eq!(a, weights(&mut HeightNet::new(&cfg, 3, 1)));
-    let b = weights(&mut HeightNet::new(&cfg, 3, 2));
-    assert_eq!(a.len(), b.len());
-    for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-        assert_ne!(x, y, "tensor {k} ignores the seed");
-    }
+    check_seeding(|seed| HeightNet::new(&cfg, 3, seed));
 }
 
 /// Every slot undetected (a row HEIGHT's env never gives: it reports one dummy human):
