@@ -125,6 +125,40 @@ pub trait Row: DeserializeOwned {
     fn line(&self) -> String;
 }
 
+/// A validation row (`ValRow`, `PpoValRow`): the fields `$key` (local variables of
+/// those names), then the six metric fields both validation logs end with, from the
+/// [`Metrics`] `$m`.
+macro_rules! val_row {
+    ($row:ident { $($key:ident),+ } from $m:expr) => {
+        $row {
+            $($key,)+
+            success_rate: $m.success_rate,
+            collision_rate: $m.collision_rate,
+            timeout_rate: $m.timeout_rate,
+            nav_time: $m.nav_time,
+            danger_per_episode: $m.danger_per_episode,
+            discounted_reward: $m.discounted_reward,
+        }
+    };
+}
+
+/// [`Row::line`] of a validation row `$r`: its fields `$key`, then the six metric cells,
+/// each its Display (`nav_time` through [`opt`]), joined by commas.
+macro_rules! val_line {
+    ($r:expr, $($key:ident),+) => {
+        [
+            $($r.$key.to_string(),)+
+            $r.success_rate.to_string(),
+            $r.collision_rate.to_string(),
+            $r.timeout_rate.to_string(),
+            opt($r.nav_time),
+            $r.danger_per_episode.to_string(),
+            $r.discounted_reward.to_string(),
+        ]
+        .join(",")
+    };
+}
+
 /// An absent value as the empty string, else its Display.
 fn opt(v: Option<f64>) -> String {
     v.map_or(String::new(), |x| x.to_string())
@@ -198,35 +232,14 @@ impl ValRow {
     /// The row of a validation with metrics `m` after `episode` RL episodes, `stage_episode`
     /// of them in `stage` (from 1).
     pub fn new(episode: u64, stage: u32, stage_episode: u64, m: &Metrics) -> ValRow {
-        ValRow {
-            episode,
-            stage,
-            stage_episode,
-            success_rate: m.success_rate,
-            collision_rate: m.collision_rate,
-            timeout_rate: m.timeout_rate,
-            nav_time: m.nav_time,
-            danger_per_episode: m.danger_per_episode,
-            discounted_reward: m.discounted_reward,
-        }
+        val_row!(ValRow { episode, stage, stage_episode } from m)
     }
 }
 
 impl Row for ValRow {
     const LOG: Log = value::VAL;
     fn line(&self) -> String {
-        format!(
-            "{},{},{},{},{},{},{},{},{}",
-            self.episode,
-            self.stage,
-            self.stage_episode,
-            self.success_rate,
-            self.collision_rate,
-            self.timeout_rate,
-            opt(self.nav_time),
-            self.danger_per_episode,
-            self.discounted_reward
-        )
+        val_line!(self, episode, stage, stage_episode)
     }
 }
 
@@ -335,33 +348,14 @@ pub struct PpoValRow {
 impl PpoValRow {
     /// The row of a validation with metrics `m` after `update` updates and `steps` steps.
     pub fn new(update: u64, steps: u64, m: &Metrics) -> PpoValRow {
-        PpoValRow {
-            update,
-            steps,
-            success_rate: m.success_rate,
-            collision_rate: m.collision_rate,
-            timeout_rate: m.timeout_rate,
-            nav_time: m.nav_time,
-            danger_per_episode: m.danger_per_episode,
-            discounted_reward: m.discounted_reward,
-        }
+        val_row!(PpoValRow { update, steps } from m)
     }
 }
 
 impl Row for PpoValRow {
     const LOG: Log = ppo::VAL;
     fn line(&self) -> String {
-        format!(
-            "{},{},{},{},{},{},{},{}",
-            self.update,
-            self.steps,
-            self.success_rate,
-            self.collision_rate,
-            self.timeout_rate,
-            opt(self.nav_time),
-            self.danger_per_episode,
-            self.discounted_reward
-        )
+        val_line!(self, update, steps)
     }
 }
 
