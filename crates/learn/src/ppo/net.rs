@@ -54,9 +54,9 @@ pub trait PolicyNet: Params + Send {
 
 /// Two MLPs over the observation, actor `obs → h₁ → … → head_dim` and critic
 /// `obs → h₁ → … → 1`, tanh after every hidden layer (SB3's `MlpPolicy`). Initialisation:
-/// PyTorch's default per [`Linear`] from one ChaCha8 stream (the actor's layers, then the
-/// critic's), then the actor's last layer scaled by 0.01 so the first policy is nearly
-/// uniform / centred (SB3's and CleanRL's small output gain).
+/// PyTorch's default per [`herd_nn::layers::Linear`] from one ChaCha8 stream (the actor's
+/// layers, then the critic's), then the actor's last layer scaled by 0.01 so the first
+/// policy is nearly uniform / centred (SB3's and CleanRL's small output gain).
 pub struct MlpActorCritic {
     obs_dim: usize,
     head_dim: usize,
