@@ -66,10 +66,10 @@ use super::dsrnn::{ABSENT, ROBOT_NODE, TEMPORAL_EDGE};
 use super::envs::Joint;
 use super::net::{NetOut, PolicyNet};
 use super::parts::{
-    RobotHumanAttention, Towers, add_into, check_batch, concat_rows, params_from_parts, split_rows,
-    unroll, unroll_back,
+    HumanSelfAttention, RobotHumanAttention, Towers, check_batch, check_positive, concat_rows,
+    params_from_parts, split_rows, unroll, unroll_back,
 };
-use herd_nn::layers::{GruCache, GruCell, Layer, Linear, MultiHeadAttention, Params, Relu};
+use herd_nn::layers::{GruCache, GruCell, Layer, Linear, Params, Relu};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -139,22 +139,21 @@ impl CrowdnavPpConfig {
     /// Checks every field; `Err` names the field (after `prefix`, e.g. `"ppo.net."`), its
     /// value and what is allowed.
     pub fn validate(&self, prefix: &str) -> Result<(), String> {
-        for (f, v) in [
-            ("humans", self.humans),
-            ("robot_embed", self.robot_embed),
-            ("human_embed_hidden", self.human_embed_hidden),
-            ("self_attn", self.self_attn),
-            ("heads", self.heads),
-            ("human_embed", self.human_embed),
-            ("attention", self.attention),
-            ("node_embed", self.node_embed),
-            ("node_hidden", self.node_hidden),
-            ("head_hidden", self.head_hidden),
-        ] {
-            if v == 0 {
-                return Err(format!("{prefix}{f} = 0: must be at least 1"));
-            }
-        }
+        check_positive(
+            prefix,
+            &[
+                ("humans", self.humans),
+                ("robot_embed", self.robot_embed),
+                ("human_embed_hidden", self.human_embed_hidden),
+                ("self_attn", self.self_attn),
+                ("heads", self.heads),
+                ("human_embed", self.human_embed),
+                ("attention", self.attention),
+                ("node_embed", self.node_embed),
+                ("node_hidden", self.node_hidden),
+                ("head_hidden", self.head_hidden),
+            ],
+        )?;
         if !self.self_attn.is_multiple_of(self.heads) {
             return Err(format!(
                 "{prefix}self_attn = {}: must be a multiple of {prefix}heads = {}",
@@ -236,12 +235,8 @@ pub struct CrowdnavPp {
     embed1_relu: Relu,
     embed2: Linear,
     embed2_relu: Relu,
-    q_linear: Linear,
-    k_linear: Linear,
-    v_linear: Linear,
-    self_attn: MultiHeadAttention,
-    spatial: Linear,
-    spatial_relu: Relu,
+    /// The humans' self-attention and spatial Linear, `e → S`.
+    humans_attn: HumanSelfAttention,
     /// Query from `R`, keys and values the humans' `S_j`, undetected slots masked.
     attention: RobotHumanAttention,
     node_robot: Linear,
@@ -280,11 +275,7 @@ impl CrowdnavPp {
         let robot_in = Linear::from_rng(TEMPORAL_EDGE + ROBOT_NODE, c.robot_embed, r);
         let embed1 = Linear::from_rng(HUMAN_EDGE, c.human_embed_hidden, r);
         let embed2 = Linear::from_rng(c.human_embed_hidden, sa, r);
-        let q_linear = Linear::from_rng(sa, sa, r);
-        let k_linear = Linear::from_rng(sa, sa, r);
-        let v_linear = Linear::from_rng(sa, sa, r);
-        let self_attn = MultiHeadAttention::from_rng(sa, sa, sa, c.heads, r);
-        let spatial = Linear::from_rng(sa, he, r);
+        let humans_attn = HumanSelfAttention::from_rng(sa, c.heads, he, c.humans, r);
         let attention = RobotHumanAttention::from_rng(c.robot_embed, he, c.attention, c.humans, r);
         let node_robot = Linear::from_rng(c.robot_embed, ne, r);
         let node_attended = Linear::from_rng(he, ne, r);
@@ -300,12 +291,7 @@ impl CrowdnavPp {
             embed1_relu: Relu::new(c.human_embed_hidden),
             embed2,
             embed2_relu: Relu::new(sa),
-            q_linear,
-            k_linear,
-            v_linear,
-            self_attn,
-            spatial,
-            spatial_relu: Relu::new(he),
+            humans_attn,
             attention,
             node_robot,
             node_robot_relu: Relu::new(ne),
@@ -329,11 +315,7 @@ impl CrowdnavPp {
             &mut self.robot_in,
             &mut self.embed1,
             &mut self.embed2,
-            &mut self.q_linear,
-            &mut self.k_linear,
-            &mut self.v_linear,
-            &mut self.self_attn,
-            &mut self.spatial,
+            &mut self.humans_attn,
             &mut self.attention,
             &mut self.node_robot,
             &mut self.node_attended,
@@ -365,27 +347,17 @@ impl CrowdnavPp {
     /// The humans' outputs `S` `[rows·N, human_embed]`: embeddings, self-attention over
     /// each row's N slots, the spatial Linear.
     fn humans_forward(&mut self, spatial: &[f32], mask: &[bool], rows: usize) -> Vec<f32> {
-        let (n, hr) = (self.cfg.humans, rows * self.cfg.humans);
+        let hr = rows * self.cfg.humans;
         let e = self.embed1.forward(spatial, hr);
         let e = self.embed1_relu.forward(&e, hr);
         let e = self.embed2.forward(&e, hr);
         let e = self.embed2_relu.forward(&e, hr);
-        let q = self.q_linear.forward(&e, hr);
-        let k = self.k_linear.forward(&e, hr);
-        let v = self.v_linear.forward(&e, hr);
-        let z = self.self_attn.forward_qkv(&q, (&k, &v), mask, (rows, n, n));
-        let s = self.spatial.forward(&z, hr);
-        self.spatial_relu.forward(&s, hr)
+        self.humans_attn.forward(&e, mask, rows)
     }
 
     /// Backward through [`CrowdnavPp::humans_forward`] given `∂L/∂S`.
     fn humans_backward(&mut self, ds: &[f32]) {
-        let dz = self.spatial_relu.backward(ds);
-        let dz = self.spatial.backward(&dz);
-        let (dq, dk, dv) = self.self_attn.backward_qkv(&dz);
-        let mut de = self.q_linear.backward(&dq);
-        add_into(&mut de, &self.k_linear.backward(&dk));
-        add_into(&mut de, &self.v_linear.backward(&dv));
+        let de = self.humans_attn.backward(ds);
         let de = self.embed2_relu.backward(&de);
         let de = self.embed2.backward(&de);
         let de = self.embed1_relu.backward(&de);

@@ -49,8 +49,8 @@
 
 use super::net::{NetOut, PolicyNet};
 use super::parts::{
-    RobotHumanAttention, Towers, check_batch, concat_rows, params_from_parts, split_rows, unroll,
-    unroll_back,
+    RobotHumanAttention, Towers, check_batch, check_positive, concat_rows, params_from_parts,
+    split_rows, unroll, unroll_back,
 };
 use herd_nn::layers::{GruCache, GruCell, Layer, Linear, Params, Relu};
 use rand::SeedableRng;
@@ -108,19 +108,18 @@ impl DsRnnConfig {
     /// Checks every field; `Err` names the field (after `prefix`, e.g. `"ppo.net."`), its
     /// value and what is allowed.
     pub fn validate(&self, prefix: &str) -> Result<(), String> {
-        for (f, v) in [
-            ("humans", self.humans),
-            ("edge_embed", self.edge_embed),
-            ("edge_hidden", self.edge_hidden),
-            ("attention", self.attention),
-            ("node_hidden", self.node_hidden),
-            ("node_embed", self.node_embed),
-            ("head_hidden", self.head_hidden),
-        ] {
-            if v == 0 {
-                return Err(format!("{prefix}{f} = 0: must be at least 1"));
-            }
-        }
+        check_positive(
+            prefix,
+            &[
+                ("humans", self.humans),
+                ("edge_embed", self.edge_embed),
+                ("edge_hidden", self.edge_hidden),
+                ("attention", self.attention),
+                ("node_hidden", self.node_hidden),
+                ("node_embed", self.node_embed),
+                ("head_hidden", self.head_hidden),
+            ],
+        )?;
         Ok(())
     }
 

@@ -80,12 +80,11 @@ use super::dsrnn::ABSENT;
 use super::envs::Joint;
 use super::net::{NetOut, PolicyNet};
 use super::parts::{
-    RobotHumanAttention, Towers, add_into, check_batch, concat_rows, params_from_parts, split_rows,
-    unroll, unroll_back,
+    HumanSelfAttention, RobotHumanAttention, Towers, check_batch, check_positive, concat_rows,
+    params_from_parts, split_rows, unroll, unroll_back,
 };
 use herd_nn::layers::{
-    Conv1d, GruCache, GruCell, Layer, Linear, MultiHeadAttention, Params, Relu, backward_all,
-    forward_all,
+    Conv1d, GruCache, GruCell, Layer, Linear, Params, Relu, backward_all, forward_all,
 };
 use rand::{Rng as _, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -175,23 +174,22 @@ impl HeightConfig {
     /// Checks every field; `Err` names the field (after `prefix`, e.g. `"ppo.net."`), its
     /// value and what is allowed.
     pub fn validate(&self, prefix: &str) -> Result<(), String> {
-        for (f, v) in [
-            ("humans", self.humans),
-            ("rays", self.rays),
-            ("robot_embed", self.robot_embed),
-            ("self_attn", self.self_attn),
-            ("heads", self.heads),
-            ("human_embed", self.human_embed),
-            ("attention", self.attention),
-            ("lidar_embed", self.lidar_embed),
-            ("node_embed", self.node_embed),
-            ("node_hidden", self.node_hidden),
-            ("head_hidden", self.head_hidden),
-        ] {
-            if v == 0 {
-                return Err(format!("{prefix}{f} = 0: must be at least 1"));
-            }
-        }
+        check_positive(
+            prefix,
+            &[
+                ("humans", self.humans),
+                ("rays", self.rays),
+                ("robot_embed", self.robot_embed),
+                ("self_attn", self.self_attn),
+                ("heads", self.heads),
+                ("human_embed", self.human_embed),
+                ("attention", self.attention),
+                ("lidar_embed", self.lidar_embed),
+                ("node_embed", self.node_embed),
+                ("node_hidden", self.node_hidden),
+                ("head_hidden", self.head_hidden),
+            ],
+        )?;
         if self.lidar_channels.contains(&0) {
             return Err(format!(
                 "{prefix}lidar_channels = {:?}: each must be at least 1",
@@ -311,12 +309,8 @@ pub struct HeightNet {
     robot_relu: Relu,
     embed: Linear,
     embed_relu: Relu,
-    q_linear: Linear,
-    k_linear: Linear,
-    v_linear: Linear,
-    self_attn: MultiHeadAttention,
-    spatial: Linear,
-    spatial_relu: Relu,
+    /// The humans' self-attention and spatial Linear, `e → S`.
+    humans_attn: HumanSelfAttention,
     /// Query from `R`, keys and values the humans' `S_j`, undetected slots masked.
     attention: RobotHumanAttention,
     /// The four convolutions with their ReLUs, then the lidar Linear and its ReLU.
@@ -374,11 +368,7 @@ impl HeightNet {
         let (sa, he, ne) = (c.self_attn, c.human_embed, c.node_embed);
         let robot_in = Linear::from_rng(HEIGHT_ROBOT, c.robot_embed, r);
         let embed = Linear::from_rng(HEIGHT_EDGE, sa, r);
-        let q_linear = Linear::from_rng(sa, sa, r);
-        let k_linear = Linear::from_rng(sa, sa, r);
-        let v_linear = Linear::from_rng(sa, sa, r);
-        let self_attn = MultiHeadAttention::from_rng(sa, sa, sa, c.heads, r);
-        let spatial = Linear::from_rng(sa, he, r);
+        let humans_attn = HumanSelfAttention::from_rng(sa, c.heads, he, c.humans, r);
         let attention = RobotHumanAttention::from_rng(c.robot_embed, he, c.attention, c.humans, r);
         let lidar = lidar_branch(c, r);
         let node_robot = Linear::from_rng(c.robot_embed, ne / 2, r);
@@ -393,12 +383,7 @@ impl HeightNet {
             robot_relu: Relu::new(c.robot_embed),
             embed,
             embed_relu: Relu::new(sa),
-            q_linear,
-            k_linear,
-            v_linear,
-            self_attn,
-            spatial,
-            spatial_relu: Relu::new(he),
+            humans_attn,
             attention,
             lidar,
             node_robot,
@@ -423,11 +408,7 @@ impl HeightNet {
         let mut ps: Vec<&mut dyn Params> = vec![
             &mut self.robot_in,
             &mut self.embed,
-            &mut self.q_linear,
-            &mut self.k_linear,
-            &mut self.v_linear,
-            &mut self.self_attn,
-            &mut self.spatial,
+            &mut self.humans_attn,
             &mut self.attention,
         ];
         for l in self.lidar.iter_mut() {
@@ -463,25 +444,15 @@ impl HeightNet {
     /// The humans' outputs `S` `[rows·N, human_embed]`: embedding, self-attention over each
     /// row's N slots, the spatial Linear.
     fn humans_forward(&mut self, spatial: &[f32], mask: &[bool], rows: usize) -> Vec<f32> {
-        let (n, hr) = (self.cfg.humans, rows * self.cfg.humans);
+        let hr = rows * self.cfg.humans;
         let e = self.embed.forward(spatial, hr);
         let e = self.embed_relu.forward(&e, hr);
-        let q = self.q_linear.forward(&e, hr);
-        let k = self.k_linear.forward(&e, hr);
-        let v = self.v_linear.forward(&e, hr);
-        let z = self.self_attn.forward_qkv(&q, (&k, &v), mask, (rows, n, n));
-        let s = self.spatial.forward(&z, hr);
-        self.spatial_relu.forward(&s, hr)
+        self.humans_attn.forward(&e, mask, rows)
     }
 
     /// Backward through [`HeightNet::humans_forward`] given `∂L/∂S`.
     fn humans_backward(&mut self, ds: &[f32]) {
-        let dz = self.spatial_relu.backward(ds);
-        let dz = self.spatial.backward(&dz);
-        let (dq, dk, dv) = self.self_attn.backward_qkv(&dz);
-        let mut de = self.q_linear.backward(&dq);
-        add_into(&mut de, &self.k_linear.backward(&dk));
-        add_into(&mut de, &self.v_linear.backward(&dv));
+        let de = self.humans_attn.backward(ds);
         let de = self.embed_relu.backward(&de);
         self.embed.backward(&de);
     }

@@ -1,5 +1,6 @@
 //! Pieces the recurrent PPO networks (DS-RNN, CrowdNav++, HEIGHT) share: the robot–human
-//! attention ([`RobotHumanAttention`]), the actor and critic towers ([`Towers`], also the
+//! attention ([`RobotHumanAttention`]), CrowdNav++'s and HEIGHT's human–human
+//! self-attention ([`HumanSelfAttention`]), the actor and critic towers ([`Towers`], also the
 //! whole of [`super::MlpActorCritic`]), a GRU unrolled through time with episode starts
 //! ([`unroll`], [`unroll_back`]), row concatenation and the batch-shape checks.
 //!
@@ -11,7 +12,8 @@
 
 use super::net::{ACTOR_OUT_SCALE, NetOut};
 use herd_nn::layers::{
-    GruCache, GruCell, Layer, Linear, ParamGrad, Params, Softmax, Tanh, backward_all, forward_all,
+    GruCache, GruCell, Layer, Linear, MultiHeadAttention, ParamGrad, Params, Relu, Softmax, Tanh,
+    backward_all, forward_all,
 };
 use rand_chacha::ChaCha8Rng;
 
@@ -242,6 +244,95 @@ impl Params for RobotHumanAttention {
     fn zero_grad(&mut self) {
         self.query.zero_grad();
         self.key.zero_grad();
+    }
+}
+
+/// CrowdNav++'s and HEIGHT's human–human self-attention over each row's N slots: the
+/// slots' embeddings `e_j` through `q_linear`, `k_linear`, `v_linear`, PyTorch's
+/// `nn.MultiheadAttention` ([`MultiHeadAttention::forward_qkv`]: its own q, k, v and out
+/// projections; every slot a query, the undetected slots masked as keys), then
+/// `S_j = ReLU(W_s z_j + b_s)`.
+pub(super) struct HumanSelfAttention {
+    /// Slots N per row.
+    n: usize,
+    q_linear: Linear,
+    k_linear: Linear,
+    v_linear: Linear,
+    attention: MultiHeadAttention,
+    out: Linear,
+    out_relu: Relu,
+}
+
+impl HumanSelfAttention {
+    /// `q_linear`, `k_linear`, `v_linear` (`width → width`), the attention (`width`,
+    /// `heads` heads: q, k, v, out projections) and `Linear(width, out)`, drawn from `rng`
+    /// in that order (PyTorch's default), over `n` slots.
+    pub(super) fn from_rng(
+        width: usize,
+        heads: usize,
+        out: usize,
+        n: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> HumanSelfAttention {
+        HumanSelfAttention {
+            n,
+            q_linear: Linear::from_rng(width, width, rng),
+            k_linear: Linear::from_rng(width, width, rng),
+            v_linear: Linear::from_rng(width, width, rng),
+            attention: MultiHeadAttention::from_rng(width, width, width, heads, rng),
+            out: Linear::from_rng(width, out, rng),
+            out_relu: Relu::new(out),
+        }
+    }
+
+    /// `S` `[rows·N, out]` from the embeddings `e` `[rows·N, width]` and which slots are
+    /// detected, `mask` `[rows·N]`.
+    pub(super) fn forward(&mut self, e: &[f32], mask: &[bool], rows: usize) -> Vec<f32> {
+        let (n, hr) = (self.n, rows * self.n);
+        let q = self.q_linear.forward(e, hr);
+        let k = self.k_linear.forward(e, hr);
+        let v = self.v_linear.forward(e, hr);
+        let z = self.attention.forward_qkv(&q, (&k, &v), mask, (rows, n, n));
+        let s = self.out.forward(&z, hr);
+        self.out_relu.forward(&s, hr)
+    }
+
+    /// Backward through the last forward given `∂L/∂S`: `∂L/∂e`.
+    pub(super) fn backward(&mut self, ds: &[f32]) -> Vec<f32> {
+        let dz = self.out_relu.backward(ds);
+        let dz = self.out.backward(&dz);
+        let (dq, dk, dv) = self.attention.backward_qkv(&dz);
+        let mut de = self.q_linear.backward(&dq);
+        add_into(&mut de, &self.k_linear.backward(&dk));
+        add_into(&mut de, &self.v_linear.backward(&dv));
+        de
+    }
+}
+
+impl Params for HumanSelfAttention {
+    fn params_and_grads(&mut self) -> Vec<ParamGrad<'_>> {
+        let mut ps = self.q_linear.params_and_grads();
+        ps.extend(self.k_linear.params_and_grads());
+        ps.extend(self.v_linear.params_and_grads());
+        ps.extend(self.attention.params_and_grads());
+        ps.extend(self.out.params_and_grads());
+        ps
+    }
+    fn zero_grad(&mut self) {
+        self.q_linear.zero_grad();
+        self.k_linear.zero_grad();
+        self.v_linear.zero_grad();
+        self.attention.zero_grad();
+        self.out.zero_grad();
+    }
+}
+
+/// `Err` naming the first of `fields` (after `prefix`) that is 0: a config's sizes must
+/// all be at least 1.
+pub(super) fn check_positive(prefix: &str, fields: &[(&str, usize)]) -> Result<(), String> {
+    match fields.iter().find(|f| f.1 == 0) {
+        Some((f, _)) => Err(format!("{prefix}{f} = 0: must be at least 1")),
+        None => Ok(()),
     }
 }
 
