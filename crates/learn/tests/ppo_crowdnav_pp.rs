@@ -12,8 +12,7 @@ use herd_nn::layers::Params;
 mod common;
 
 use common::{
-    Batch, attend, batch_with, check_gradients, check_mid_batch_start_forgets, check_seeding,
-    check_start_gives_zero_state, check_steps_at_once_equal_single_steps, f64s, gru, lin, mha,
+    Batch, Rollout, attend, batch_with, check_gradients_through_time, gru, lin, mha, over_rows,
     relu, scale, towers, unscale_actor_out,
 };
 
@@ -32,6 +31,8 @@ fn tiny() -> CrowdnavPpConfig {
         head_hidden: 4,
     }
 }
+
+common::recurrent_net_tests!(|seed| CrowdnavPp::new(&tiny(), 2, seed), batch);
 
 /// Random observations whose masks cycle through: every human detected, the first two,
 /// none, the first one.
@@ -70,31 +71,13 @@ fn node_input(p: &[Vec<f64>], cfg: &CrowdnavPpConfig, row: &[f64]) -> Vec<f64> {
 
 /// The module docs' formula in f64, row by row, from the parameters in `params_and_grads`
 /// order: `(head, value)` of every row.
-fn reference(
-    p: &[Vec<f64>],
-    cfg: &CrowdnavPpConfig,
-    (obs, state): (&[f64], &[f64]),
-    (steps, seqs): (usize, usize),
-    starts: &[bool],
-) -> (Vec<f64>, Vec<f64>) {
-    let (od, sd) = (crowdnav_pp_obs_dim(cfg.humans), cfg.state_dim());
-    let mut st: Vec<Vec<f64>> = state.chunks(sd).map(|s| s.to_vec()).collect();
-    let (mut head, mut value) = (Vec::new(), Vec::new());
-    for t in 0..steps {
-        for (i, s) in st.iter_mut().enumerate() {
-            let row = &obs[(t * seqs + i) * od..][..od];
-            if starts[t * seqs + i] {
-                s.fill(0.0);
-            }
-            let hn = gru(&p[30..34], &node_input(p, cfg, row), s);
-            let o = lin(&hn, &p[34], &p[35]);
-            let (h, v) = towers(&p[36..], &o);
-            head.extend(h);
-            value.extend(v);
-            *s = hn;
-        }
-    }
-    (head, value)
+fn reference(p: &[Vec<f64>], cfg: &CrowdnavPpConfig, r: &Rollout<'_>) -> (Vec<f64>, Vec<f64>) {
+    over_rows(r, |row, s| {
+        let hn = gru(&p[30..34], &node_input(p, cfg, row), s);
+        let o = lin(&hn, &p[34], &p[35]);
+        let (h, v) = towers(&p[36..], &o);
+        (h, v, hn)
+    })
 }
 
 /// The whole network — embeddings, self-attention with masks (all detected, some, none),
@@ -105,9 +88,6 @@ fn reference(
 /// formula (f64, step `1e-6·max(1, |θ|)`, as `herd_nn`'s layer tests).
 #[test]
 fn crowdnav_pp_gradient_through_time_matches_finite_differences() {
-    let (steps, seqs) = (3, 2);
-    let mut starts = vec![false; steps * seqs];
-    starts[seqs] = true;
     let cfg = tiny();
     let mut net = CrowdnavPp::new(&cfg, 2, 3);
     // Tensors: 36 before the actor, then the actor's three Linears (weight, bias), then
@@ -121,37 +101,8 @@ fn crowdnav_pp_gradient_through_time_matches_finite_differences() {
     scale(&mut net, 6..10, 3.0);
     scale(&mut net, 12..16, 3.0);
     scale(&mut net, 22..26, 4.0);
-    let b = batch(&net, steps, seqs, 17);
-    let (obs, state0) = (f64s(&b.obs), f64s(&b.state));
-    check_gradients(&mut net, &b, (steps, seqs), &starts, |p| {
-        reference(p, &cfg, (&obs, &state0), (steps, seqs), &starts)
-    });
-}
-
-/// The same rows, steps and starts in one call and in one call per step carrying `state`.
-#[test]
-fn three_steps_at_once_equal_three_single_steps_bit_for_bit() {
-    let mut net = CrowdnavPp::new(&tiny(), 2, 8);
-    let b = batch(&net, 3, 2, 4);
-    check_steps_at_once_equal_single_steps(&mut net, &b);
-}
-
-/// A row that starts an episode sees a zero state, whatever `state` held: its outputs,
-/// the rows after it and the final state equal a run from a zero state.
-#[test]
-fn an_episode_start_gives_what_a_zero_state_gives() {
-    let mut net = CrowdnavPp::new(&tiny(), 2, 5);
-    let b = batch(&net, 3, 2, 6);
-    check_start_gives_zero_state(&mut net, &b);
-}
-
-/// An episode starting mid-batch: the rows from the start on equal a fresh run of those
-/// rows from a zero state.
-#[test]
-fn an_episode_start_mid_batch_forgets_the_rows_before_it() {
-    let mut net = CrowdnavPp::new(&tiny(), 2, 9);
-    let b = batch(&net, 3, 1, 10);
-    check_mid_batch_start_forgets(&mut net, &b);
+    let b = batch(&net, 3, 2, 17);
+    check_gradients_through_time(&mut net, &b, |p, r| reference(p, &cfg, r));
 }
 
 /// Undetected slots do not move any output: changing their 12 values (to anything, the
@@ -192,12 +143,6 @@ fn undetected_humans_do_not_move_the_outputs_and_a_row_with_none_is_finite() {
     moved[9] += 0.5;
     let mut s3 = b.state.clone();
     assert_ne!(net.forward(&moved, 4, 1, &mut s3, &[]).value, out.value);
-}
-
-#[test]
-fn the_same_seed_gives_the_same_weights_and_another_seed_does_not() {
-    let cfg = tiny();
-    check_seeding(|seed| CrowdnavPp::new(&cfg, 2, seed));
 }
 
 #[test]

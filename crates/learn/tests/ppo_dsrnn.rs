@@ -5,8 +5,7 @@
 mod common;
 
 use common::{
-    Batch, attend, batch_with, check_gradients, check_mid_batch_start_forgets, check_seeding,
-    check_start_gives_zero_state, check_steps_at_once_equal_single_steps, f64s, gru, lin, relu,
+    Batch, Rollout, attend, batch_with, check_gradients_through_time, gru, lin, over_rows, relu,
     towers, unscale_actor_out,
 };
 use herd_learn::ppo::{DsRnn, DsRnnConfig, PolicyNet, dsrnn_features, dsrnn_obs_dim};
@@ -25,49 +24,33 @@ fn tiny() -> DsRnnConfig {
     }
 }
 
+common::recurrent_net_tests!(|seed| DsRnn::new(&tiny(), 2, seed), batch);
+
 fn batch(net: &DsRnn, steps: usize, seqs: usize, seed: u64) -> Batch {
     batch_with(net, (steps, seqs), seed, |_, _| {})
 }
 
 /// The module docs' formula in f64, row by row, from the parameters in `params_and_grads`
 /// order: `(head, value)` of every row.
-fn reference(
-    p: &[Vec<f64>],
-    cfg: &DsRnnConfig,
-    (obs, state): (&[f64], &[f64]),
-    (steps, seqs): (usize, usize),
-    starts: &[bool],
-) -> (Vec<f64>, Vec<f64>) {
+fn reference(p: &[Vec<f64>], cfg: &DsRnnConfig, r: &Rollout<'_>) -> (Vec<f64>, Vec<f64>) {
     let (n, hd) = (cfg.humans, cfg.edge_hidden);
-    let (od, sd) = (dsrnn_obs_dim(n), cfg.state_dim());
-    let mut st: Vec<Vec<f64>> = state.chunks(sd).map(|s| s.to_vec()).collect();
-    let (mut head, mut value) = (Vec::new(), Vec::new());
-    for t in 0..steps {
-        for (i, s) in st.iter_mut().enumerate() {
-            let row = &obs[(t * seqs + i) * od..][..od];
-            if starts[t * seqs + i] {
-                s.fill(0.0);
-            }
-            let ht = gru(&p[2..6], &relu(lin(&row[7..9], &p[0], &p[1])), &s[..hd]);
-            let hs: Vec<Vec<f64>> = (0..n)
-                .map(|j| {
-                    let x = relu(lin(&row[9 + 2 * j..11 + 2 * j], &p[6], &p[7]));
-                    gru(&p[8..12], &x, &s[hd * (1 + j)..hd * (2 + j)])
-                })
-                .collect();
-            let temp = n as f64 / (cfg.attention as f64).sqrt();
-            let att = attend(&p[12..16], &ht, &hs, &vec![true; n], temp);
-            let u = relu(lin(&lin(&row[..7], &p[16], &p[17]), &p[18], &p[19]));
-            let g = relu(lin(&[ht.clone(), att].concat(), &p[20], &p[21]));
-            let hn = gru(&p[22..26], &[u, g].concat(), &s[hd * (1 + n)..]);
-            let o = lin(&hn, &p[26], &p[27]);
-            let (h, v) = towers(&p[28..], &o);
-            head.extend(h);
-            value.extend(v);
-            *s = [ht, hs.concat(), hn].concat();
-        }
-    }
-    (head, value)
+    over_rows(r, |row, s| {
+        let ht = gru(&p[2..6], &relu(lin(&row[7..9], &p[0], &p[1])), &s[..hd]);
+        let hs: Vec<Vec<f64>> = (0..n)
+            .map(|j| {
+                let x = relu(lin(&row[9 + 2 * j..11 + 2 * j], &p[6], &p[7]));
+                gru(&p[8..12], &x, &s[hd * (1 + j)..hd * (2 + j)])
+            })
+            .collect();
+        let temp = n as f64 / (cfg.attention as f64).sqrt();
+        let att = attend(&p[12..16], &ht, &hs, &vec![true; n], temp);
+        let u = relu(lin(&lin(&row[..7], &p[16], &p[17]), &p[18], &p[19]));
+        let g = relu(lin(&[ht.clone(), att].concat(), &p[20], &p[21]));
+        let hn = gru(&p[22..26], &[u, g].concat(), &s[hd * (1 + n)..]);
+        let o = lin(&hn, &p[26], &p[27]);
+        let (h, v) = towers(&p[28..], &o);
+        (h, v, [ht, hs.concat(), hn].concat())
+    })
 }
 
 /// The whole network — edge GRUs through time, attention, node GRU through time, both
@@ -79,52 +62,14 @@ fn reference(
 /// by far more than the tolerances.
 #[test]
 fn dsrnn_gradient_through_time_matches_finite_differences() {
-    let (steps, seqs) = (3, 2);
-    let mut starts = vec![false; steps * seqs];
-    starts[seqs] = true;
     let cfg = tiny();
     let mut net = DsRnn::new(&cfg, 2, 3);
     // Tensors: 28 before the actor, then the actor's three Linears (weight, bias), then
     // the critic's. Undo the actor output's 0.01 scale so its path is not all near 0.
     assert_eq!(net.params_and_grads().len(), 40);
     unscale_actor_out(&mut net, 32);
-    let b = batch(&net, steps, seqs, 17);
-    let (obs, state0) = (f64s(&b.obs), f64s(&b.state));
-    check_gradients(&mut net, &b, (steps, seqs), &starts, |p| {
-        reference(p, &cfg, (&obs, &state0), (steps, seqs), &starts)
-    });
-}
-
-/// The same rows, steps and starts in one call and in one call per step carrying `state`.
-#[test]
-fn three_steps_at_once_equal_three_single_steps_bit_for_bit() {
-    let mut net = DsRnn::new(&tiny(), 2, 8);
-    let b = batch(&net, 3, 2, 4);
-    check_steps_at_once_equal_single_steps(&mut net, &b);
-}
-
-/// A row that starts an episode sees a zero state, whatever `state` held: its outputs,
-/// the rows after it and the final state equal a run from a zero state.
-#[test]
-fn an_episode_start_gives_what_a_zero_state_gives() {
-    let mut net = DsRnn::new(&tiny(), 2, 5);
-    let b = batch(&net, 3, 2, 6);
-    check_start_gives_zero_state(&mut net, &b);
-}
-
-/// An episode starting mid-batch: the rows from the start on equal a fresh run of those
-/// rows from a zero state.
-#[test]
-fn an_episode_start_mid_batch_forgets_the_rows_before_it() {
-    let mut net = DsRnn::new(&tiny(), 2, 9);
-    let b = batch(&net, 3, 1, 10);
-    check_mid_batch_start_forgets(&mut net, &b);
-}
-
-#[test]
-fn the_same_seed_gives_the_same_weights_and_another_seed_does_not() {
-    let cfg = tiny();
-    check_seeding(|seed| DsRnn::new(&cfg, 2, seed));
+    let b = batch(&net, 3, 2, 17);
+    check_gradients_through_time(&mut net, &b, |p, r| reference(p, &cfg, r));
 }
 
 #[test]

@@ -15,8 +15,7 @@ use rand_chacha::ChaCha8Rng;
 mod common;
 
 use common::{
-    Batch, attend, batch_with, check_gradients, check_mid_batch_start_forgets, check_seeding,
-    check_start_gives_zero_state, check_steps_at_once_equal_single_steps, f64s, gru, lin, mha,
+    Batch, Rollout, attend, batch_with, check_gradients_through_time, gru, lin, mha, over_rows,
     relu, scale, towers, uniform, unscale_actor_out,
 };
 
@@ -38,6 +37,8 @@ fn tiny() -> HeightConfig {
         head_hidden: 5,
     }
 }
+
+common::recurrent_net_tests!(|seed| HeightNet::new(&tiny(), 3, seed), batch);
 
 /// Observations (random values, masks 0/1 with some rows detecting nobody, ranges ≥ 0),
 /// an initial state and per-row loss weights.
@@ -76,53 +77,35 @@ fn conv(x: &[f64], ch: usize, w: &[f64], b: &[f64], k: usize) -> Vec<f64> {
 
 /// The module docs' formula in f64, row by row, from the parameters in
 /// `params_and_grads` order: `(head, value)` of every row.
-fn reference(
-    p: &[Vec<f64>],
-    cfg: &HeightConfig,
-    (obs, state): (&[f64], &[f64]),
-    (steps, seqs): (usize, usize),
-    starts: &[bool],
-) -> (Vec<f64>, Vec<f64>) {
+fn reference(p: &[Vec<f64>], cfg: &HeightConfig, r: &Rollout<'_>) -> (Vec<f64>, Vec<f64>) {
     let n = cfg.humans;
-    let od = height_obs_dim(n, cfg.rays);
-    let mut st: Vec<Vec<f64>> = state.chunks(cfg.node_hidden).map(|s| s.to_vec()).collect();
-    let (mut head, mut value) = (Vec::new(), Vec::new());
-    for t in 0..steps {
-        for (i, s) in st.iter_mut().enumerate() {
-            let row = &obs[(t * seqs + i) * od..][..od];
-            if starts[t * seqs + i] {
-                s.fill(0.0);
-            }
-            let r = relu(lin(&row[..5], &p[0], &p[1]));
-            let m: Vec<bool> = row[5 + 4 * n..5 + 5 * n].iter().map(|&v| v > 0.5).collect();
-            let e: Vec<Vec<f64>> = (0..n)
-                .map(|j| relu(lin(&row[5 + 4 * j..9 + 4 * j], &p[2], &p[3])))
-                .collect();
-            let q: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[4], &p[5])).collect();
-            let k: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[6], &p[7])).collect();
-            let v: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[8], &p[9])).collect();
-            let z = mha(&p[10..18], cfg.heads, (&q, &k, &v), &m);
-            let sj: Vec<Vec<f64>> = z.iter().map(|x| relu(lin(x, &p[18], &p[19]))).collect();
-            let temp = n as f64 / (cfg.attention as f64).sqrt();
-            let att = attend(&p[20..24], &r, &sj, &m, temp);
-            let mut x = row[5 + 5 * n..].to_vec();
-            let mut ch = 1;
-            for (c, &kk) in [10, 5, 5, 5].iter().enumerate() {
-                x = relu(conv(&x, ch, &p[24 + 2 * c], &p[25 + 2 * c], kk));
-                ch = cfg.lidar_channels[c];
-            }
-            let l = relu(lin(&x, &p[32], &p[33]));
-            let u = relu(lin(&r, &p[34], &p[35]));
-            let g = relu(lin(&att, &p[36], &p[37]));
-            let o = relu(lin(&l, &p[38], &p[39]));
-            let h = gru(&p[40..44], &[u, g, o].concat(), s);
-            let (hd, v) = towers(&p[44..], &h);
-            head.extend(hd);
-            value.extend(v);
-            *s = h;
+    over_rows(r, |row, s| {
+        let r = relu(lin(&row[..5], &p[0], &p[1]));
+        let m: Vec<bool> = row[5 + 4 * n..5 + 5 * n].iter().map(|&v| v > 0.5).collect();
+        let e: Vec<Vec<f64>> = (0..n)
+            .map(|j| relu(lin(&row[5 + 4 * j..9 + 4 * j], &p[2], &p[3])))
+            .collect();
+        let q: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[4], &p[5])).collect();
+        let k: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[6], &p[7])).collect();
+        let v: Vec<Vec<f64>> = e.iter().map(|x| lin(x, &p[8], &p[9])).collect();
+        let z = mha(&p[10..18], cfg.heads, (&q, &k, &v), &m);
+        let sj: Vec<Vec<f64>> = z.iter().map(|x| relu(lin(x, &p[18], &p[19]))).collect();
+        let temp = n as f64 / (cfg.attention as f64).sqrt();
+        let att = attend(&p[20..24], &r, &sj, &m, temp);
+        let mut x = row[5 + 5 * n..].to_vec();
+        let mut ch = 1;
+        for (c, &kk) in [10, 5, 5, 5].iter().enumerate() {
+            x = relu(conv(&x, ch, &p[24 + 2 * c], &p[25 + 2 * c], kk));
+            ch = cfg.lidar_channels[c];
         }
-    }
-    (head, value)
+        let l = relu(lin(&x, &p[32], &p[33]));
+        let u = relu(lin(&r, &p[34], &p[35]));
+        let g = relu(lin(&att, &p[36], &p[37]));
+        let o = relu(lin(&l, &p[38], &p[39]));
+        let h = gru(&p[40..44], &[u, g, o].concat(), s);
+        let (hd, v) = towers(&p[44..], &h);
+        (hd, v, h)
+    })
 }
 
 /// The whole network — self-attention, robot–human attention with masked and undetected
@@ -133,9 +116,6 @@ fn reference(
 /// formula (f64, step `1e-6·max(1, |θ|)`, as `herd_nn`'s layer tests).
 #[test]
 fn height_gradient_through_time_matches_finite_differences() {
-    let (steps, seqs) = (3, 2);
-    let mut starts = vec![false; steps * seqs];
-    starts[seqs] = true;
     let cfg = tiny();
     let mut net = HeightNet::new(&cfg, 3, 3);
     // Tensors: 44 before the towers, then the actor's three Linears (weight, bias), then
@@ -149,43 +129,9 @@ fn height_gradient_through_time_matches_finite_differences() {
     scale(&mut net, 4..8, 3.0);
     scale(&mut net, 10..14, 3.0);
     scale(&mut net, 20..24, 4.0);
-    let b = batch(&net, steps, seqs, 17);
-    let (obs, state0) = (f64s(&b.obs), f64s(&b.state));
-    let g = check_gradients(&mut net, &b, (steps, seqs), &starts, |p| {
-        reference(p, &cfg, (&obs, &state0), (steps, seqs), &starts)
-    });
+    let b = batch(&net, 3, 2, 17);
+    let g = check_gradients_through_time(&mut net, &b, |p, r| reference(p, &cfg, r));
     assert!(g.nonzero * 2 > g.total, "most parameters must matter");
-}
-
-/// The same rows, steps and starts in one call and in one call per step carrying `state`.
-#[test]
-fn three_steps_at_once_equal_three_single_steps_bit_for_bit() {
-    let mut net = HeightNet::new(&tiny(), 3, 8);
-    let b = batch(&net, 3, 2, 4);
-    check_steps_at_once_equal_single_steps(&mut net, &b);
-}
-
-/// A row that starts an episode sees a zero state, whatever `state` held.
-#[test]
-fn an_episode_start_gives_what_a_zero_state_gives() {
-    let mut net = HeightNet::new(&tiny(), 3, 5);
-    let b = batch(&net, 3, 2, 6);
-    check_start_gives_zero_state(&mut net, &b);
-}
-
-/// An episode starting mid-batch: the rows from the start on equal a fresh run of those
-/// rows from a zero state.
-#[test]
-fn an_episode_start_mid_batch_forgets_the_rows_before_it() {
-    let mut net = HeightNet::new(&tiny(), 3, 9);
-    let b = batch(&net, 3, 1, 10);
-    check_mid_batch_start_forgets(&mut net, &b);
-}
-
-#[test]
-fn the_same_seed_gives_the_same_weights_and_another_seed_does_not() {
-    let cfg = tiny();
-    check_seeding(|seed| HeightNet::new(&cfg, 3, seed));
 }
 
 /// Every slot undetected (a row HEIGHT's env never gives: it reports one dummy human):

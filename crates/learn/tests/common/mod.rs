@@ -178,6 +178,61 @@ pub fn towers(p: &[Vec<f64>], x: &[f64]) -> (Vec<f64>, Vec<f64>) {
     (tower(0), tower(6))
 }
 
+/// What the f64 reference runs over: observations `[steps·seqs, od]` and the initial
+/// state `[seqs, sd]` (as f64), the shape and the episode starts `[steps·seqs]`.
+pub struct Rollout<'a> {
+    pub obs: Vec<f64>,
+    pub state: Vec<f64>,
+    pub steps: usize,
+    pub seqs: usize,
+    pub starts: &'a [bool],
+}
+
+/// `row(observation, state) → (head, value, next state)` over the rollout's rows in time
+/// order, each sequence's state carried (zeroed where `starts` says): every row's head and
+/// value.
+pub fn over_rows(
+    r: &Rollout<'_>,
+    row: impl Fn(&[f64], &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>),
+) -> (Vec<f64>, Vec<f64>) {
+    let (od, sd) = (r.obs.len() / (r.steps * r.seqs), r.state.len() / r.seqs);
+    let mut st: Vec<Vec<f64>> = r.state.chunks(sd).map(|s| s.to_vec()).collect();
+    let (mut head, mut value) = (Vec::new(), Vec::new());
+    for t in 0..r.steps {
+        for (i, s) in st.iter_mut().enumerate() {
+            if r.starts[t * r.seqs + i] {
+                s.fill(0.0);
+            }
+            let (h, v, next) = row(&r.obs[(t * r.seqs + i) * od..][..od], s);
+            head.extend(h);
+            value.extend(v);
+            *s = next;
+        }
+    }
+    (head, value)
+}
+
+/// The gradient check through time: [`check_gradients`] over `b` (3 steps × 2 sequences,
+/// an episode starting in sequence 0 at step 1, `b.state` nonzero) against `reference`
+/// (the parameters, the rollout → every row's head and value).
+pub fn check_gradients_through_time<N: PolicyNet>(
+    net: &mut N,
+    b: &Batch,
+    reference: impl Fn(&[Vec<f64>], &Rollout<'_>) -> (Vec<f64>, Vec<f64>),
+) -> GradCheck {
+    let (steps, seqs) = (3, 2);
+    let mut starts = vec![false; steps * seqs];
+    starts[seqs] = true;
+    let r = Rollout {
+        obs: f64s(&b.obs),
+        state: f64s(&b.state),
+        steps,
+        seqs,
+        starts: &starts,
+    };
+    check_gradients(net, b, (steps, seqs), &starts, |p| reference(p, &r))
+}
+
 /// What [`check_gradients`] found: the worst relative error, how many of the gradients
 /// the differences give exceed 1e-6 in size, and how many there are.
 pub struct GradCheck {
@@ -337,6 +392,45 @@ pub fn weights(net: &mut dyn PolicyNet) -> Vec<Vec<f32>> {
         .map(|p| p.value.to_vec())
         .collect()
 }
+
+/// The checks every recurrent network passes, as tests: `new(seed)` builds the network,
+/// `batch(&net, steps, seqs, seed)` its random batch.
+macro_rules! recurrent_net_tests {
+    ($new:expr, $batch:path) => {
+        /// The same rows, steps and starts in one call and in one call per step carrying
+        /// `state`.
+        #[test]
+        fn three_steps_at_once_equal_three_single_steps_bit_for_bit() {
+            let mut net = $new(8);
+            let b = $batch(&net, 3, 2, 4);
+            common::check_steps_at_once_equal_single_steps(&mut net, &b);
+        }
+
+        /// A row that starts an episode sees a zero state, whatever `state` held: its
+        /// outputs, the rows after it and the final state equal a run from a zero state.
+        #[test]
+        fn an_episode_start_gives_what_a_zero_state_gives() {
+            let mut net = $new(5);
+            let b = $batch(&net, 3, 2, 6);
+            common::check_start_gives_zero_state(&mut net, &b);
+        }
+
+        /// An episode starting mid-batch: the rows from the start on equal a fresh run of
+        /// those rows from a zero state.
+        #[test]
+        fn an_episode_start_mid_batch_forgets_the_rows_before_it() {
+            let mut net = $new(9);
+            let b = $batch(&net, 3, 1, 10);
+            common::check_mid_batch_start_forgets(&mut net, &b);
+        }
+
+        #[test]
+        fn the_same_seed_gives_the_same_weights_and_another_seed_does_not() {
+            common::check_seeding($new);
+        }
+    };
+}
+pub(crate) use recurrent_net_tests;
 
 /// `new(seed)` twice with seed 1 gives the same weights; seed 2 changes every tensor.
 pub fn check_seeding<N: PolicyNet>(new: impl Fn(u64) -> N) {
