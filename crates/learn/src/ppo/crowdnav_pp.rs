@@ -67,11 +67,9 @@ use super::envs::Joint;
 use super::net::{NetOut, PolicyNet};
 use super::parts::{
     HumanSelfAttention, RobotHumanAttention, Towers, check_batch, check_positive, concat_rows,
-    params_from_parts, split_rows, unroll, unroll_back,
+    init_rng, params_from_parts, split_rows, unroll, unroll_back,
 };
 use herd_nn::layers::{GruCache, GruCell, Layer, Linear, Params, Relu};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 /// Predicted positions per human beyond the present one (CrowdNav++'s `predict_steps`).
@@ -264,12 +262,8 @@ impl CrowdnavPp {
     /// # Panics
     /// If `cfg` fails [`CrowdnavPpConfig::validate`] or `head_dim == 0`.
     pub fn new(cfg: &CrowdnavPpConfig, head_dim: usize, seed: u64) -> CrowdnavPp {
-        if let Err(e) = cfg.validate("") {
-            panic!("CrowdnavPp::new: {e}");
-        }
-        assert!(head_dim > 0, "CrowdnavPp::new: head_dim = 0");
+        let mut rng = init_rng("CrowdnavPp", cfg.validate(""), head_dim, seed);
         let c = cfg;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let r = &mut rng;
         let (sa, he, ne) = (c.self_attn, c.human_embed, c.node_embed);
         let robot_in = Linear::from_rng(TEMPORAL_EDGE + ROBOT_NODE, c.robot_embed, r);

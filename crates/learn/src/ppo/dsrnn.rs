@@ -49,12 +49,10 @@
 
 use super::net::{NetOut, PolicyNet};
 use super::parts::{
-    RobotHumanAttention, Towers, check_batch, check_positive, concat_rows, params_from_parts,
-    split_rows, unroll, unroll_back,
+    RobotHumanAttention, Towers, check_batch, check_positive, concat_rows, init_rng,
+    params_from_parts, split_rows, unroll, unroll_back,
 };
 use herd_nn::layers::{GruCache, GruCell, Layer, Linear, Params, Relu};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 /// Values of `robot_node`: `px, py, r, gx, gy, v_pref, θ`.
@@ -215,12 +213,8 @@ impl DsRnn {
     /// # Panics
     /// If `cfg` fails [`DsRnnConfig::validate`] or `head_dim == 0`.
     pub fn new(cfg: &DsRnnConfig, head_dim: usize, seed: u64) -> DsRnn {
-        if let Err(e) = cfg.validate("") {
-            panic!("DsRnn::new: {e}");
-        }
-        assert!(head_dim > 0, "DsRnn::new: head_dim = 0");
+        let mut rng = init_rng("DsRnn", cfg.validate(""), head_dim, seed);
         let c = cfg;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let r = &mut rng;
         let temporal_in = Linear::from_rng(TEMPORAL_EDGE, c.edge_embed, r);
         let temporal_gru = GruCell::from_rng(c.edge_embed, c.edge_hidden, r);

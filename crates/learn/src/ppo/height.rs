@@ -81,12 +81,12 @@ use super::envs::Joint;
 use super::net::{NetOut, PolicyNet};
 use super::parts::{
     HumanSelfAttention, RobotHumanAttention, Towers, check_batch, check_positive, concat_rows,
-    params_from_parts, split_rows, unroll, unroll_back,
+    init_rng, params_from_parts, split_rows, unroll, unroll_back,
 };
 use herd_nn::layers::{
     Conv1d, GruCache, GruCell, Layer, Linear, Params, Relu, backward_all, forward_all,
 };
-use rand::{Rng as _, SeedableRng};
+use rand::Rng as _;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -358,12 +358,8 @@ impl HeightNet {
     /// # Panics
     /// If `cfg` fails [`HeightConfig::validate`] or `head_dim == 0`.
     pub fn new(cfg: &HeightConfig, head_dim: usize, seed: u64) -> HeightNet {
-        if let Err(e) = cfg.validate("") {
-            panic!("HeightNet::new: {e}");
-        }
-        assert!(head_dim > 0, "HeightNet::new: head_dim = 0");
+        let mut rng = init_rng("HeightNet", cfg.validate(""), head_dim, seed);
         let c = cfg;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let r = &mut rng;
         let (sa, he, ne) = (c.self_attn, c.human_embed, c.node_embed);
         let robot_in = Linear::from_rng(HEIGHT_ROBOT, c.robot_embed, r);

@@ -15,6 +15,7 @@ use herd_nn::layers::{
     GruCache, GruCell, Layer, Linear, MultiHeadAttention, ParamGrad, Params, Relu, Softmax, Tanh,
     backward_all, forward_all,
 };
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 /// Implements [`Params`] for a network from its `params_mut(&mut self) -> Vec<&mut dyn
@@ -325,6 +326,24 @@ impl Params for HumanSelfAttention {
         self.attention.zero_grad();
         self.out.zero_grad();
     }
+}
+
+/// The initialisation stream `ChaCha8Rng::seed_from_u64(seed)` of network `net` (its
+/// type's name) once its config's check `valid` (`validate("")`) passed and `head_dim > 0`.
+///
+/// # Panics
+/// If `valid` is `Err` (`"{net}::new: {e}"`) or `head_dim == 0`.
+pub(super) fn init_rng(
+    net: &str,
+    valid: Result<(), String>,
+    head_dim: usize,
+    seed: u64,
+) -> ChaCha8Rng {
+    if let Err(e) = valid {
+        panic!("{net}::new: {e}");
+    }
+    assert!(head_dim > 0, "{net}::new: head_dim = 0");
+    ChaCha8Rng::seed_from_u64(seed)
 }
 
 /// `Err` naming the first of `fields` (after `prefix`) that is 0: a config's sizes must
