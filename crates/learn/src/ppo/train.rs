@@ -6,7 +6,7 @@ use std::time::Instant;
 use herd_nn::adam::{Adam, clip_grad_norm};
 use herd_nn::layers::{DiagGaussian, ParamGrad, Params};
 use herd_sim::policy::mix;
-use herd_sim::{Command, EnvConfig, Outcome, Phase};
+use herd_sim::{EnvConfig, Outcome, Phase};
 use rand::{RngExt as _, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -55,13 +55,11 @@ impl PpoPolicy {
 
     /// The head of `cfg`'s action setting for `env`'s action set.
     pub fn head_for(cfg: &PpoConfig, env: &EnvConfig) -> Head {
-        match command_and_head(cfg).1 {
-            Some(g) => Head::Gaussian(g),
-            None => Head::Categorical {
-                n: cfg
-                    .action_space
-                    .map_or(0, |s| s.build(env.robot_v_pref).len()),
+        match cfg.action_space {
+            Some(space) => Head::Categorical {
+                n: space.build(env.robot_v_pref).len(),
             },
+            None => Head::Gaussian(DiagGaussian::new(2, cfg.log_std_init)),
         }
     }
 
@@ -122,17 +120,6 @@ pub struct PpoRun {
     pub policy: PpoPolicy,
 }
 
-/// The command kind and the head of `cfg`'s action setting.
-pub(crate) fn command_and_head(cfg: &PpoConfig) -> (Command, Option<DiagGaussian>) {
-    match cfg.action_space {
-        Some(space) => (Command::Discrete(space), None),
-        None => (
-            Command::Continuous,
-            Some(DiagGaussian::new(2, cfg.log_std_init)),
-        ),
-    }
-}
-
 fn config_error(message: String) -> LearnError {
     LearnError::Config {
         source_name: "ppo".into(),
@@ -154,7 +141,7 @@ pub fn train_with(
     on_update: &mut dyn FnMut(&UpdateStats),
 ) -> Result<PpoRun, LearnError> {
     cfg.validate().map_err(config_error)?;
-    let mut envs = Envs::new(env, cfg.n_envs, command_and_head(cfg).0)?;
+    let mut envs = Envs::new(env, cfg.n_envs, cfg.command())?;
     envs.reset_all(cfg.seed)?;
     let mut core = Core::new(cfg, &envs);
     let mut stats = Vec::new();
@@ -167,16 +154,6 @@ pub fn train_with(
         stats,
         policy: core.policy,
     })
-}
-
-/// The head of `cfg`'s action setting for `envs`' action set.
-fn head_of(cfg: &PpoConfig, envs: &Envs) -> Head {
-    match command_and_head(cfg).1 {
-        Some(g) => Head::Gaussian(g),
-        None => Head::Categorical {
-            n: envs.worlds().n_actions(),
-        },
-    }
 }
 
 /// One rollout: rows step-major (`t·n_envs + i`).
@@ -278,7 +255,7 @@ impl Sums {
 impl Core {
     /// A fresh learner of `cfg` for `envs`.
     pub(crate) fn new(cfg: &PpoConfig, envs: &Envs) -> Core {
-        let head = head_of(cfg, envs);
+        let head = PpoPolicy::head_for(cfg, envs.worlds().config());
         let policy = PpoPolicy::new(cfg, envs.worlds().config().max_humans(), head);
         let n = cfg.n_envs;
         let mut adam = Adam::new(cfg.lr);
