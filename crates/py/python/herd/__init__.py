@@ -10,13 +10,15 @@
 - :func:`herd.train`, :func:`herd.test`, :func:`herd.metrics` — ``herd train`` / ``herd test``.
 - :func:`herd.crowd.rollout` — a crowd stepped alone by PySocialForce's extended social force
   model, in PySocialForce's conventions.
+- :func:`herd.viz.to_rerun` — an episode record (``herd simulate --record``) as a Rerun
+  recording (``pip install 'herd[rerun]'``; Rerun is imported only there).
 """
 
 from __future__ import annotations
 
 import gymnasium as _gym
 
-from . import _herd, crowd
+from . import _herd, crowd, viz
 from .env import EVENTS, CrowdNavEnv
 from .policy import OrcaPolicy, Policy
 from .run import metrics, test, train
@@ -53,4 +55,5 @@ __all__ = [
     "scenarios",
     "test",
     "train",
+    "viz",
 ]
