@@ -11,6 +11,7 @@ mod reproduce;
 mod simulate;
 mod summarise;
 mod train;
+mod view;
 mod world;
 
 use std::path::PathBuf;
@@ -54,6 +55,9 @@ enum Command {
     Render(figures::RenderArgs),
     /// Table finished run folders over seeds: a row each, then mean ± 95% interval.
     Summarise(summarise::SummariseArgs),
+    /// One self-contained HTML page to watch episodes (side by side, with what the policy
+    /// thought) and a run's learning curves, in any browser, offline.
+    View(view::ViewArgs),
     /// List the built-in scenarios (`--scenario NAME`), one line each; with a name or a
     /// file, print that scenario with every field of its world, as a scenario file.
     Scenarios {
@@ -76,6 +80,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => done(figures::run_plot(args)),
         Command::Render(args) => done(figures::run_render(args)),
         Command::Summarise(args) => done(summarise::run(args)),
+        Command::View(args) => done(view::run(args)),
         Command::Scenarios { scenario } => done(scenarios(scenario.as_deref())),
     };
     match result {

@@ -322,6 +322,7 @@ impl LookaheadPolicy {
             self.last = Some(StepAnnotation {
                 attention,
                 action_values: self.values.clone(),
+                ..StepAnnotation::default()
             });
         }
         best

@@ -56,11 +56,12 @@ impl TrainedPolicy {
             TrainedPolicy::Ppo { .. } => "ppo",
         }
     }
-    /// Whether decisions keep their annotation (the lookahead's action values and
-    /// attention, for records and GIFs); a PPO policy has none, so it ignores this.
+    /// Whether decisions keep their annotation, for records, GIFs and the viewer: the
+    /// lookahead's action values and attention, or a PPO policy's distribution and value.
     pub fn set_annotate(&mut self, on: bool) {
-        if let TrainedPolicy::Value(p) = self {
-            p.annotate = on;
+        match self {
+            TrainedPolicy::Value(p) => p.annotate = on,
+            TrainedPolicy::Ppo { robot, .. } => robot.set_annotate(on),
         }
     }
     /// The most humans a world may have for this policy to act in it: a PPO network's

@@ -80,6 +80,22 @@ fn log_columns() -> std::collections::BTreeMap<
         .collect()
 }
 
+/// `herd view`'s page of `paths` (records, folders of records, run folders; `case`: the
+/// test case run folders' policies play) as one HTML document. The GIL is released while
+/// it is made (playing a case runs a policy).
+#[pyfunction]
+#[pyo3(signature = (paths, case=None))]
+fn view_page(
+    py: Python<'_>,
+    paths: Vec<std::path::PathBuf>,
+    case: Option<u64>,
+) -> PyResult<String> {
+    guard(|| {
+        py.detach(|| herd_view::collect(&paths, case).map(|page| herd_view::render(&page)))
+            .map_err(value_error)
+    })
+}
+
 #[pymodule]
 fn _herd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<worlds::PyWorlds>()?;
@@ -97,6 +113,7 @@ fn _herd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenarios::scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios::scenario_env, m)?)?;
     m.add_function(wrap_pyfunction!(log_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(view_page, m)?)?;
     m.add("EVENT_NAMES", herd_sim::batch::EVENT_NAMES.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

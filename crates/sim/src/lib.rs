@@ -84,7 +84,7 @@ pub use humans::{HumanModel, HumanModels};
 pub use kinematics::{Kinematics, MAX_TURN, StepMotion};
 pub use metrics::{EpisodeSummary, IntrusionCounter, IntrusionMetric, Metrics};
 pub use policy::{LinearPolicy, OrcaPolicy, RandomPolicy, RobotPolicy};
-pub use record::{EpisodeRecord, Frame, StepAnnotation, StepRecord};
+pub use record::{EpisodeRecord, Frame, RECORD_VERSION, StepAnnotation, StepRecord};
 pub use reward::{Collider, Event, Outcome};
 pub use rng::Mt19937;
 pub use runner::{

@@ -3,6 +3,11 @@
 //!
 //! `frames[k]` is the world at time `k·dt` (frame 0 is the start); `steps[k]` is the action
 //! taken in frame k, its sparse reward and its event, which lead to `frames[k + 1]`.
+//!
+//! The format is versioned ([`RECORD_VERSION`], the record's `version` field) and its schema
+//! is documented field by field in `docs/record.md`; a record newer than this build reads as
+//! an error naming the version, and one from before versions (no field) reads as version 1,
+//! the same format.
 
 use std::path::Path;
 
@@ -55,13 +60,36 @@ impl Frame {
     }
 }
 
-/// What a learned policy can say about one decision.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The record format this build writes and the newest it reads.
+pub const RECORD_VERSION: u32 = 1;
+
+fn record_version() -> u32 {
+    RECORD_VERSION
+}
+
+/// What a learned policy can say about one decision: a value policy's lookahead (attention
+/// and action values), a PPO policy's distribution and value.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepAnnotation {
-    /// Attention weight of each human (sums to 1).
+    /// Attention weight of each human (sums to 1); empty for a network without attention.
+    #[serde(default)]
     pub attention: Vec<f32>,
-    /// Value (reward + discounted value) of each candidate action, in action-set order.
+    /// Value (reward + discounted value) of each candidate action, in action-set order;
+    /// empty for a policy without a lookahead (PPO).
+    #[serde(default)]
     pub action_values: Vec<f32>,
+    /// A PPO policy's critic `V(s)` (units of the return).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value: Option<f32>,
+    /// A categorical PPO policy's probability of each action, in action-set order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probs: Option<Vec<f32>>,
+    /// A Gaussian PPO policy's mean command (`[−1, 1]` per axis before the clip: speed and
+    /// heading change, or v_x and v_y) and its standard deviation per axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean: Option<Vec<f32>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub std: Option<Vec<f32>>,
 }
 
 /// One step.
@@ -78,6 +106,10 @@ pub struct StepRecord {
 /// A whole episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeRecord {
+    /// The record format ([`RECORD_VERSION`]); absent in records from before versions,
+    /// which are version 1.
+    #[serde(default = "record_version")]
+    pub version: u32,
     pub policy: String,
     pub phase: Phase,
     pub case: u64,
@@ -120,6 +152,16 @@ impl EpisodeRecord {
             path: path.to_path_buf(),
             err,
         })?;
+        let version = serde_json::from_str::<Versioned>(&text).map_or(None, |v| v.version);
+        if let Some(v) = version.filter(|&v| v > u64::from(RECORD_VERSION)) {
+            return Err(SimError::File {
+                path: path.to_path_buf(),
+                message: format!(
+                    "version: record format {v}, and this herd reads up to {RECORD_VERSION}: \
+                     update herd, or write the record again with this one"
+                ),
+            });
+        }
         let rec: EpisodeRecord = serde_json::from_str(&text).map_err(|e| SimError::File {
             path: path.to_path_buf(),
             message: format!("not an episode record: {e}"),
@@ -136,4 +178,11 @@ impl EpisodeRecord {
         }
         Ok(rec)
     }
+}
+
+/// Only a record's version, read before the rest so that a newer format is named as such
+/// rather than as whichever field it changed.
+#[derive(Deserialize)]
+struct Versioned {
+    version: Option<u64>,
 }

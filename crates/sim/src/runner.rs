@@ -212,6 +212,7 @@ impl Recorder {
     /// without a [`RobotPolicy`]).
     pub fn begin(&mut self, env: &CrowdEnv, policy: &str, action_space: Option<ActionSpace>) {
         self.record = Some(EpisodeRecord {
+            version: crate::record::RECORD_VERSION,
             policy: policy.to_string(),
             phase: env.phase(),
             case: env.case(),

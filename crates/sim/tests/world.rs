@@ -4,7 +4,7 @@
 use herd_sim::observe::{ROW, rotate, rotate_into};
 use herd_sim::{
     Action, ActionSpace, CrowdEnv, EnvConfig, EpisodeRecord, Event, LinearPolicy, Outcome, Phase,
-    RandomPolicy, RobotPolicy, ScenarioKind, run_episode,
+    RECORD_VERSION, RandomPolicy, RobotPolicy, ScenarioKind, run_episode,
 };
 
 struct Stop;
@@ -86,6 +86,39 @@ fn episode_records_round_trip_through_json() {
     let err = EpisodeRecord::load(&path).unwrap_err().to_string();
     assert!(
         err.contains("ep.json") && err.contains("not an episode record"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn records_carry_their_format_version_and_a_newer_one_is_refused() {
+    let dir = std::env::temp_dir().join(format!("herd-record-v-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut env = CrowdEnv::new(EnvConfig::default());
+    let (_, rec) = run_episode(&mut env, &mut LinearPolicy, Phase::Test, 2, true).unwrap();
+    let rec = rec.unwrap();
+    assert_eq!(rec.version, RECORD_VERSION);
+    let path = dir.join("ep.json");
+    rec.save(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.starts_with("{\"version\":1,"), "{}", &text[..40]);
+    // A record from before versions reads as version 1, the same format.
+    let old: serde_json::Value = {
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v.as_object_mut().unwrap().remove("version");
+        v
+    };
+    std::fs::write(&path, old.to_string()).unwrap();
+    assert_eq!(EpisodeRecord::load(&path).unwrap(), rec);
+    // A newer format is named as such, not as whichever field it changed.
+    let newer = text.replacen("{\"version\":1,", "{\"version\":2,\"frames\":7,", 1);
+    std::fs::write(&path, newer).unwrap();
+    let err = EpisodeRecord::load(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("ep.json")
+            && err.contains("version: record format 2")
+            && err.contains("update herd"),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -2,6 +2,7 @@
 //! outputs ([`ppo_loss`]); the formulas are in the module doc of [`super`].
 
 use herd_nn::layers::{Categorical, DiagGaussian, ParamGrad, Params};
+use herd_sim::StepAnnotation;
 use rand::RngExt as _;
 use rand_chacha::ChaCha8Rng;
 
@@ -72,6 +73,26 @@ impl Head {
             ),
             Head::Gaussian(_) => Actions::Continuous(out[..batch * self.dim()].to_vec()),
         }
+    }
+
+    /// The distribution of one row (`out`: its head outputs) as a record's annotation:
+    /// a categorical head's probabilities, or a Gaussian's mean and standard deviation;
+    /// `value` is the critic's.
+    pub fn annotation(&self, out: &[f32], value: f32) -> StepAnnotation {
+        let mut a = StepAnnotation {
+            value: Some(value),
+            ..StepAnnotation::default()
+        };
+        match self {
+            Head::Categorical { n } => {
+                a.probs = Some(Categorical::new(&out[..*n], 1, *n).probs().to_vec());
+            }
+            Head::Gaussian(g) => {
+                a.mean = Some(out[..g.dim()].to_vec());
+                a.std = Some(g.log_std().iter().map(|s| s.exp()).collect());
+            }
+        }
+        a
     }
 
     /// `log π(a_b)` and the entropy per row.

@@ -6,13 +6,15 @@
 //! network on a batch of one with the recurrent state it carries through the episode
 //! (zeroed at [`RobotPolicy::begin_episode`]), and takes the head's mode: the argmax of a
 //! categorical head, the mean of a Gaussian (the world clips it to `[−1, 1]²`, as in
-//! training).
+//! training). With [`PpoRobot::set_annotate`] each decision also keeps its distribution and
+//! value ([`herd_sim::StepAnnotation`]) for records and the viewer.
 
 use std::borrow::BorrowMut;
 
 use herd_sim::batch::{Bounds, continuous_action, write_joint};
 use herd_sim::{
-    Action, ActionSpace, Autoreset, CrowdEnv, EnvConfig, ObsLayout, RobotPolicy, Worlds,
+    Action, ActionSpace, Autoreset, CrowdEnv, EnvConfig, ObsLayout, RobotPolicy, StepAnnotation,
+    Worlds,
 };
 
 use super::config::PpoConfig;
@@ -38,6 +40,9 @@ pub struct PpoRobot<P: BorrowMut<PpoPolicy>> {
     obs: Vec<f32>,
     state: Vec<f32>,
     fresh: bool,
+    /// Whether [`RobotPolicy::act`] keeps each decision's annotation (off: no copies).
+    annotate: bool,
+    last: Option<StepAnnotation>,
 }
 
 impl<P: BorrowMut<PpoPolicy>> PpoRobot<P> {
@@ -66,6 +71,8 @@ impl<P: BorrowMut<PpoPolicy>> PpoRobot<P> {
             obs: vec![0.0; dim],
             state: vec![0.0; sd],
             fresh: true,
+            annotate: false,
+            last: None,
         })
     }
 
@@ -93,7 +100,16 @@ impl<P: BorrowMut<PpoPolicy>> PpoRobot<P> {
         self.observe(env);
         let p = self.policy.borrow_mut();
         let out = p.net.forward(&self.obs, 1, 1, state, &[start]);
+        if self.annotate {
+            self.last = Some(p.head.annotation(&out.head, out.value[0]));
+        }
         p.head.mode(&out.head, 1)
+    }
+
+    /// Whether decisions keep their distribution and value ([`RobotPolicy::annotation`]).
+    pub fn set_annotate(&mut self, on: bool) {
+        self.annotate = on;
+        self.last = None;
     }
 
     fn observe(&mut self, env: &CrowdEnv) {
@@ -137,6 +153,9 @@ impl<P: BorrowMut<PpoPolicy>> RobotPolicy for PpoRobot<P> {
                 continuous_action(env.config().kinematics, v_pref, a[0], a[1])
             }
         }
+    }
+    fn annotation(&self) -> Option<StepAnnotation> {
+        self.last.clone()
     }
     fn action_space(&self) -> Option<ActionSpace> {
         self.space

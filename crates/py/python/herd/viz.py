@@ -2,6 +2,9 @@
 
 - :func:`read_record` — a record (a JSON file's path, or the dict it holds) checked field by
   field and held as arrays (:class:`Episode`); every viewer reads through it.
+- :func:`view` — ``herd view``'s page: records, folders of records and run folders as one
+  self-contained HTML file (episodes side by side with the policy's annotations, learning
+  curves), opening from disk in any browser;
 - :func:`to_rerun` — an episode as a Rerun recording (``.rrd``) over time, for Rerun's viewer
   (``rerun episode.rrd``); needs ``pip install 'herd[rerun]'`` (rerun-sdk, pinned: the
   ``.rrd`` format follows the SDK).
@@ -27,7 +30,7 @@ import numpy.typing as npt
 if TYPE_CHECKING:
     import rerun
 
-__all__ = ["RECORD_VERSION", "Episode", "RecordLike", "read_record", "to_rerun"]
+__all__ = ["RECORD_VERSION", "Episode", "RecordLike", "read_record", "to_rerun", "view"]
 
 #: The newest record format this module reads (the record's ``version``; a record without
 #: the field is from before versions, and reads as 1).
@@ -404,3 +407,36 @@ def _log_human(rec: rerun.RecordingStream, ep: Episode, k: int, i: int) -> None:
 
 def _human_color(i: int) -> tuple[int, int, int]:
     return HUMAN_COLORS[i % len(HUMAN_COLORS)]
+
+
+def view(
+    *paths: str | os.PathLike[str],
+    out: str | os.PathLike[str] = "view.html",
+    case: int | None = None,
+) -> pathlib.Path:
+    """Writes ``herd view``'s page of ``paths`` at ``out`` and returns its path.
+
+    Each path is an episode record (``.json``), a folder of records (``herd simulate --record``
+    or ``--failures``), or a run folder: its learning curves and, with ``case``, its policy
+    played on that test case, annotated (action values and attention, or a PPO policy's
+    distribution and value). The same case of several paths plays side by side. A record that
+    cannot be read is shown on the page as its error; a path that does not exist raises
+    ``ValueError``. The page is replaced whole (written beside it, then renamed).
+    """
+    from . import _herd
+
+    if not paths:
+        raise ValueError("herd.viz.view: name at least one record, folder of records or run folder")
+    if case is not None and (not isinstance(case, int) or isinstance(case, bool) or case < 0):
+        raise ValueError(f"case: {case!r} is not a test case number (an int ≥ 0)")
+    html = _herd.view_page([os.fspath(p) for p in paths], case)
+    target = pathlib.Path(os.fspath(out))
+    if not target.parent.is_dir():
+        raise FileNotFoundError(f"{target}: the folder {target.parent} does not exist; create it first")
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(html, encoding="utf-8")
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return target

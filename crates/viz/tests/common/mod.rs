@@ -68,11 +68,13 @@ pub fn crossing_record(humans: usize, steps: usize, annotate: bool) -> EpisodeRe
                     action_values: (0..9)
                         .map(|j| (j as f32 + k as f32 * 0.3).sin() * 0.4)
                         .collect(),
+                    ..StepAnnotation::default()
                 }
             }),
         })
         .collect();
     EpisodeRecord {
+        version: herd_sim::RECORD_VERSION,
         policy: "hand".into(),
         phase: Phase::Test,
         case: 0,
