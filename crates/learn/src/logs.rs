@@ -1,6 +1,7 @@
 //! The run folder's logs (`train.csv`, `val.csv`, `il.csv`, `timing.csv`): appended row by
 //! row, synced to disk with every checkpoint, and on resume checked against the checkpoint
-//! and cut back to it.
+//! and cut back to it. TensorBoard's event file (`herd_runlog::tensorboard`) is rewritten
+//! from the repaired logs and then appended to with every row (`Logs::episode`, …).
 //!
 //! What a checkpoint at stage s, stage episode m, with G RL episodes done in all stages,
 //! proves about the logs:
@@ -19,7 +20,8 @@
 use std::io::Write;
 use std::path::Path;
 
-use herd_runlog::{Log, value};
+use herd_runlog::tensorboard::Events;
+use herd_runlog::{IlRow, Log, Row, RunlogError, TimingRow, TrainRow, ValRow, value};
 
 use crate::checkpoint::CheckpointState;
 use crate::config::TrainConfig;
@@ -31,12 +33,27 @@ pub const VAL_HEADER: &str = herd_runlog::value::VAL.header;
 pub const IL_HEADER: &str = herd_runlog::value::IL.header;
 pub const TIMING_HEADER: &str = herd_runlog::value::TIMING.header;
 
-/// The four logs, open for appending.
+/// The four logs, open for appending, and the event file once they are repaired.
 pub(crate) struct Logs {
+    dir: std::path::PathBuf,
     pub train: std::io::BufWriter<std::fs::File>,
     pub val: std::io::BufWriter<std::fs::File>,
     pub il: std::io::BufWriter<std::fs::File>,
     pub timing: std::io::BufWriter<std::fs::File>,
+    /// TensorBoard's events: `None` until the logs are repaired ([`Logs::repaired`]).
+    events: Option<Events>,
+}
+
+/// A schema error as the learner's (the file named in both).
+pub(crate) fn runlog_error(e: RunlogError) -> LearnError {
+    match e {
+        RunlogError::Io { path, source } => LearnError::io(&path, source),
+        RunlogError::Csv {
+            path,
+            line,
+            message,
+        } => LearnError::run(&path, format!("line {line}: {message}")),
+    }
 }
 
 fn open_append(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::File>, LearnError> {
@@ -57,11 +74,55 @@ impl Logs {
     pub fn open(dir: &Path) -> Result<Logs, LearnError> {
         let open = |log: Log| open_append(&dir.join(log.file), log.header);
         Ok(Logs {
+            dir: dir.to_path_buf(),
             train: open(value::TRAIN)?,
             val: open(value::VAL)?,
             il: open(value::IL)?,
             timing: open(value::TIMING)?,
+            events: None,
         })
+    }
+
+    /// The logs of `dir` once [`repair`]ed, open for appending, with the event file
+    /// rewritten from them.
+    pub fn repaired(dir: &Path) -> Result<Logs, LearnError> {
+        let mut logs = Logs::open(dir)?;
+        logs.events = Some(Events::value(dir).map_err(runlog_error)?);
+        Ok(logs)
+    }
+
+    fn events(&mut self) -> Result<&mut Events, LearnError> {
+        let dir = &self.dir;
+        self.events
+            .as_mut()
+            .ok_or_else(|| LearnError::run(dir, "the logs were not repaired before a row"))
+    }
+
+    /// One RL episode's rows of `train.csv` and `timing.csv`, and its event.
+    pub fn episode(&mut self, train: &TrainRow, timing: &TimingRow) -> Result<(), LearnError> {
+        writeln!(self.train, "{}", train.line()).map_err(|e| LearnError::io(&self.dir, e))?;
+        writeln!(self.timing, "{}", timing.line()).map_err(|e| LearnError::io(&self.dir, e))?;
+        self.events()?
+            .episode(train, Some(timing))
+            .map_err(runlog_error)
+    }
+
+    /// One imitation epoch's row of `il.csv`, and its event.
+    pub fn imitation(&mut self, row: &IlRow) -> Result<(), LearnError> {
+        writeln!(self.il, "{}", row.line()).map_err(|e| LearnError::io(&self.dir, e))?;
+        self.events()?.imitation(row).map_err(runlog_error)
+    }
+
+    /// One validation's row of `val.csv` and its event, both flushed.
+    pub fn validation(&mut self, row: &ValRow) -> Result<(), LearnError> {
+        writeln!(self.val, "{}", row.line())
+            .and_then(|_| self.val.flush())
+            .map_err(|e| LearnError::io(&self.dir, e))?;
+        let events = self.events()?;
+        events
+            .validation(row)
+            .and_then(|_| events.flush())
+            .map_err(runlog_error)
     }
 
     fn all(&mut self) -> [(&str, &mut std::io::BufWriter<std::fs::File>); 4] {
@@ -77,7 +138,10 @@ impl Logs {
         for (name, w) in self.all() {
             w.flush().map_err(|e| LearnError::io(&dir.join(name), e))?;
         }
-        Ok(())
+        match &mut self.events {
+            Some(e) => e.flush().map_err(runlog_error),
+            None => Ok(()),
+        }
     }
 
     /// Flushes and syncs every log to disk, so that a checkpoint never outlives the rows it
@@ -88,7 +152,10 @@ impl Logs {
                 .and_then(|_| w.get_ref().sync_data())
                 .map_err(|e| LearnError::io(&dir.join(name), e))?;
         }
-        Ok(())
+        match &mut self.events {
+            Some(e) => e.sync().map_err(runlog_error),
+            None => Ok(()),
+        }
     }
 }
 

@@ -11,7 +11,8 @@
 //!    model every `target_update_every` episodes.
 //!
 //! Then the final model is tested on the test cases. Every run folder holds `config.toml`
-//! (resolved), `train.csv`, `val.csv`, `il.csv`, `timing.csv` ([`crate::logs`]),
+//! (resolved), `train.csv`, `val.csv`, `il.csv`, `timing.csv` ([`crate::logs`]), TensorBoard's
+//! `events.out.tfevents.herd` of them (`herd_runlog::tensorboard`),
 //! `checkpoint/` ([`crate::checkpoint`]), `model.safetensors` (with its SHA-256 in
 //! `model.safetensors.sha256`) and `test.json`. Checkpoints are written atomically (new folder,
 //! then the pointer file is replaced) with a digest of every file, and every random stream is
@@ -20,7 +21,6 @@
 //! checkpoint and cut back to it ([`crate::logs`]).
 
 use std::collections::VecDeque;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -45,7 +45,7 @@ use crate::logs::Logs;
 pub use crate::logs::{IL_HEADER, TIMING_HEADER, TRAIN_HEADER, VAL_HEADER};
 use crate::memory::ReplayMemory;
 use crate::policy::{EpsilonGreedy, LookaheadPolicy};
-use herd_runlog::{IlRow, Row, TimingRow, TrainRow, ValRow};
+use herd_runlog::{IlRow, TimingRow, TrainRow, ValRow};
 
 /// What the trainer reports as it goes (for progress bars).
 #[derive(Clone, Debug)]
@@ -273,7 +273,7 @@ impl Trainer {
     fn truncate_logs(&mut self, at: Option<&CheckpointState>) -> Result<(), LearnError> {
         self.logs.flush(&self.dir)?;
         crate::logs::repair(&self.dir, at, &self.train)?;
-        self.logs = Logs::open(&self.dir)?;
+        self.logs = Logs::repaired(&self.dir)?;
         Ok(())
     }
 
@@ -462,14 +462,12 @@ impl Trainer {
             discounted_reward: summary.discounted_reward,
             loss,
         };
-        writeln!(self.logs.train, "{}", row.line())
-            .map_err(|err| LearnError::io(&self.dir, err))?;
-        let row = TimingRow {
+        let timing = TimingRow {
             episode: self.state.global_episode,
             act_seconds: act_time.as_secs_f64(),
             train_seconds: train_time.as_secs_f64(),
         };
-        writeln!(self.logs.timing, "{}", row.line()).map_err(|err| LearnError::io(&self.dir, err))
+        self.logs.episode(&row, &timing)
     }
 
     /// The stage's last validation (unless it ended at its gate's), and on to the next.
@@ -602,8 +600,7 @@ impl Trainer {
                     epoch,
                     loss,
                 };
-                writeln!(self.logs.il, "{}", row.line())
-                    .map_err(|e| LearnError::io(&self.dir, e))?;
+                self.logs.imitation(&row)?;
                 report(Progress::Imitation { stage, epoch, loss });
             }
             self.sync_target();
@@ -847,9 +844,7 @@ impl Trainer {
         )?;
         let s = &self.state;
         let row = ValRow::new(s.global_episode, s.stage as u32 + 1, s.stage_episode, &m);
-        writeln!(self.logs.val, "{}", row.line())
-            .and_then(|_| self.logs.val.flush())
-            .map_err(|e| LearnError::io(&self.dir, e))?;
+        self.logs.validation(&row)?;
         Ok(m)
     }
 }

@@ -15,6 +15,9 @@
 //! string, and the wall clock with fixed digits (`{:.6}`, PPO's steps per second `{:.1}`);
 //! so the bytes of the committed runs' logs are the bytes these formatters write.
 //!
+//! The same rows are TensorBoard's scalars ([`tensorboard`]: `events.out.tfevents.herd`
+//! beside the CSVs, rewritten from them on every (re)start and appended to row by row).
+//!
 //! Why a crate of its own rather than a module of `herd_sim`: `herd_viz` does not depend on
 //! `herd_learn`, so the schema must live below both, and `sim` is the world (its concern,
 //! and the hot loop every crate rebuilds on a change); the logs are the learners' and their
@@ -28,6 +31,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 mod read;
+pub mod tensorboard;
 
 pub use read::read;
 

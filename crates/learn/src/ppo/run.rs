@@ -5,7 +5,8 @@
 //! row per update: [`UPDATES_HEADER`]), `val.csv` (the deterministic policy on the
 //! validation cases every `val_every` updates and after the last: [`VAL_HEADER`]),
 //! `timing.csv` (wall clock per update, the one log that is not a function of the seed),
-//! `checkpoint/`, `model.safetensors` (+ `.sha256`) and `test.json`.
+//! `events.out.tfevents.herd` (TensorBoard's scalars of those logs), `checkpoint/`,
+//! `model.safetensors` (+ `.sha256`) and `test.json`.
 //!
 //! A checkpoint after `U` updates holds the policy (`model.safetensors`: the network's and
 //! the head's tensors, and the configuration as metadata), Adam (`optimizer.safetensors`)
@@ -16,7 +17,8 @@
 //! next row begins an episode, and the network's recurrent state. Every other random draw
 //! is derived from `(seed, update)`, so a resumed run gives the same bytes as one that never
 //! stopped. On resume `updates.csv`, `val.csv` and `timing.csv` are cut back to the rows of
-//! updates before `U`.
+//! updates before `U`, and TensorBoard's event file (`herd_runlog::tensorboard`) is
+//! rewritten from them; each row logged after is appended to it too.
 
 use std::collections::HashMap;
 use std::io::Write;
@@ -25,6 +27,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use herd_runlog::tensorboard::Events;
 use herd_runlog::{PpoTimingRow, PpoValRow, Row, UpdateRow};
 use herd_sim::{EnvConfig, Metrics, Phase};
 
@@ -68,6 +71,8 @@ pub(crate) struct PpoLearner {
     update: u64,
     /// `updates.csv`, `val.csv`, `timing.csv` (opened once the run's position is known).
     logs: Vec<std::io::BufWriter<std::fs::File>>,
+    /// TensorBoard's events (rewritten from the logs when they are opened).
+    events: Option<Events>,
 }
 
 const LOGS: [(&str, &str); 3] = [
@@ -96,6 +101,7 @@ impl PpoLearner {
             envs,
             update: 0,
             logs: Vec::new(),
+            events: None,
             dir,
         };
         match pointer {
@@ -105,6 +111,8 @@ impl PpoLearner {
                 folder.write_config(cfg)?;
             }
         }
+        let events = Events::ppo(&learner.dir).map_err(crate::logs::runlog_error)?;
+        learner.events = Some(events);
         Ok(learner)
     }
 
@@ -157,7 +165,19 @@ impl PpoLearner {
         writeln!(self.logs[1], "{}", row.line())
             .and_then(|_| self.logs[1].flush())
             .map_err(|e| LearnError::io(&self.dir.join("val.csv"), e))?;
+        let events = self.events()?;
+        events
+            .ppo_validation(&row)
+            .and_then(|_| events.flush())
+            .map_err(crate::logs::runlog_error)?;
         Ok(m)
+    }
+
+    fn events(&mut self) -> Result<&mut Events, LearnError> {
+        let dir = &self.dir;
+        self.events
+            .as_mut()
+            .ok_or_else(|| LearnError::run(dir, "the logs were not opened before a row"))
     }
 
     fn evaluate(
@@ -192,13 +212,16 @@ impl PpoLearner {
         };
         writeln!(self.logs[0], "{}", row.line())
             .map_err(|e| LearnError::io(&self.dir.join("updates.csv"), e))?;
-        let row = PpoTimingRow {
+        let timing = PpoTimingRow {
             update: s.update,
             seconds,
             steps_per_s: s.steps_per_s,
         };
-        writeln!(self.logs[2], "{}", row.line())
-            .map_err(|e| LearnError::io(&self.dir.join("timing.csv"), e))
+        writeln!(self.logs[2], "{}", timing.line())
+            .map_err(|e| LearnError::io(&self.dir.join("timing.csv"), e))?;
+        self.events()?
+            .update(&row, Some(&timing))
+            .map_err(crate::logs::runlog_error)
     }
 }
 
@@ -302,6 +325,7 @@ impl Learner for PpoLearner {
                 .and_then(|_| w.get_ref().sync_data())
                 .map_err(|e| LearnError::io(&path, e))?;
         }
+        self.events()?.sync().map_err(crate::logs::runlog_error)?;
         let name = format!("ckpt-{:08}", self.update);
         let d = folder.checkpoint_dir(&name)?;
         self.save_model(&d.join("model.safetensors"))?;
@@ -320,6 +344,7 @@ impl Learner for PpoLearner {
         for w in self.logs.iter_mut() {
             w.flush().map_err(|e| LearnError::io(&self.dir, e))?;
         }
+        self.events()?.flush().map_err(crate::logs::runlog_error)?;
         let mut meta = HashMap::new();
         meta.insert(
             MODEL_KEY.to_string(),
