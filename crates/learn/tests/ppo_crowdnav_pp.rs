@@ -281,3 +281,21 @@ fn kind_crowdnav_pp_builds_its_network_and_checks_the_world_s_humans() {
     let bad: PpoConfig = toml::from_str("[net]\nkind = \"crowdnav_pp\"\nheads = 3").unwrap();
     assert!(bad.validate().unwrap_err().starts_with("ppo.net.self_attn"));
 }
+
+#[test]
+fn attention_weights_are_per_human_slot_zero_where_undetected() {
+    let cfg = tiny();
+    let mut net = CrowdnavPp::new(&cfg, 2, 11);
+    let n = cfg.humans;
+    assert!(net.attention().is_empty());
+    let b = batch(&net, 4, 1, 12);
+    let mut state = b.state.clone();
+    net.forward(&b.obs, 4, 1, &mut state, &[]);
+    let w = net.attention().to_vec();
+    assert_eq!(w.len(), 4 * n);
+    // `batch`'s rows cycle through detections: row 0 all, row 1 the first two, row 2 none.
+    let sum = |row: usize| w[row * n..(row + 1) * n].iter().sum::<f32>();
+    assert!((sum(0) - 1.0).abs() < 1e-6 && w[..n].iter().all(|&x| x > 0.0));
+    assert!((sum(1) - 1.0).abs() < 1e-6 && w[n + 2..2 * n].iter().all(|&x| x == 0.0));
+    assert!(w[2 * n..3 * n].iter().all(|&x| x == 0.0));
+}

@@ -119,3 +119,19 @@ fn dsrnn_features_on_a_hand_worked_joint_state() {
     dsrnn_features(&robot, &humans, None, &mut out);
     assert_eq!(&out[13..], &[8.0, 7.0]);
 }
+
+#[test]
+fn attention_weights_are_a_distribution_over_the_human_slots() {
+    let cfg = tiny();
+    let mut net = DsRnn::new(&cfg, 2, 5);
+    assert!(net.attention().is_empty());
+    let b = batch(&net, 3, 2, 6);
+    let mut state = b.state.clone();
+    net.forward(&b.obs, 3, 2, &mut state, &[]);
+    let w = net.attention();
+    assert_eq!(w.len(), 3 * 2 * cfg.humans);
+    for row in w.chunks(cfg.humans) {
+        assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-6, "{row:?}");
+        assert!(row.iter().all(|&x| x > 0.0));
+    }
+}

@@ -334,7 +334,8 @@
       ended ? el("span", { class: "event " + outcomeOf(rec), text: `ended: ${outcomeOf(rec)}${n ? " (" + eventName(rec.steps[n - 1].event) + ")" : ""}` })
         : el("span", { class: "event " + event, text: event + (step.event && isNum(step.event.dmin) ? ` (d_min ${step.event.dmin.toFixed(3)} m)` : "") }),
       step ? ` · reward ${step.reward}` : "");
-    lane.thoughts.textContent = ann ? thoughtsText(ann, entry, fan) : (step ? "no annotation for this step" : "");
+    const annotated = rec.steps.some((s) => s.annotation);
+    lane.thoughts.textContent = ann ? thoughtsText(ann, entry, fan) : (step && annotated ? "no annotation for this step" : "");
     drawSpark(lane, fi);
     lane.drawn = {
       source: entry.source, file: entry.file, frame: fi, t: frame.t, ended,

@@ -361,6 +361,9 @@ impl PolicyNet for DsRnn {
         });
         out
     }
+    fn attention(&self) -> &[f32] {
+        self.attention.weights()
+    }
     fn backward(&mut self, d_head: &[f32], d_value: &[f32]) {
         let c = self.cache.take().expect("DsRnn::backward before forward");
         let (n, h, m) = (self.cfg.humans, self.cfg.edge_hidden, self.cfg.node_embed);

@@ -520,6 +520,9 @@ impl PolicyNet for HeightNet {
         });
         out
     }
+    fn attention(&self) -> &[f32] {
+        self.attention.weights()
+    }
     fn backward(&mut self, d_head: &[f32], d_value: &[f32]) {
         let c = self
             .cache

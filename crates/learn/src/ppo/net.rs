@@ -50,6 +50,12 @@ pub trait PolicyNet: Params + Send {
     /// forward, adds `∂L/∂θ` into the gradients (through time for a recurrent network; the
     /// state before the first step is a constant).
     fn backward(&mut self, d_head: &[f32], d_value: &[f32]);
+    /// The robot–human attention weights of the last forward, `[steps·batch, humans]`, human
+    /// slot j the world's human j (for records and the viewer); empty for a network without
+    /// one.
+    fn attention(&self) -> &[f32] {
+        &[]
+    }
 }
 
 /// Two MLPs over the observation, actor `obs → h₁ → … → head_dim` and critic

@@ -112,6 +112,12 @@ impl RobotHumanAttention {
         }
     }
 
+    /// The last forward's attention weights `[rows, N]` (each row sums to 1 over the keys
+    /// that count, 0 elsewhere); empty before a forward.
+    pub(super) fn weights(&self) -> &[f32] {
+        self.cache.as_ref().map_or(&[], |c| &c.alpha)
+    }
+
     /// Values of `∂L/∂values` [`RobotHumanAttention::backward`] adds into (those of the
     /// last forward's values).
     pub(super) fn values_len(&self) -> usize {

@@ -98,10 +98,13 @@ impl<P: BorrowMut<PpoPolicy>> PpoRobot<P> {
     /// state per world of many (the Python vector env).
     pub fn decide(&mut self, env: &CrowdEnv, state: &mut [f32], start: bool) -> Actions {
         self.observe(env);
+        let humans = env.humans().len().min(self.humans());
         let p = self.policy.borrow_mut();
         let out = p.net.forward(&self.obs, 1, 1, state, &[start]);
         if self.annotate {
-            self.last = Some(p.head.annotation(&out.head, out.value[0]));
+            let mut a = p.head.annotation(&out.head, out.value[0]);
+            a.attention = p.net.attention().iter().take(humans).copied().collect();
+            self.last = Some(a);
         }
         p.head.mode(&out.head, 1)
     }
