@@ -294,6 +294,7 @@ impl Events {
         let start = read(&path)
             .ok()
             .and_then(|e| e.first().map(|e| e.wall_time))
+            .filter(|t| t.is_finite() && *t > 0.0)
             .unwrap_or_else(now);
         let io = |p: &Path| {
             let p = p.to_path_buf();
