@@ -210,8 +210,9 @@
     return `rgb(${r},70,${b})`;
   };
 
-  function drawLane(lane) {
-    const { rec, entry, canvas } = lane;
+  /** One lane's frame: the canvas prepared, the world → pixel maps and what is drawn. */
+  function scene(lane) {
+    const { rec, canvas } = lane;
     const dpr = window.devicePixelRatio || 1;
     const w = canvas.clientWidth || 400, h = canvas.clientHeight || w;
     if (canvas.width !== Math.round(w * dpr)) { canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr); }
@@ -219,68 +220,89 @@
     g.setTransform(dpr, 0, 0, dpr, 0, 0);
     g.clearRect(0, 0, w, h);
     const v = state.view;
-    const X = (x) => w / 2 + (x - v.cx) * v.scale;
-    const Y = (y) => h / 2 - (y - v.cy) * v.scale;
-    const R = (r) => r * v.scale;
     const n = rec.steps.length;
     const fi = Math.min(state.frame, n);
-    const frame = rec.frames[fi];
     const step = fi < n ? rec.steps[fi] : null;
-    const ann = step && opt("show-thoughts") ? step.annotation : null;
+    return {
+      g, w, h, rec, entry: lane.entry, n, fi, step, frame: rec.frames[fi], theta: heading(rec, fi),
+      ann: step && opt("show-thoughts") ? step.annotation : null,
+      X: (x) => w / 2 + (x - v.cx) * v.scale,
+      Y: (y) => h / 2 - (y - v.cy) * v.scale,
+      R: (r) => r * v.scale,
+      span: Math.max(w, h) / v.scale, // metres across the canvas
+    };
+  }
 
-    // grid, 1 m
-    g.strokeStyle = "#eef0f3"; g.lineWidth = 1;
-    const wx0 = v.cx - w / 2 / v.scale, wx1 = v.cx + w / 2 / v.scale;
-    const wy0 = v.cy - h / 2 / v.scale, wy1 = v.cy + h / 2 / v.scale;
-    if (v.scale > 4) {
-      g.beginPath();
-      for (let x = Math.ceil(wx0); x <= wx1; x++) { g.moveTo(X(x), 0); g.lineTo(X(x), h); }
-      for (let y = Math.ceil(wy0); y <= wy1; y++) { g.moveTo(0, Y(y)); g.lineTo(w, Y(y)); }
-      g.stroke();
-    }
-    // obstacles and walls
+  function drawLane(lane) {
+    const s = scene(lane);
+    paintGrid(s);
+    paintObstacles(s);
+    if (opt("show-sensor")) paintSensor(s);
+    if (opt("show-goals")) paintGoals(s);
+    if (opt("show-trails")) paintTrails(s);
+    paintHumans(s);
+    const fan = s.ann ? fanValues(s.ann) : null;
+    paintPolicy(s, fan);
+    paintRobot(s);
+    showStatus(lane, s, fan);
+  }
+
+  function paintGrid({ g, w, h, X, Y }) { // 1 m squares, when they are large enough to help
+    const v = state.view;
+    if (v.scale <= 4) return;
+    g.strokeStyle = "#eef0f3"; g.lineWidth = 1; g.beginPath();
+    for (let x = Math.ceil(v.cx - w / 2 / v.scale); x <= v.cx + w / 2 / v.scale; x++) { g.moveTo(X(x), 0); g.lineTo(X(x), h); }
+    for (let y = Math.ceil(v.cy - h / 2 / v.scale); y <= v.cy + h / 2 / v.scale; y++) { g.moveTo(0, Y(y)); g.lineTo(w, Y(y)); }
+    g.stroke();
+  }
+
+  function paintObstacles({ g, rec, X, Y }) { // solids filled, walls and segments as lines
     for (const poly of rec.obstacles || []) {
       g.beginPath();
       poly.forEach((p, k) => (k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))));
       if (poly.length > 2) { g.closePath(); g.fillStyle = signedArea(poly) > 0 ? "#c9ced6" : "rgba(0,0,0,0)"; g.fill(); }
       g.strokeStyle = "#5b6270"; g.lineWidth = poly.length > 2 ? 2 : 4; g.stroke();
     }
+  }
+
+  function paintSensor({ g, rec, frame, theta, X, Y, R, span }) { // field of view, lidar rays
     const [rx, ry] = frame.robot;
-    const theta = heading(rec, fi);
-    // field of view and lidar
     const sensor = rec.env && rec.env.sensor;
-    if (opt("show-sensor") && sensor && isNum(sensor.fov) && (sensor.fov < 2 * Math.PI - 1e-9 || isNum(sensor.range))) {
-      const reach = isNum(sensor.range) ? sensor.range + rec.robot_radius : Math.max(wx1 - wx0, wy1 - wy0);
+    if (sensor && isNum(sensor.fov) && (sensor.fov < 2 * Math.PI - 1e-9 || isNum(sensor.range))) {
+      const reach = isNum(sensor.range) ? sensor.range + rec.robot_radius : span;
       g.beginPath(); g.moveTo(X(rx), Y(ry));
       g.arc(X(rx), Y(ry), R(reach), -(theta + sensor.fov / 2), -(theta - sensor.fov / 2));
       g.closePath(); g.fillStyle = "rgba(255,200,60,0.12)"; g.fill();
     }
-    if (opt("show-sensor") && Array.isArray(frame.lidar)) {
-      g.strokeStyle = "rgba(230,120,30,0.35)"; g.lineWidth = 1; g.beginPath();
-      const m = frame.lidar.length;
-      frame.lidar.forEach((d, k) => {
-        const a = frame.robot_theta + (k * 2 * Math.PI) / m;
-        g.moveTo(X(rx), Y(ry)); g.lineTo(X(rx + d * Math.cos(a)), Y(ry + d * Math.sin(a)));
-      });
-      g.stroke();
-    }
-    // goals
-    if (opt("show-goals")) {
-      g.strokeStyle = "rgba(46,134,171,0.45)"; g.lineWidth = 1;
-      (rec.human_goals || []).forEach((p) => cross(g, X(p[0]), Y(p[1]), 4));
-      star(g, X(rec.robot_goal[0]), Y(rec.robot_goal[1]), 9, "#d1495b");
-    }
-    // trails
-    if (opt("show-trails")) {
-      const trail = (pick, colourOf) => {
-        g.beginPath();
-        for (let k = 0; k <= fi; k++) { const p = pick(rec.frames[k]); if (!p) continue; k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1])); }
-        g.strokeStyle = colourOf; g.lineWidth = 1.5; g.stroke();
-      };
-      frame.humans.forEach((_, i) => trail((f) => f.humans[i], "rgba(46,134,171,0.35)"));
-      trail((f) => f.robot, "rgba(209,73,91,0.6)");
-    }
-    // humans
+    if (!Array.isArray(frame.lidar)) return;
+    g.strokeStyle = "rgba(230,120,30,0.35)"; g.lineWidth = 1; g.beginPath();
+    const m = frame.lidar.length;
+    frame.lidar.forEach((d, k) => {
+      const a = frame.robot_theta + (k * 2 * Math.PI) / m;
+      g.moveTo(X(rx), Y(ry)); g.lineTo(X(rx + d * Math.cos(a)), Y(ry + d * Math.sin(a)));
+    });
+    g.stroke();
+  }
+
+  function paintGoals({ g, rec, X, Y }) {
+    g.strokeStyle = "rgba(46,134,171,0.45)"; g.lineWidth = 1;
+    (rec.human_goals || []).forEach((p) => cross(g, X(p[0]), Y(p[1]), 4));
+    star(g, X(rec.robot_goal[0]), Y(rec.robot_goal[1]), 9, "#d1495b");
+  }
+
+  function paintTrails({ g, rec, fi, frame, X, Y }) { // every path from frame 0 to this one
+    const trail = (pick, colourOf) => {
+      g.beginPath();
+      for (let k = 0; k <= fi; k++) { const p = pick(rec.frames[k]); if (!p) continue; k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1])); }
+      g.strokeStyle = colourOf; g.lineWidth = 1.5; g.stroke();
+    };
+    frame.humans.forEach((_, i) => trail((f) => f.humans[i], "rgba(46,134,171,0.35)"));
+    trail((f) => f.robot, "rgba(209,73,91,0.6)");
+  }
+
+  /** Humans as discs of their radii, filled by attention when the policy has it, dashed
+   *  while the robot does not detect them; ids, velocities and attention weights. */
+  function paintHumans({ g, rec, frame, ann, X, Y, R }) {
     const att = ann && Array.isArray(ann.attention) && ann.attention.length ? ann.attention : null;
     const maxAtt = att ? Math.max(...att, 1e-9) : 1;
     frame.humans.forEach((hum, i) => {
@@ -297,27 +319,35 @@
       if (opt("show-ids")) label(g, String(i), X(hum[0]), Y(hum[1]), "#12384a");
       if (att && isNum(att[i])) label(g, att[i].toFixed(2), X(hum[0]) + R(r) + 2, Y(hum[1]) - R(r), "#7a1f2b", "left");
     });
-    // the policy's candidates
-    const fan = ann ? fanValues(ann) : null;
+  }
+
+  /** The fan: each candidate action where 1 s of it would take the robot, coloured by its
+   *  value or probability (low blue, high red), the best one an arrow; or a Gaussian's mean
+   *  command, where it is a world-frame velocity. */
+  function paintPolicy({ g, rec, entry, frame, theta, ann, X, Y }, fan) {
+    const [rx, ry] = frame.robot;
     if (fan && entry.candidates.length === fan.values.length) {
       const lo = Math.min(...fan.values), hi = Math.max(...fan.values);
       const best = fan.values.indexOf(hi);
-      entry.candidates.forEach(([cx, cy], k) => {
-        const [vx, vy] = entry.turn ? rotate(cx, cy, theta) : [cx, cy];
+      const at = ([cx, cy]) => (entry.turn ? rotate(cx, cy, theta) : [cx, cy]);
+      entry.candidates.forEach((c, k) => {
+        const [vx, vy] = at(c);
         const u = hi > lo ? (fan.values[k] - lo) / (hi - lo) : 1;
         g.beginPath(); g.arc(X(rx + vx), Y(ry + vy), k === best ? 4.5 : 2.5, 0, 2 * Math.PI);
         g.fillStyle = colour(u); g.fill();
       });
-      const [bx, by] = entry.turn ? rotate(...entry.candidates[best], theta) : entry.candidates[best];
+      const [bx, by] = at(entry.candidates[best]);
       arrow(g, X(rx), Y(ry), X(rx + bx), Y(ry + by), colour(1));
     }
-    // a Gaussian policy's mean command, drawn where it is a world-frame velocity
     if (ann && Array.isArray(ann.mean) && ann.mean.length === 2 && rec.env && rec.env.kinematics === "holonomic") {
       const vp = isNum(rec.env.robot_v_pref) ? rec.env.robot_v_pref : 1;
       const clip = (u) => Math.max(-1, Math.min(1, u));
       arrow(g, X(rx), Y(ry), X(rx + clip(ann.mean[0]) * vp), Y(ry + clip(ann.mean[1]) * vp), "#7a1f2b");
     }
-    // the robot
+  }
+
+  function paintRobot({ g, rec, frame, theta, X, Y, R }) { // disc, heading, velocity
+    const [rx, ry] = frame.robot;
     g.beginPath(); g.arc(X(rx), Y(ry), R(rec.robot_radius), 0, 2 * Math.PI);
     g.fillStyle = "rgba(209,73,91,0.85)"; g.fill();
     g.strokeStyle = "#7a1f2b"; g.lineWidth = 1.5; g.stroke();
@@ -325,21 +355,26 @@
     g.lineTo(X(rx + rec.robot_radius * 1.6 * Math.cos(theta)), Y(ry + rec.robot_radius * 1.6 * Math.sin(theta)));
     g.strokeStyle = "#ffffff"; g.lineWidth = 2; g.stroke();
     if (opt("show-vel")) arrow(g, X(rx), Y(ry), X(rx + frame.robot[2]), Y(ry + frame.robot[3]), "#7a1f2b");
+  }
 
-    // status and thoughts
+  /** The lane's time, step, event and reward, the policy's thoughts, and what the page
+   *  holds as drawn (`window.herdView.state()`). */
+  function showStatus(lane, { rec, entry, n, fi, step, frame, theta, ann }, fan) {
     const ended = state.frame >= n;
     const event = step ? eventName(step.event) : null;
+    const dmin = step && isNum(step.event.dmin) ? ` (d_min ${step.event.dmin.toFixed(3)} m)` : "";
+    const last = n ? ` (${eventName(rec.steps[n - 1].event)})` : "";
     lane.status.replaceChildren(
       `t = ${frame.t.toFixed(2)} s · step ${fi}/${n} · `,
-      ended ? el("span", { class: "event " + outcomeOf(rec), text: `ended: ${outcomeOf(rec)}${n ? " (" + eventName(rec.steps[n - 1].event) + ")" : ""}` })
-        : el("span", { class: "event " + event, text: event + (step.event && isNum(step.event.dmin) ? ` (d_min ${step.event.dmin.toFixed(3)} m)` : "") }),
+      ended ? el("span", { class: "event " + outcomeOf(rec), text: `ended: ${outcomeOf(rec)}${last}` })
+        : el("span", { class: "event " + event, text: event + dmin }),
       step ? ` · reward ${step.reward}` : "");
-    const annotated = rec.steps.some((s) => s.annotation);
+    const annotated = rec.steps.some((st) => st.annotation);
     lane.thoughts.textContent = ann ? thoughtsText(ann, entry, fan) : (step && annotated ? "no annotation for this step" : "");
     drawSpark(lane, fi);
     lane.drawn = {
       source: entry.source, file: entry.file, frame: fi, t: frame.t, ended,
-      robot: [rx, ry, theta], humans: frame.humans.map((q) => [q[0], q[1]]),
+      robot: [frame.robot[0], frame.robot[1], theta], humans: frame.humans.map((q) => [q[0], q[1]]),
       event: ended ? outcomeOf(rec) : event, outcome: outcomeOf(rec),
     };
   }
