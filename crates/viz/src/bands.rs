@@ -1,5 +1,6 @@
 //! Curves of a group of runs — the seeds of one recipe — as their mean and the band they
-//! span. On a common grid of episodes x,
+//! span. On a common grid of x (training episodes of value runs, environment steps of PPO
+//! runs),
 //!
 //! `mean(x) = (1/n) Σ_r y_r(x)`,  `band(x) = [min_r y_r(x), max_r y_r(x)]`,
 //!
@@ -59,11 +60,21 @@ fn at(series: &[&[(f64, f64)]], x: f64, reach: f64) -> Option<(f64, f64, f64)> {
 /// The grid of training curves: every `step` episodes up to the furthest run, with `step`
 /// chosen so the grid has at most `max_points` points; returns the grid and the step.
 pub fn training_grid(runs: &[Curves], max_points: usize) -> (Vec<f64>, f64) {
+    training_grid_every(runs, max_points, 1.0)
+}
+
+/// [`training_grid`] with a step of at least `min_step`: the spacing of a PPO run's points
+/// (the environment steps of one update), so that every grid point finds each run's point
+/// within reach.
+pub fn training_grid_every(runs: &[Curves], max_points: usize, min_step: f64) -> (Vec<f64>, f64) {
     let x_max = runs
         .iter()
         .filter_map(|c| c.success.last().map(|p| p.0))
         .fold(0.0f64, f64::max);
-    let step = (x_max / max_points.max(1) as f64).ceil().max(1.0);
+    let step = (x_max / max_points.max(1) as f64)
+        .ceil()
+        .max(1.0)
+        .max(min_step);
     let n = (x_max / step).floor() as usize;
     ((0..=n).map(|k| k as f64 * step).collect(), step)
 }

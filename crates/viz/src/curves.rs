@@ -2,6 +2,13 @@
 //! and discounted reward against training episodes, one 2×2 figure, several runs overlaid —
 //! or several groups of runs (the seeds of a recipe), each as its mean and the band from its
 //! lowest to its highest run ([`crate::bands`]).
+//!
+//! PPO runs draw the same figure against environment steps: their training curve is the
+//! success rate of the episodes that ended in the last updates ([`smooth_updates`]; the log
+//! has no training collision rate, navigation time or discounted reward — its `mean_return`
+//! is undiscounted — so those panels show validation only), their validations
+//! ([`ppo_validation_curves`]) markers as a value run's. The two kinds of run do not share
+//! an x axis, so one figure draws one kind.
 
 use std::path::{Path, PathBuf};
 
@@ -12,8 +19,11 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::VizError;
-use crate::bands::{Spread, segments, spread, training_grid, validation_grid};
-use crate::data::{RunLogs, TrainRow, ValRow, load_run};
+use crate::bands::{Spread, segments, spread, training_grid, training_grid_every, validation_grid};
+use crate::data::{
+    PpoLogs, PpoValRow, RunKind, RunLogs, TrainRow, UpdateRow, ValRow, load_ppo_run, load_run,
+    run_kind,
+};
 use crate::error::OrMsg;
 use crate::style::{
     FONT, GRID_BOLD, GRID_LIGHT, ensure_fonts, ensure_parent, run_colour, tstyle, with_ext,
@@ -22,8 +32,10 @@ use crate::style::{
 /// Options of [`plot_learning_curves`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct CurveOptions {
-    /// Moving-average window over training episodes (default 200).
+    /// Moving-average window over training episodes of value runs (default 200).
     pub window: usize,
+    /// Moving-average window over updates of PPO runs (default 10).
+    pub update_window: usize,
     /// Figure size in pixels (default 1600×1000).
     pub width: u32,
     pub height: u32,
@@ -38,6 +50,7 @@ impl Default for CurveOptions {
     fn default() -> Self {
         CurveOptions {
             window: 200,
+            update_window: 10,
             width: 1600,
             height: 1000,
             title: None,
@@ -46,7 +59,8 @@ impl Default for CurveOptions {
     }
 }
 
-/// The four plotted quantities of one series, each as `(episode, value)` points.
+/// The four plotted quantities of one series, each as `(x, value)` points: x is the training
+/// episode (value runs) or the environment steps (PPO runs).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Curves {
     /// Success rate (0–1).
@@ -123,6 +137,60 @@ pub fn validation_curves(rows: &[ValRow]) -> Curves {
     }
 }
 
+/// A PPO run's training curve: for each update, the share of the episodes that ended in the
+/// trailing window of `window` updates ending at it that reached the goal, at the update's
+/// `steps` (each update's `success_rate` weighted by its `episodes`). Only the success
+/// curve: `updates.csv` has no collision rate or navigation time, and its `mean_return` is
+/// an undiscounted return, not the discounted reward. As [`smooth_training`], no point
+/// before a quarter window (or half the run), nor for a window in which no episode ended.
+/// `rows` must be sorted by update.
+pub fn smooth_updates(rows: &[UpdateRow], window: usize) -> Curves {
+    let w = window.max(1);
+    let n = rows.len();
+    // Prefix sums of the episodes that ended and of those that reached the goal.
+    let mut ended = vec![0u64; n + 1];
+    let mut succ = vec![0u64; n + 1];
+    for (i, r) in rows.iter().enumerate() {
+        let s = r.success_rate * r.episodes as f64;
+        let (e, s) = if s.is_finite() {
+            (r.episodes, s.round() as u64)
+        } else {
+            (0, 0)
+        };
+        ended[i + 1] = ended[i] + e;
+        succ[i + 1] = succ[i] + s;
+    }
+    let min_count = (w / 4).max(1).min((n / 2).max(1));
+    let mut c = Curves::default();
+    for (i, r) in rows.iter().enumerate() {
+        let (lo, hi) = ((i + 1).saturating_sub(w), i + 1);
+        let episodes = ended[hi] - ended[lo];
+        if hi - lo < min_count || episodes == 0 {
+            continue;
+        }
+        let rate = (succ[hi] - succ[lo]) as f64 / episodes as f64;
+        c.success.push((r.steps as f64, rate));
+    }
+    c
+}
+
+/// A PPO run's validation curves: one point per row of its `val.csv`, at its `steps`
+/// (non-finite values are left out).
+pub fn ppo_validation_curves(rows: &[PpoValRow]) -> Curves {
+    let keep = |v: Vec<(f64, f64)>| v.into_iter().filter(|p| p.1.is_finite()).collect();
+    let x = |r: &PpoValRow| r.steps as f64;
+    Curves {
+        success: keep(rows.iter().map(|r| (x(r), r.success_rate)).collect()),
+        collision: keep(rows.iter().map(|r| (x(r), r.collision_rate)).collect()),
+        nav_time: keep(
+            rows.iter()
+                .filter_map(|r| r.nav_time.map(|t| (x(r), t)))
+                .collect(),
+        ),
+        reward: keep(rows.iter().map(|r| (x(r), r.discounted_reward)).collect()),
+    }
+}
+
 fn thin(points: &[(f64, f64)], max_points: usize) -> Vec<(f64, f64)> {
     let max_points = max_points.max(2);
     if points.len() <= max_points {
@@ -170,6 +238,54 @@ impl Series {
         stage_changes.sort_by(f64::total_cmp);
         stage_changes.dedup();
         let has_val = runs.iter().all(|r| !r.val.is_empty());
+        let (grid, step) = training_grid(&train, opts.max_points);
+        Series::of_curves(
+            label,
+            colour,
+            (train, val),
+            has_val,
+            stage_changes,
+            (grid, step),
+        )
+    }
+
+    /// A PPO run, or a group of them, as [`Series::of_group`] (no curriculum stages).
+    fn of_ppo_group(
+        label: &str,
+        colour: RGBColor,
+        runs: &[PpoLogs],
+        opts: &CurveOptions,
+    ) -> Series {
+        let train: Vec<Curves> = runs
+            .iter()
+            .map(|r| smooth_updates(&r.updates, opts.update_window))
+            .collect();
+        let val: Vec<Curves> = runs.iter().map(|r| ppo_validation_curves(&r.val)).collect();
+        let has_val = runs.iter().all(|r| !r.val.is_empty());
+        // The environment steps of one update: no grid finer than the runs' points.
+        let update_steps = runs
+            .iter()
+            .flat_map(|r| {
+                r.updates
+                    .windows(2)
+                    .map(|w| w[1].steps.saturating_sub(w[0].steps))
+            })
+            .max()
+            .unwrap_or(1) as f64;
+        let grid = training_grid_every(&train, opts.max_points, update_steps);
+        Series::of_curves(label, colour, (train, val), has_val, Vec::new(), grid)
+    }
+
+    /// One run's curves as they are, or a group's as their mean and band (training on
+    /// `grid`, with its step).
+    fn of_curves(
+        label: &str,
+        colour: RGBColor,
+        (train, val): (Vec<Curves>, Vec<Curves>),
+        has_val: bool,
+        stage_changes: Vec<f64>,
+        (grid, step): (Vec<f64>, f64),
+    ) -> Series {
         if let ([t], [v]) = (&train[..], &val[..]) {
             return Series {
                 label: label.to_string(),
@@ -181,11 +297,10 @@ impl Series {
                 stage_changes,
             };
         }
-        let (grid, step) = training_grid(&train, opts.max_points);
         let t = spread(&train, &grid, step);
         let v = spread(&val, &validation_grid(&val), 0.5);
         Series {
-            label: format!("{label} ({} seeds)", runs.len()),
+            label: format!("{label} ({} seeds)", train.len()),
             colour,
             train: t.mean.clone(),
             val: v.mean.clone(),
@@ -256,6 +371,11 @@ fn decimals(span: f64) -> usize {
 ///
 /// Training curves are moving averages over `opts.window` episodes (see
 /// [`smooth_training`]); validations are markers joined by a line of the run's colour.
+///
+/// PPO run folders (`updates.csv`) are drawn against environment steps, their training
+/// success rate over `opts.update_window` updates ([`smooth_updates`]). The runs must all be
+/// value runs or all PPO runs (a [`VizError::Input`] names them otherwise); a folder that is
+/// neither is a [`VizError::Run`].
 pub fn plot_learning_curves(
     runs: &[(String, PathBuf)],
     out_stem: &Path,
@@ -294,19 +414,31 @@ pub fn plot_seed_curves(
             ),
         ));
     }
+    let kind = figure_kind(groups, &png)?;
     let mut series = Vec::new();
     for (i, (label, dirs)) in groups.iter().enumerate() {
-        let logs: Vec<RunLogs> = dirs
-            .iter()
-            .map(|dir| load_run(label, dir))
-            .collect::<Result<_, _>>()?;
-        series.push(Series::of_group(label, run_colour(i), &logs, opts));
+        series.push(match kind {
+            RunKind::Value => {
+                let logs: Vec<RunLogs> = dirs
+                    .iter()
+                    .map(|dir| load_run(label, dir))
+                    .collect::<Result<_, _>>()?;
+                Series::of_group(label, run_colour(i), &logs, opts)
+            }
+            RunKind::Ppo => {
+                let logs: Vec<PpoLogs> = dirs
+                    .iter()
+                    .map(|dir| load_ppo_run(label, dir))
+                    .collect::<Result<_, _>>()?;
+                Series::of_ppo_group(label, run_colour(i), &logs, opts)
+            }
+        });
     }
     ensure_fonts();
     ensure_parent(&png)?;
     {
         let root = BitMapBackend::new(&png, (opts.width, opts.height)).into_drawing_area();
-        draw_figure(&root, &series, opts)
+        draw_figure(&root, &series, kind, opts)
             .and_then(|_| root.present().msg())
             .map_err(|message| VizError::Draw {
                 path: png.clone(),
@@ -315,7 +447,7 @@ pub fn plot_seed_curves(
     }
     {
         let root = SVGBackend::new(&svg, (opts.width, opts.height)).into_drawing_area();
-        draw_figure(&root, &series, opts)
+        draw_figure(&root, &series, kind, opts)
             .and_then(|_| root.present().msg())
             .map_err(|message| VizError::Draw {
                 path: svg.clone(),
@@ -325,9 +457,81 @@ pub fn plot_seed_curves(
     Ok(vec![png, svg])
 }
 
+/// The one kind of run of all `groups`' folders (their x axes differ); value and PPO runs
+/// together are an error naming both and the fix, a folder of neither one naming it.
+fn figure_kind(groups: &[(String, Vec<PathBuf>)], png: &Path) -> Result<RunKind, VizError> {
+    let mut value = Vec::new();
+    let mut ppo = Vec::new();
+    for dir in groups.iter().flat_map(|g| &g.1) {
+        match run_kind(dir)? {
+            RunKind::Value => value.push(dir.display().to_string()),
+            RunKind::Ppo => ppo.push(dir.display().to_string()),
+        }
+    }
+    match (value.is_empty(), ppo.is_empty()) {
+        (_, true) => Ok(RunKind::Value),
+        (true, false) => Ok(RunKind::Ppo),
+        (false, false) => Err(VizError::input(
+            png,
+            format!(
+                "cannot draw value runs ({}) and PPO runs ({}) in one figure: value runs are \
+                 plotted against training episodes, PPO runs against environment steps; plot \
+                 them separately, one figure for each kind",
+                value.join(", "),
+                ppo.join(", ")
+            ),
+        )),
+    }
+}
+
+/// The x axis of a figure of `kind` runs: its description and its tick labels.
+fn x_axis(kind: RunKind) -> (&'static str, fn(&f64) -> String) {
+    match kind {
+        RunKind::Value => ("training episode", |x| format!("{x:.0}")),
+        RunKind::Ppo => ("environment steps (all worlds)", steps_label),
+    }
+}
+
+/// A tick of environment steps: `0`, `500k`, `1.5M`.
+fn steps_label(x: &f64) -> String {
+    let short = |v: f64, unit: &str| {
+        let t = format!("{v:.2}");
+        format!("{}{unit}", t.trim_end_matches('0').trim_end_matches('.'))
+    };
+    match x.abs() {
+        a if a >= 1e6 => short(x / 1e6, "M"),
+        a if a >= 1e3 => short(x / 1e3, "k"),
+        _ => format!("{x:.0}"),
+    }
+}
+
+/// The figure's subtitle: what its lines and markers are.
+fn subtitle(series: &[Series], kind: RunKind, opts: &CurveOptions) -> String {
+    let mut subtitle = match kind {
+        RunKind::Value => format!(
+            "lines: training, moving average over {} episodes; markers: validation",
+            opts.window.max(1)
+        ),
+        RunKind::Ppo => format!(
+            "line: training success rate of the episodes ended in the last {} updates; \
+             markers: validation (collision rate, navigation time, discounted reward: \
+             validation only)",
+            opts.update_window.max(1)
+        ),
+    };
+    if series.iter().any(|s| s.bands.is_some()) {
+        subtitle.push_str("; over seeds: their mean, shaded from the lowest to the highest");
+    }
+    if series.iter().any(|s| !s.stage_changes.is_empty()) {
+        subtitle.push_str("; thin vertical lines: curriculum stage change");
+    }
+    subtitle
+}
+
 fn draw_figure<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     series: &[Series],
+    kind: RunKind,
     opts: &CurveOptions,
 ) -> Result<(), String> {
     root.fill(&WHITE).msg()?;
@@ -377,19 +581,9 @@ fn draw_figure<DB: DrawingBackend>(
             title_font.pos(centre),
         ))
         .msg()?;
-    let mut subtitle = format!(
-        "lines: training, moving average over {} episodes; markers: validation",
-        opts.window.max(1)
-    );
-    if series.iter().any(|s| s.bands.is_some()) {
-        subtitle.push_str("; over seeds: their mean, shaded from the lowest to the highest");
-    }
-    if series.iter().any(|s| !s.stage_changes.is_empty()) {
-        subtitle.push_str("; thin vertical lines: curriculum stage change");
-    }
     header
         .draw(&Text::new(
-            subtitle,
+            subtitle(series, kind, opts),
             (w as i32 / 2, title_h as i32 + subtitle_h as i32 / 2 - 2),
             tstyle(16).color(&RGBColor(80, 80, 80)).pos(centre),
         ))
@@ -451,7 +645,7 @@ fn draw_figure<DB: DrawingBackend>(
         Quantity::Reward,
     ];
     for (area, q) in panels.iter().zip(quantities) {
-        draw_panel(area, series, q, x_max, opts)?;
+        draw_panel(area, series, q, (x_max, kind), opts)?;
     }
     Ok(())
 }
@@ -460,9 +654,10 @@ fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     series: &[Series],
     q: Quantity,
-    x_max: f64,
+    (x_max, kind): (f64, RunKind),
     opts: &CurveOptions,
 ) -> Result<(), String> {
+    let (x_desc, x_label) = x_axis(kind);
     let (mut lo, mut hi) = q.base_range().unwrap_or((f64::INFINITY, f64::NEG_INFINITY));
     for s in series {
         let mut all: Vec<&Curves> = vec![&s.train, &s.val];
@@ -495,13 +690,13 @@ fn draw_panel<DB: DrawingBackend>(
         .msg()?;
     chart
         .configure_mesh()
-        .x_desc("training episode")
+        .x_desc(x_desc)
         .y_desc(q.y_desc())
         .axis_desc_style((FONT, 18))
         .label_style((FONT, 15))
         .light_line_style(GRID_LIGHT)
         .bold_line_style(GRID_BOLD)
-        .x_label_formatter(&|x| format!("{x:.0}"))
+        .x_label_formatter(&x_label)
         .y_label_formatter(&|y| format!("{y:.y_dec$}"))
         .x_labels(8)
         .y_labels(8)

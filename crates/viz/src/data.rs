@@ -1,11 +1,12 @@
-//! The training logs: `train.csv` (one row per training episode) and `val.csv` (one row per
-//! validation). Their schema, row types and formats are `herd_runlog`'s (the one module the
-//! learners write through); this module reads them as figures need them, its errors
-//! [`VizError`]s.
+//! The training logs. A value run's are `train.csv` (one row per training episode) and
+//! `val.csv` (one row per validation); a PPO run's are `updates.csv` (one row per update)
+//! and its own `val.csv` (first column `update`). Their schema, row types and formats are
+//! `herd_runlog`'s (the one module the learners write through); this module reads them as
+//! figures need them ([`run_kind`] tells the two folders apart), its errors [`VizError`]s.
 
 use std::path::{Path, PathBuf};
 
-pub use herd_runlog::{TrainRow, ValRow};
+pub use herd_runlog::{PpoValRow, TrainRow, UpdateRow, ValRow};
 
 use crate::VizError;
 
@@ -18,7 +19,7 @@ pub const VAL_HEADER: &[&str] = herd_runlog::value::VAL.columns;
 impl From<herd_runlog::RunlogError> for VizError {
     fn from(e: herd_runlog::RunlogError) -> VizError {
         match e {
-            herd_runlog::RunlogError::Io { path, source } => VizError::Io { path, source },
+            herd_runlog::RunlogError::Io { path, source } => VizError::Io { path, err: source },
             herd_runlog::RunlogError::Csv {
                 path,
                 line,
@@ -78,6 +79,81 @@ pub fn load_run(label: &str, dir: &Path) -> Result<RunLogs, VizError> {
         label: label.to_string(),
         dir: dir.to_path_buf(),
         train,
+        val,
+    })
+}
+
+/// Which learner wrote a run folder, as [`run_kind`] tells from its logs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunKind {
+    /// A value-based run (`[train] algorithm = "value"`): `train.csv`, plotted against
+    /// training episodes.
+    Value,
+    /// A PPO run (`[train] algorithm = "ppo"`): `updates.csv`, plotted against environment
+    /// steps.
+    Ppo,
+}
+
+impl RunKind {
+    /// The learner's name in messages ("value", "PPO").
+    pub fn name(self) -> &'static str {
+        match self {
+            RunKind::Value => "value",
+            RunKind::Ppo => "PPO",
+        }
+    }
+}
+
+/// Tells a value run's folder (it has `train.csv`) from a PPO run's (it has `updates.csv`);
+/// a folder with neither (or no folder) is a [`VizError::Run`] naming it and what was
+/// expected.
+pub fn run_kind(dir: &Path) -> Result<RunKind, VizError> {
+    let expected = format!(
+        "expected a run folder of `herd train`: a value run's (with {}) or a PPO run's (with {})",
+        herd_runlog::value::TRAIN.file,
+        herd_runlog::ppo::UPDATES.file
+    );
+    let message = if !dir.is_dir() {
+        format!("no such folder; {expected}")
+    } else if herd_runlog::is_ppo_folder(dir) {
+        return Ok(RunKind::Ppo);
+    } else if dir.join(herd_runlog::value::TRAIN.file).exists() {
+        return Ok(RunKind::Value);
+    } else {
+        format!("not a run folder: it has neither log; {expected}")
+    };
+    Err(VizError::Run {
+        path: dir.to_path_buf(),
+        message,
+    })
+}
+
+/// One PPO run's logs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PpoLogs {
+    pub label: String,
+    pub dir: PathBuf,
+    /// Rows of `updates.csv`, sorted by update.
+    pub updates: Vec<UpdateRow>,
+    /// Rows of its `val.csv` (none when the file is missing), sorted by update.
+    pub val: Vec<PpoValRow>,
+}
+
+/// Reads a PPO run's `dir/updates.csv` (required) and `dir/val.csv` (optional).
+pub fn load_ppo_run(label: &str, dir: &Path) -> Result<PpoLogs, VizError> {
+    let mut updates: Vec<UpdateRow> = herd_runlog::read(&dir.join(herd_runlog::ppo::UPDATES.file))?;
+    let val_path = dir.join(herd_runlog::ppo::VAL.file);
+    let mut val: Vec<PpoValRow> = if val_path.exists() {
+        herd_runlog::read(&val_path)?
+    } else {
+        Vec::new()
+    };
+    updates.sort_by_key(|r| r.update);
+    val.sort_by_key(|r| r.update);
+    Ok(PpoLogs {
+        label: label.to_string(),
+        dir: dir.to_path_buf(),
+        updates,
         val,
     })
 }

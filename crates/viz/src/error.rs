@@ -6,13 +6,11 @@ use std::path::PathBuf;
 /// the file concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
-    /// A file could not be read or written.
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// A file could not be read or written. The message ends with the operating system's
+    /// error, so `err` is not also given as the error's `source()` (which anyhow's `{:#}`
+    /// would print a second time).
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
     /// A CSV file is malformed (wrong header, wrong number of fields, a field that does not
     /// parse). `line` is 1-based; the header is line 1.
     #[error("{}, line {line}: {message}", path.display())]
@@ -28,15 +26,20 @@ pub enum VizError {
     #[error("{}: cannot encode the GIF: {message}", path.display())]
     Gif { path: PathBuf, message: String },
     /// The inputs or options given for the figure at `path` cannot make a figure
-    /// (no panels, a record without frames, a zero size, …).
+    /// (no panels, a record without frames, a zero size, value and PPO runs in one
+    /// figure, …).
     #[error("{}: {message}", path.display())]
     Input { path: PathBuf, message: String },
+    /// The folder `path` is not a run folder the figure can read (neither a value run's,
+    /// with `train.csv`, nor a PPO run's, with `updates.csv`).
+    #[error("{}: {message}", path.display())]
+    Run { path: PathBuf, message: String },
 }
 
 impl VizError {
     pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> VizError {
         let path = path.into();
-        move |source| VizError::Io { path, source }
+        move |err| VizError::Io { path, err }
     }
 
     pub(crate) fn input(path: impl Into<PathBuf>, message: impl Into<String>) -> VizError {

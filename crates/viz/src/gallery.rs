@@ -13,7 +13,8 @@ fn sim_error(e: VizError) -> SimError {
         | VizError::Csv { path, .. }
         | VizError::Draw { path, .. }
         | VizError::Gif { path, .. }
-        | VizError::Input { path, .. } => path.clone(),
+        | VizError::Input { path, .. }
+        | VizError::Run { path, .. } => path.clone(),
     };
     SimError::File {
         path,

@@ -8,6 +8,12 @@
 //!   validations ([`validation_curves`]) as markers, with [`CurveOptions`];
 //!   [`plot_seed_curves`] draws groups of runs (a recipe's seeds) as their mean and the band
 //!   from the lowest to the highest ([`bands`]; [`group_by_seed`] forms the groups).
+//!   PPO run folders ([`RunKind::Ppo`], told apart by [`run_kind`]; [`load_ppo_run`] reads
+//!   their `updates.csv` and `val.csv`, [`UpdateRow`], [`PpoValRow`]) draw the same figure
+//!   against environment steps: the training success rate over
+//!   [`CurveOptions::update_window`] updates ([`smooth_updates`]; the log has no other
+//!   training quantity of the figure, so the other panels are validation only) and
+//!   validations as markers ([`ppo_validation_curves`]). One figure draws one kind of run.
 //! - **Trajectories** (the paper's Figure 5): [`plot_trajectories`] draws one x–y panel per
 //!   [`herd_sim::EpisodeRecord`], the agents as circles of their true radius every
 //!   [`TrajectoryOptions::every`] seconds labelled with the time, their paths and the
@@ -47,12 +53,13 @@ mod world;
 
 pub use anim::{RenderOptions, RenderSummary, render_frame_png, render_frame_rgb, render_gif};
 pub use curves::{
-    CurveOptions, Curves, plot_learning_curves, plot_seed_curves, smooth_training,
-    validation_curves,
+    CurveOptions, Curves, plot_learning_curves, plot_seed_curves, ppo_validation_curves,
+    smooth_training, smooth_updates, validation_curves,
 };
 pub use data::{
-    RunLogs, TRAIN_HEADER, TrainRow, VAL_HEADER, ValRow, group_by_seed, label_runs, load_run,
-    read_train_csv, read_val_csv, write_train_csv, write_val_csv,
+    PpoLogs, PpoValRow, RunKind, RunLogs, TRAIN_HEADER, TrainRow, UpdateRow, VAL_HEADER, ValRow,
+    group_by_seed, label_runs, load_ppo_run, load_run, read_train_csv, read_val_csv, run_kind,
+    write_train_csv, write_val_csv,
 };
 pub use error::VizError;
 pub use gallery::{FailureGallery, RenderCase, gallery_entry};

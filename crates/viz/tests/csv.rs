@@ -154,3 +154,29 @@ fn a_missing_train_csv_is_an_io_error_naming_it() {
     assert!(matches!(err, VizError::Io { .. }), "{err:?}");
     assert!(err.to_string().contains("train.csv"), "{err}");
 }
+
+/// The error as anyhow's `{:#}` prints it (`herd`'s one error line): its message, then each
+/// `source()`'s, joined by ": ".
+fn chain(err: &dyn std::error::Error) -> String {
+    let mut text = err.to_string();
+    let mut source = err.source();
+    while let Some(s) = source {
+        text = format!("{text}: {s}");
+        source = s.source();
+    }
+    text
+}
+
+#[test]
+fn no_such_file_or_directory_is_not_printed_twice() {
+    // `herd plot` printed "train.csv: No such file or directory (os error 2): No such file
+    // or directory (os error 2)": the I/O error was both in the message and its source.
+    let dir = common::scratch("csv_missing_once");
+    let err = load_run("x", &dir).unwrap_err();
+    let VizError::Io { err: io, .. } = &err else {
+        panic!("{err:?}")
+    };
+    let text = chain(&err);
+    assert_eq!(text.matches(&io.to_string()).count(), 1, "{text}");
+    assert!(text.contains("train.csv"), "{text}");
+}
