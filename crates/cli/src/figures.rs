@@ -11,16 +11,19 @@ use herd_viz::{
 
 #[derive(Args, Debug)]
 pub struct PlotArgs {
-    /// Run folders of `herd train` (each with train.csv and val.csv), overlaid.
+    /// Run folders of `herd train`, overlaid: value runs (train.csv, val.csv) against
+    /// training episodes, or PPO runs (updates.csv, val.csv) against environment steps —
+    /// one kind per figure.
     #[arg(required = true)]
     pub runs: Vec<PathBuf>,
     /// Output stem: writes OUT.png and OUT.svg (and OUT-caseK.png/.svg for
     /// --case).
     #[arg(long, default_value = "curves")]
     pub out: PathBuf,
-    /// Smoothing window of the training curves (episodes).
-    #[arg(long, default_value_t = 200)]
-    pub window: usize,
+    /// Smoothing window of the training curves: episodes of value runs (default 200),
+    /// updates of PPO runs (default 10).
+    #[arg(long)]
+    pub window: Option<usize>,
     /// Also draw each run's trajectory on this test case, side by side (needs finished
     /// runs with a model).
     #[arg(long)]
@@ -33,9 +36,11 @@ pub struct PlotArgs {
 
 pub fn run_plot(args: PlotArgs) -> anyhow::Result<()> {
     let runs = label_runs(&args.runs);
+    let defaults = CurveOptions::default();
     let opts = CurveOptions {
-        window: args.window,
-        ..CurveOptions::default()
+        window: args.window.unwrap_or(defaults.window),
+        update_window: args.window.unwrap_or(defaults.update_window),
+        ..defaults
     };
     let written = if args.over_seeds {
         plot_seed_curves(&group_by_seed(&runs), &args.out, &opts)?
