@@ -1,5 +1,6 @@
-//! `herd reproduce`: a results table over seeds (the paper's Table I, or the SARL paper's
-//! comparison of CrowdNav's family with `--table crowdnav`). Ctrl-C stops the run in
+//! `herd reproduce`: a results table over seeds (the paper's Table I, the SARL paper's
+//! comparison of CrowdNav's family with `--table crowdnav`, or the policy-gradient
+//! benchmarks of `configs/ppo/` with `--table ppo`). Ctrl-C stops the run in
 //! progress with a checkpoint, as in `herd train` (exit 130; the same command resumes), and
 //! when stderr is not a terminal progress is plain lines.
 
@@ -17,21 +18,25 @@ use crate::progress;
 
 #[derive(Args, Debug)]
 pub struct ReproduceArgs {
-    /// Which table: `table1` (the paper's) or `crowdnav` (the SARL paper's comparison:
-    /// ORCA, CADRL, LSTM-RL, SARL, OM-SARL, and SARL with a unicycle robot).
+    /// Which table: `table1` (the paper's), `crowdnav` (the SARL paper's comparison:
+    /// ORCA, CADRL, LSTM-RL, SARL, OM-SARL, and SARL with a unicycle robot) or `ppo` (the
+    /// PPO benchmarks of configs/ppo/: PPO in the paper's world, DS-RNN, CrowdNav++, HEIGHT,
+    /// and SARL in DS-RNN's world).
     #[arg(long, default_value = "table1")]
     pub table: Table,
     /// Seeds per recipe (seed 0, 1, …).
     #[arg(long, default_value_t = 3)]
     pub seeds: u64,
-    /// RL episodes per stage [default: the paper's 10,000].
+    /// RL episodes per stage of the value learner [default: the paper's 10,000]; refused
+    /// with a PPO recipe selected (its budget is env steps: --set train.total_steps=N).
     #[arg(long)]
     pub episodes: Option<u64>,
     /// Folder of the runs and of TABLE.md / TABLE.json [default: runs/TABLE].
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Only these recipes, comma-separated (table1: rl-demo, rl-il-demo, rl-her-demo, rl,
-    /// rl-rs, rl-her-cl; crowdnav: cadrl, lstm-rl, sarl, om-sarl, sarl-unicycle).
+    /// rl-rs, rl-her-cl; crowdnav: cadrl, lstm-rl, sarl, om-sarl, sarl-unicycle; ppo: paper,
+    /// dsrnn, crowdnav-pp, height, sarl-dsrnn).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
     /// Override a configuration field of every run (repeatable).
@@ -97,6 +102,16 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
                     "stage {} success(100) {recent_success:.2}",
                     stage + 1
                 ));
+            } else if let (
+                Some(b),
+                Progress::Update {
+                    update, updates, ..
+                },
+            ) = (&bar, p)
+            {
+                b.set_length(*updates);
+                b.set_position(update + 1);
+                b.set_message("PPO updates");
             }
         }
         RunEvent::Finished { dir, report } => {
@@ -117,8 +132,8 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
         Reproduced::Table(rows) => rows,
         Reproduced::Stopped { dir, episodes } => {
             eprintln!(
-                "{}: stopped after {episodes} RL episodes, with a checkpoint; the same `herd \
-                 reproduce` command resumes it",
+                "{}: stopped after {episodes} RL episodes (PPO: updates), with a checkpoint; \
+                 the same `herd reproduce` command resumes it",
                 dir.display()
             );
             return Ok(ExitCode::from(STOPPED));

@@ -1,9 +1,16 @@
 //! `reproduce`: a results table — every recipe for K seeds, one `train` run each, then
 //! `<table>.md` and `<table>.json` with the mean and a 95% confidence interval over seeds
-//! beside the published numbers. Two tables ([`Table`]): the paper's Table I
-//! ([`RECIPES`], `table1.md`) and the SARL paper's comparison of CrowdNav's family
+//! beside the published numbers. Three tables ([`Table`]): the paper's Table I
+//! ([`RECIPES`], `table1.md`), the SARL paper's comparison of CrowdNav's family
 //! ([`CROWDNAV_RECIPES`], `crowdnav.md`: ORCA, computed on the spot since it learns nothing,
-//! then CADRL, LSTM-RL, SARL, OM-SARL and SARL with a unicycle robot).
+//! then CADRL, LSTM-RL, SARL, OM-SARL and SARL with a unicycle robot), and the policy-gradient
+//! benchmarks of `configs/ppo/` ([`PPO_RECIPES`], `ppo.md`: PPO in the paper's world, DS-RNN,
+//! CrowdNav++, HEIGHT, and herd's SARL in DS-RNN's world, with timeout and CrowdNav++'s
+//! intrusion ratio beside success, collision and time).
+//!
+//! `--episodes` sets the value learner's RL episodes per stage; a PPO recipe has none (its
+//! budget is `train.total_steps`), so asking for it with a PPO recipe selected is refused
+//! before anything trains ([`check_options`]).
 //!
 //! Resumable: a run whose `test.json` exists is finished and skipped (if its `config.toml`
 //! is the configuration asked for; otherwise an error, never a silent mix of protocols); a
@@ -19,20 +26,24 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::config::RunConfig;
+use crate::config::{Learning, RunConfig};
 use crate::error::{LearnError, write_atomic};
 use crate::learner::train;
 use crate::trainer::{Progress, TestReport, TrainEnd, TrainOptions};
 
-/// A paper's values of one row: success, collision, danger, time (s), reward (`None`: not
-/// published).
+/// A paper's values of one row: success, collision, danger, time (s), reward, intrusion
+/// ratio (`None`: not published).
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct PaperRow {
     pub success: f64,
-    pub collision: f64,
+    pub collision: Option<f64>,
     pub danger: Option<f64>,
     pub time: Option<f64>,
     pub reward: Option<f64>,
+    /// CrowdNav++'s intrusion ratio (a fraction; it prints it ×100 as a %); not written
+    /// when none is published, so the other tables' JSON keeps its bytes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub intrusion: Option<f64>,
 }
 
 /// One recipe of a table.
@@ -52,6 +63,14 @@ pub struct Recipe {
     pub paper_text: Option<&'static str>,
 }
 
+impl Recipe {
+    /// Whether it trains with PPO (`[train] algorithm = "ppo"`; else the value learner).
+    pub fn is_ppo(&self) -> Result<bool, LearnError> {
+        let cfg = RunConfig::from_toml(self.toml, self.name, &[])?;
+        Ok(matches!(cfg.train, Learning::Ppo(_)))
+    }
+}
+
 /// Which table to reproduce.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Table {
@@ -60,6 +79,9 @@ pub enum Table {
     Table1,
     /// The SARL paper's Table I: CrowdNav's policy family in CrowdNav's protocol.
     Crowdnav,
+    /// The policy-gradient benchmarks of `configs/ppo/` (PROTOCOLS.md): PPO in the paper's
+    /// world, DS-RNN, CrowdNav++, HEIGHT, and herd's SARL in DS-RNN's world.
+    Ppo,
 }
 
 impl Table {
@@ -68,6 +90,7 @@ impl Table {
         match self {
             Table::Table1 => &RECIPES,
             Table::Crowdnav => &CROWDNAV_RECIPES,
+            Table::Ppo => &PPO_RECIPES,
         }
     }
 
@@ -76,6 +99,7 @@ impl Table {
         match self {
             Table::Table1 => "table1",
             Table::Crowdnav => "crowdnav",
+            Table::Ppo => "ppo",
         }
     }
 
@@ -84,6 +108,7 @@ impl Table {
         match self {
             Table::Table1 => "configs",
             Table::Crowdnav => "configs/crowdnav",
+            Table::Ppo => "configs/ppo",
         }
     }
 }
@@ -94,7 +119,10 @@ impl std::str::FromStr for Table {
         match s {
             "table1" => Ok(Table::Table1),
             "crowdnav" => Ok(Table::Crowdnav),
-            _ => Err(format!("unknown table `{s}` (allowed: table1, crowdnav)")),
+            "ppo" => Ok(Table::Ppo),
+            _ => Err(format!(
+                "unknown table `{s}` (allowed: table1, crowdnav, ppo)"
+            )),
         }
     }
 }
@@ -102,12 +130,80 @@ impl std::str::FromStr for Table {
 const fn published(success: f64, collision: f64, time: f64, reward: f64) -> Option<PaperRow> {
     Some(PaperRow {
         success,
-        collision,
+        collision: Some(collision),
         danger: None,
         time: Some(time),
         reward: Some(reward),
+        intrusion: None,
     })
 }
+
+/// The policy-gradient benchmarks (PROTOCOLS.md; README "Policy gradient"), in the order of
+/// `configs/ppo/`'s table: PPO in the paper's world, the field's three PPO benchmarks with
+/// their released numbers, then herd's SARL (a value learner) in DS-RNN's world.
+pub const PPO_RECIPES: [Recipe; 5] = [
+    Recipe {
+        name: "paper",
+        demo: false,
+        method: "PPO, MLP (the paper's world)",
+        toml: include_str!("../../../configs/ppo/paper.toml"),
+        paper: None,
+        paper_text: None,
+    },
+    Recipe {
+        name: "dsrnn",
+        demo: false,
+        method: "PPO, DS-RNN",
+        toml: include_str!("../../../configs/ppo/dsrnn.toml"),
+        paper: Some(PaperRow {
+            success: 0.90,
+            collision: Some(0.10),
+            danger: None,
+            time: Some(10.06),
+            reward: None,
+            intrusion: None,
+        }),
+        paper_text: None,
+    },
+    Recipe {
+        name: "crowdnav-pp",
+        demo: false,
+        method: "PPO, CrowdNav++ (constant-velocity predictions)",
+        toml: include_str!("../../../configs/ppo/crowdnav-pp.toml"),
+        paper: Some(PaperRow {
+            success: 0.88,
+            collision: Some(0.12),
+            danger: None,
+            time: Some(14.14),
+            reward: None,
+            intrusion: Some(0.0835),
+        }),
+        paper_text: Some("0.88 / 0.12 / 14.14 / 8.35 % (GST predictions)"),
+    },
+    Recipe {
+        name: "height",
+        demo: false,
+        method: "PPO, HEIGHT",
+        toml: include_str!("../../../configs/ppo/height.toml"),
+        paper: Some(PaperRow {
+            success: 0.89,
+            collision: None,
+            danger: None,
+            time: None,
+            reward: None,
+            intrusion: None,
+        }),
+        paper_text: Some("≈ 0.89 success (approximate)"),
+    },
+    Recipe {
+        name: "sarl-dsrnn",
+        demo: true,
+        method: "SARL, RL+IL (value learner; DS-RNN's world)",
+        toml: include_str!("../../../configs/ppo/sarl-dsrnn.toml"),
+        paper: None,
+        paper_text: None,
+    },
+];
 
 /// The SARL paper's comparison (Chen et al., ICRA 2019, Table I, invisible robot, 5
 /// humans; POLICIES.md), in its order, plus SARL with a unicycle robot.
@@ -157,10 +253,11 @@ pub const CROWDNAV_RECIPES: [Recipe; 5] = [
 /// The SARL paper's ORCA row: success, collision, time (no reward published).
 pub const CROWDNAV_ORCA: PaperRow = PaperRow {
     success: 0.43,
-    collision: 0.57,
+    collision: Some(0.57),
     danger: None,
     time: Some(10.86),
     reward: None,
+    intrusion: None,
 };
 
 /// The six rows of Table I, in the paper's order.
@@ -172,10 +269,11 @@ pub const RECIPES: [Recipe; 6] = [
         toml: include_str!("../../../configs/rl-demo.toml"),
         paper: Some(PaperRow {
             success: 1.00,
-            collision: 0.00,
+            collision: Some(0.00),
             danger: Some(0.47),
             time: Some(10.58),
             reward: Some(0.3342),
+            intrusion: None,
         }),
         paper_text: None,
     },
@@ -186,10 +284,11 @@ pub const RECIPES: [Recipe; 6] = [
         toml: include_str!("../../../configs/rl-il-demo.toml"),
         paper: Some(PaperRow {
             success: 1.00,
-            collision: 0.00,
+            collision: Some(0.00),
             danger: Some(0.23),
             time: Some(10.72),
             reward: Some(0.3320),
+            intrusion: None,
         }),
         paper_text: None,
     },
@@ -200,10 +299,11 @@ pub const RECIPES: [Recipe; 6] = [
         toml: include_str!("../../../configs/rl-her-demo.toml"),
         paper: Some(PaperRow {
             success: 1.00,
-            collision: 0.00,
+            collision: Some(0.00),
             danger: Some(0.17),
             time: Some(10.57),
             reward: Some(0.3370),
+            intrusion: None,
         }),
         paper_text: None,
     },
@@ -214,10 +314,11 @@ pub const RECIPES: [Recipe; 6] = [
         toml: include_str!("../../../configs/rl.toml"),
         paper: Some(PaperRow {
             success: 0.00,
-            collision: 0.00,
+            collision: Some(0.00),
             danger: Some(0.00),
             time: None,
             reward: Some(0.0),
+            intrusion: None,
         }),
         paper_text: None,
     },
@@ -228,10 +329,11 @@ pub const RECIPES: [Recipe; 6] = [
         toml: include_str!("../../../configs/rl-rs.toml"),
         paper: Some(PaperRow {
             success: 0.78,
-            collision: 0.22,
+            collision: Some(0.22),
             danger: Some(1.23),
             time: Some(11.48),
             reward: Some(0.1420),
+            intrusion: None,
         }),
         paper_text: None,
     },
@@ -242,10 +344,11 @@ pub const RECIPES: [Recipe; 6] = [
         toml: include_str!("../../../configs/rl-her-cl.toml"),
         paper: Some(PaperRow {
             success: 0.97,
-            collision: 0.03,
+            collision: Some(0.03),
             danger: Some(0.27),
             time: Some(12.32),
             reward: Some(0.2642),
+            intrusion: None,
         }),
         paper_text: None,
     },
@@ -305,6 +408,14 @@ pub struct TableRow {
     pub danger: Stat,
     pub time: Stat,
     pub reward: Stat,
+    /// Timeout rate (the PPO table only; not written for the others, whose JSON keeps its
+    /// bytes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timeout: Option<Stat>,
+    /// CrowdNav++'s intrusion ratio, a fraction, over the runs whose `test.json` has it (the
+    /// PPO table only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub intrusion: Option<Stat>,
     pub paper: Option<PaperRow>,
     /// The published numbers as the paper writes them, where it gives ranges.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -376,15 +487,49 @@ pub fn run_dir(out: &Path, recipe: &str, seed: u64) -> PathBuf {
     out.join(format!("{recipe}-seed{seed}"))
 }
 
-/// The resolved configuration of one run of the table.
+/// The resolved configuration of one run of the table. `--episodes` (the value learner's
+/// RL episodes per stage) with a PPO recipe is an error: PPO's budget is env steps.
 pub fn run_config(r: &Recipe, seed: u64, opts: &ReproduceOptions) -> Result<RunConfig, LearnError> {
+    let source = format!("{}/{}.toml", opts.table.config_dir(), r.name);
     let mut sets = vec![format!("seed={seed}")];
     if let Some(e) = opts.episodes {
+        if r.is_ppo()? {
+            return Err(episodes_with_ppo(r));
+        }
         sets.push(format!("train.episodes={e}"));
     }
     sets.extend(opts.sets.iter().cloned());
-    let source = format!("{}/{}.toml", opts.table.config_dir(), r.name);
     RunConfig::from_toml(r.toml, &source, &sets)
+}
+
+fn episodes_with_ppo(r: &Recipe) -> LearnError {
+    LearnError::Config {
+        source_name: "--episodes".into(),
+        message: format!(
+            "recipe `{}` trains with PPO, whose budget is env steps, not RL episodes per \
+             stage; leave --episodes out (or give PPO's budget with --set \
+             train.total_steps=N and --only the PPO recipes)",
+            r.name
+        ),
+    }
+}
+
+/// Resolves every run `opts` trains (recipe, seed, folder, configuration) before anything
+/// trains, so that a bad option, `--set` or finished folder made with another
+/// configuration is refused up front rather than after hours of the runs before it.
+pub fn check_options(opts: &ReproduceOptions) -> Result<Vec<(PathBuf, RunConfig)>, LearnError> {
+    let mut plan = Vec::new();
+    for r in selected(opts)? {
+        for seed in opts.seeds_to_train() {
+            let dir = run_dir(&opts.out, r.name, seed);
+            let cfg = run_config(&r, seed, opts)?;
+            if read_test(&dir)?.is_some() {
+                same_config(&dir, &cfg)?;
+            }
+            plan.push((dir, cfg));
+        }
+    }
+    Ok(plan)
 }
 
 /// Reads a finished run's `test.json`; `None` if the run is not finished.
@@ -474,47 +619,42 @@ pub fn reproduce(
     on_event: &mut dyn FnMut(RunEvent),
     stop: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Reproduced, LearnError> {
+    let plan = check_options(opts)?;
     std::fs::create_dir_all(&opts.out).map_err(|e| LearnError::io(&opts.out, e))?;
-    let recipes = selected(opts)?;
-    for r in &recipes {
-        for seed in opts.seeds_to_train() {
-            let dir = run_dir(&opts.out, r.name, seed);
-            let cfg = run_config(r, seed, opts)?;
-            if read_test(&dir)?.is_some() {
-                same_config(&dir, &cfg)?;
-                on_event(RunEvent::Skipped { dir: &dir });
-                continue;
-            }
-            let resume = dir.join("config.toml").exists();
-            on_event(RunEvent::Started {
-                dir: &dir,
-                resumed: resume,
-            });
-            let mut forward = |p: &Progress| {
-                on_event(RunEvent::Progress {
-                    dir: &dir,
-                    progress: p,
-                })
-            };
-            let end = train(
-                &cfg,
-                &dir,
-                TrainOptions {
-                    resume,
-                    progress: Some(&mut forward),
-                    stop,
-                },
-            )?;
-            if let TrainEnd::Stopped { episodes } = end {
-                return Ok(Reproduced::Stopped { dir, episodes });
-            }
-            let report = read_test(&dir)?
-                .ok_or_else(|| LearnError::run(&dir, "no test.json after training"))?;
-            on_event(RunEvent::Finished {
-                dir: &dir,
-                report: &report,
-            });
+    for (dir, cfg) in plan {
+        if read_test(&dir)?.is_some() {
+            on_event(RunEvent::Skipped { dir: &dir });
+            continue;
         }
+        let resume = dir.join("config.toml").exists();
+        on_event(RunEvent::Started {
+            dir: &dir,
+            resumed: resume,
+        });
+        let mut forward = |p: &Progress| {
+            on_event(RunEvent::Progress {
+                dir: &dir,
+                progress: p,
+            })
+        };
+        let end = train(
+            &cfg,
+            &dir,
+            TrainOptions {
+                resume,
+                progress: Some(&mut forward),
+                stop,
+            },
+        )?;
+        if let TrainEnd::Stopped { episodes } = end {
+            return Ok(Reproduced::Stopped { dir, episodes });
+        }
+        let report =
+            read_test(&dir)?.ok_or_else(|| LearnError::run(&dir, "no test.json after training"))?;
+        on_event(RunEvent::Finished {
+            dir: &dir,
+            report: &report,
+        });
     }
     let rows = table(opts)?;
     write_table(opts.table, &opts.out, &rows)?;
@@ -552,6 +692,10 @@ pub fn table(opts: &ReproduceOptions) -> Result<Vec<TableRow>, LearnError> {
             danger: stat(&col(&|t| Some(t.metrics.danger_per_episode))),
             time: stat(&col(&|t| t.metrics.nav_time)),
             reward: stat(&col(&|t| Some(t.metrics.discounted_reward))),
+            timeout: (opts.table == Table::Ppo)
+                .then(|| stat(&col(&|t| Some(t.metrics.timeout_rate)))),
+            intrusion: (opts.table == Table::Ppo)
+                .then(|| stat(&col(&|t| t.metrics.intrusion_ratio))),
             paper: r.paper,
             paper_text: r.paper_text.map(str::to_string),
             test_episodes: reports[0].metrics.episodes,
@@ -584,6 +728,8 @@ fn orca_row(episodes: u64) -> Result<TableRow, LearnError> {
         danger: one(m.danger_per_episode),
         time: stat(&[m.nav_time]),
         reward: one(m.discounted_reward),
+        timeout: None,
+        intrusion: None,
         paper: Some(CROWDNAV_ORCA),
         paper_text: None,
         test_episodes: m.episodes,
@@ -630,9 +776,9 @@ pub fn markdown(rows: &[TableRow]) -> String {
     for r in rows {
         let paper = r.paper.map_or("—".to_string(), |p| {
             format!(
-                "{:.2} / {:.2} / {} / {} / {}",
+                "{:.2} / {} / {} / {} / {}",
                 p.success,
-                p.collision,
+                opt(p.collision, 2),
                 opt(p.danger, 2),
                 opt(p.time, 2),
                 opt(p.reward, 4)
@@ -675,9 +821,9 @@ pub fn markdown_crowdnav(rows: &[TableRow]) -> String {
         let paper = match (&r.paper_text, r.paper) {
             (Some(t), _) => t.clone(),
             (None, Some(p)) => format!(
-                "{:.2} / {:.2} / {} / {}",
+                "{:.2} / {} / {} / {}",
                 p.success,
-                p.collision,
+                opt(p.collision, 2),
                 opt(p.time, 2),
                 opt(p.reward, 3)
             ),
@@ -708,11 +854,71 @@ pub fn markdown_crowdnav(rows: &[TableRow]) -> String {
     s
 }
 
+/// The policy-gradient benchmarks as Markdown: success, collision, timeout, time and
+/// intrusion (%) beside the published ones, then reward and danger.
+pub fn markdown_ppo(rows: &[TableRow]) -> String {
+    let mut s = String::from(
+        "| Method | Success | Collision | Timeout | Time (s) | Intrusion (%) | Reward | Danger | Published (S / C / T / intrusion) | Seeds | Wall time per run |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let none = Stat {
+        mean: None,
+        ci95: None,
+        n: 0,
+    };
+    for r in rows {
+        let paper = match (&r.paper_text, r.paper) {
+            (Some(t), _) => t.clone(),
+            (None, Some(p)) => format!(
+                "{:.2} / {} / {} / {}",
+                p.success,
+                opt(p.collision, 2),
+                opt(p.time, 2),
+                p.intrusion
+                    .map_or("—".into(), |i| format!("{:.2} %", 100.0 * i))
+            ),
+            (None, None) => "—".to_string(),
+        };
+        let intrusion = r.intrusion.as_ref().unwrap_or(&none);
+        let percent = Stat {
+            mean: intrusion.mean.map(|m| 100.0 * m),
+            ci95: intrusion.ci95.map(|c| 100.0 * c),
+            n: intrusion.n,
+        };
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {paper} | {} | {} |\n",
+            r.method,
+            cell(&r.success, 3),
+            cell(&r.collision, 3),
+            cell(r.timeout.as_ref().unwrap_or(&none), 3),
+            cell(&r.time, 2),
+            cell(&percent, 2),
+            cell(&r.reward, 4),
+            cell(&r.danger, 2),
+            r.seeds,
+            wall(r),
+        ));
+    }
+    s.push_str(&footnote(rows));
+    s.push_str(
+        "Each recipe is tested on herd's 500 test cases of its own world (`configs/ppo/`); \
+         intrusion is CrowdNav++'s ratio (per episode the share of steps with a visible human \
+         within 0.6 m over its next 5 steps, averaged), measured only in its world. Published: \
+         the released models of DS-RNN (ICRA 2021) and CrowdNav++ (ICRA 2023, GST predictor; \
+         herd's recipe uses constant-velocity predictions), HEIGHT's paper (a secondary \
+         reading); PPO in the paper's world and SARL in DS-RNN's world have no published row. \
+         Learning curves: figures/curves (the PPO recipes, against env steps) and \
+         figures/curves-sarl-dsrnn (the value learner, against RL episodes).\n",
+    );
+    s
+}
+
 /// The table of `table` as Markdown.
 pub fn markdown_of(table: Table, rows: &[TableRow]) -> String {
     match table {
         Table::Table1 => markdown(rows),
         Table::Crowdnav => markdown_crowdnav(rows),
+        Table::Ppo => markdown_ppo(rows),
     }
 }
 
@@ -727,7 +933,118 @@ pub fn write_table(table: Table, out: &Path, rows: &[TableRow]) -> Result<(), Le
 
 #[cfg(test)]
 mod tests {
-    use super::{stat, t975};
+    use super::{
+        PPO_RECIPES, ReproduceOptions, Table, check_options, markdown_ppo, run_config, stat, t975,
+    };
+    use crate::config::Learning;
+
+    fn ppo_opts(episodes: Option<u64>, only: &[&str]) -> ReproduceOptions {
+        ReproduceOptions {
+            table: Table::Ppo,
+            seeds: 1,
+            episodes,
+            out: std::env::temp_dir().join("herd-reproduce-ppo-unit-none"),
+            only: only.iter().map(|s| s.to_string()).collect(),
+            sets: Vec::new(),
+            seed: None,
+        }
+    }
+
+    /// The PPO table is `configs/ppo/`: one recipe per file, each with that file's text, in
+    /// README's order, the PPO ones PPO and `sarl-dsrnn` the value learner.
+    #[test]
+    fn ppo_recipes_are_the_files_of_configs_ppo() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/ppo");
+        let names: Vec<&str> = PPO_RECIPES.iter().map(|r| r.name).collect();
+        assert_eq!(
+            names,
+            ["paper", "dsrnn", "crowdnav-pp", "height", "sarl-dsrnn"]
+        );
+        let mut files: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|f| f.ends_with(".toml"))
+            .collect();
+        files.sort();
+        let mut want: Vec<String> = names.iter().map(|n| format!("{n}.toml")).collect();
+        want.sort();
+        assert_eq!(
+            files, want,
+            "a configs/ppo file without a recipe, or the reverse"
+        );
+        for r in &PPO_RECIPES {
+            let text = std::fs::read_to_string(dir.join(format!("{}.toml", r.name))).unwrap();
+            assert_eq!(r.toml, text, "{}", r.name);
+            let cfg = run_config(r, 0, &ppo_opts(None, &[])).unwrap();
+            let ppo = matches!(cfg.train, Learning::Ppo(_));
+            assert_eq!(ppo, r.name != "sarl-dsrnn", "{}", r.name);
+            assert_eq!(r.is_ppo().unwrap(), ppo, "{}", r.name);
+        }
+        assert_eq!(
+            ("ppo".parse::<Table>(), Table::Ppo.stem()),
+            (Ok(Table::Ppo), "ppo")
+        );
+        assert_eq!(Table::Ppo.config_dir(), "configs/ppo");
+        assert!("ppx".parse::<Table>().unwrap_err().contains("ppo"));
+    }
+
+    /// The published rows of PROTOCOLS.md: DS-RNN's and CrowdNav++'s released models,
+    /// HEIGHT's approximate success; none for PPO in the paper's world or SARL in DS-RNN's.
+    #[test]
+    fn ppo_recipes_carry_the_published_numbers() {
+        let paper = |name: &str| PPO_RECIPES.iter().find(|r| r.name == name).unwrap().paper;
+        let d = paper("dsrnn").unwrap();
+        assert_eq!(
+            (d.success, d.collision, d.time),
+            (0.90, Some(0.10), Some(10.06))
+        );
+        assert_eq!(d.intrusion, None);
+        let c = paper("crowdnav-pp").unwrap();
+        assert_eq!(
+            (c.success, c.collision, c.time),
+            (0.88, Some(0.12), Some(14.14))
+        );
+        assert_eq!(c.intrusion, Some(0.0835));
+        let h = paper("height").unwrap();
+        assert_eq!((h.success, h.collision, h.time), (0.89, None, None));
+        assert!(PPO_RECIPES[3].paper_text.unwrap().contains("approximate"));
+        assert!(paper("paper").is_none() && paper("sarl-dsrnn").is_none());
+    }
+
+    /// `--episodes` is the value learner's RL episodes per stage: with a PPO recipe
+    /// selected it is refused before anything runs, naming the option, the recipe and the
+    /// fix; with only the value recipe it sets its episodes.
+    #[test]
+    fn episodes_with_a_ppo_recipe_is_refused_naming_the_option_and_the_fix() {
+        let e = check_options(&ppo_opts(Some(300), &[]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("--episodes: recipe `paper` trains with PPO")
+                && e.contains("train.total_steps")
+                && !e.contains('\n'),
+            "{e}"
+        );
+        let plan = check_options(&ppo_opts(Some(300), &["sarl-dsrnn"])).unwrap();
+        assert_eq!(plan.len(), 1);
+        assert_eq!(plan[0].1.train.value().unwrap().episodes, 300);
+    }
+
+    #[test]
+    fn ppo_markdown_has_timeout_and_intrusion_columns() {
+        let md = markdown_ppo(&[]);
+        let head = md.lines().next().unwrap();
+        for col in [
+            "Success",
+            "Collision",
+            "Timeout",
+            "Time (s)",
+            "Intrusion (%)",
+        ] {
+            assert!(head.contains(col), "{head}");
+        }
+        assert!(md.contains("figures/curves-sarl-dsrnn"), "{md}");
+    }
 
     /// Past its table's 30 degrees of freedom `t975` fell back to the normal quantile 1.96,
     /// a step down from t(30) = 2.042 that made intervals over 31–120 values up to 4 %

@@ -231,7 +231,7 @@ fn table_options(
     })
 }
 
-/// The recipe names of a table (`"table1"` or `"crowdnav"`).
+/// The recipe names of a table (`"table1"`, `"crowdnav"` or `"ppo"`).
 #[pyfunction]
 pub fn recipes(table: &str) -> PyResult<Vec<&'static str>> {
     let table: Table = table.parse().map_err(value_error)?;

@@ -18,8 +18,8 @@ use std::path::{Path, PathBuf};
 
 use herd_learn::LearnError;
 use herd_learn::reproduce::{
-    CROWDNAV_RECIPES, RECIPES, ReproduceOptions, Table, TableRow, read_test, run_dir, table,
-    write_table,
+    CROWDNAV_RECIPES, PPO_RECIPES, RECIPES, ReproduceOptions, Table, TableRow, read_test, run_dir,
+    table, write_table,
 };
 use herd_sim::{CrowdEnv, Phase, SimError, run_episode};
 use herd_viz::{
@@ -56,6 +56,9 @@ pub fn write_report(opts: &ReproduceOptions) -> Result<(Vec<TableRow>, Vec<PathB
 /// RL+IL and RL+HER+CL on test case 0 (Fig. 5). The comparison: every learner's curves and
 /// its trajectory on test case 0. Once a recipe has a second finished seed, each curve
 /// figure also comes `-over-seeds`: every recipe's finished seeds as their mean and band.
+/// The PPO table: the PPO recipes' curves (against env steps) and the value recipe's
+/// (`curves-sarl-dsrnn`, against RL episodes: `herd_viz` refuses the two in one figure), and
+/// each recipe's trajectory on test case 0 of its own world.
 pub fn table_figures(opts: &ReproduceOptions) -> Result<Vec<PathBuf>, ReportError> {
     let dir = opts.out.join("figures");
     std::fs::create_dir_all(&dir).map_err(|err| ReportError::Io {
@@ -93,6 +96,17 @@ pub fn table_figures(opts: &ReproduceOptions) -> Result<Vec<PathBuf>, ReportErro
             let names: Vec<&str> = CROWDNAV_RECIPES.iter().map(|r| r.name).collect();
             curves(&names, "curves")?;
             finished(&mut names.into_iter())?
+        }
+        Table::Ppo => {
+            let (mut ppo, mut value) = (Vec::new(), Vec::new());
+            for r in &PPO_RECIPES {
+                if r.is_ppo()? { &mut ppo } else { &mut value }.push(r.name);
+            }
+            curves(&ppo, "curves")?;
+            for name in value {
+                curves(&[name], &format!("curves-{name}"))?;
+            }
+            finished(&mut PPO_RECIPES.iter().map(|r| r.name))?
         }
     };
     if !pair.is_empty() {

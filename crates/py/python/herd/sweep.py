@@ -152,7 +152,7 @@ def sweep(
     resume: bool = False,
     trainable: Callable[[dict[str, Any]], None] | None = None,
 ) -> str:
-    """Every recipe of ``table`` (``"table1"`` or ``"crowdnav"``; ``recipes`` selects) × seeds
+    """Every recipe of ``table`` (``"table1"``, ``"crowdnav"`` or ``"ppo"``; ``recipes`` selects) × seeds
     ``0..seeds`` as Tune trials; returns the markdown table, written with its JSON and figures
     to ``STORAGE/NAME/runs``. ``episodes`` and ``overrides`` are ``herd reproduce``'s
     ``--episodes`` and ``--set``; ``address`` a running cluster (``"auto"``); ``resume``

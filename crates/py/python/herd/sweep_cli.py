@@ -2,6 +2,7 @@
 
     herd-sweep table1 --seeds 5 --storage /shared/sweeps [--address auto]
     herd-sweep crowdnav --seeds 3 --storage /shared/sweeps
+    herd-sweep ppo --only paper,sarl-dsrnn --seeds 3 --storage /shared/sweeps
     herd-sweep search configs/rl-her-cl.toml --param train.rl_learning_rate=loguniform:1e-4:1e-2 \\
         --param train.her=choice:true,false --samples 8 --storage /shared/sweeps
 
@@ -60,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     common.add_argument("--cpus-per-trial", type=float, default=1)
     common.add_argument("--max-failures", type=int, default=3)
     common.add_argument("--resume", action="store_true", help="continue an interrupted experiment")
-    for table in ("table1", "crowdnav"):
+    for table in ("table1", "crowdnav", "ppo"):
         t = sub.add_parser(table, parents=[common], help=f"the {table} table over seeds")
         t.add_argument("--seeds", type=int, default=3)
         t.add_argument("--episodes", type=int)
