@@ -67,6 +67,34 @@ fn view_of_a_path_that_is_not_there_is_one_error_line() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
 }
 
+#[test]
+fn a_run_without_its_model_is_one_line_naming_the_folder_once() {
+    let dir = scratch("unfinished");
+    let run = dir.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    let src = root().join("results/ppo/paper-seed0");
+    for f in ["config.toml", "updates.csv", "val.csv"] {
+        std::fs::copy(src.join(f), run.join(f)).unwrap();
+    }
+    let done = herd()
+        .args(["view", run.to_str().unwrap(), "--case", "0", "--out"])
+        .arg(dir.join("v.html"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8(done.stderr).unwrap();
+    assert_eq!(done.status.code(), Some(2), "{err}");
+    assert_eq!(err.matches(run.to_str().unwrap()).count(), 1, "{err}");
+    assert!(err.contains("model.safetensors"), "{err}");
+    // Without a case its curves are enough: a run still training has no model yet.
+    let curves = herd()
+        .args(["view", run.to_str().unwrap(), "--out"])
+        .arg(dir.join("v.html"))
+        .output()
+        .unwrap();
+    assert!(curves.status.success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Kills the server when the test ends, however it ends.
 struct Server(Child);
 

@@ -47,7 +47,7 @@ pub(crate) struct Logs {
 /// A schema error as the learner's (the file named in both).
 pub(crate) fn runlog_error(e: RunlogError) -> LearnError {
     match e {
-        RunlogError::Io { path, source } => LearnError::io(&path, source),
+        RunlogError::Io { path, err } => LearnError::io(&path, err),
         RunlogError::Csv {
             path,
             line,

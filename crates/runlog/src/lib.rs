@@ -38,13 +38,10 @@ pub use read::read;
 /// What can go wrong reading or writing a log. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RunlogError {
-    /// The file could not be read or written.
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// The file could not be read or written. (The cause is in the message and is not
+    /// also a `source()`, so that `{:#}` prints it once.)
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
     /// The file is not this log (wrong header, wrong number of fields, a field that does
     /// not parse). `line` is 1-based; the header is line 1.
     #[error("{}, line {line}: {message}", path.display())]
@@ -387,9 +384,9 @@ impl Row for PpoTimingRow {
 /// Writes a whole log at `path`: its header, then `rows` (the header even with no rows).
 /// The parent folder is made when missing.
 pub fn write<R: Row>(path: &Path, rows: &[R]) -> Result<(), RunlogError> {
-    let io = |source| RunlogError::Io {
+    let io = |err| RunlogError::Io {
         path: path.to_path_buf(),
-        source,
+        err,
     };
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(io)?;

@@ -9,9 +9,9 @@ use crate::{Row, RunlogError};
 /// file, or one with only the header, gives no rows.
 pub fn read<R: Row>(path: &Path) -> Result<Vec<R>, RunlogError> {
     let header = R::LOG.columns;
-    let bytes = std::fs::read(path).map_err(|source| RunlogError::Io {
+    let bytes = std::fs::read(path).map_err(|err| RunlogError::Io {
         path: path.to_path_buf(),
-        source,
+        err,
     })?;
     if bytes.iter().all(u8::is_ascii_whitespace) {
         return Ok(Vec::new());

@@ -298,7 +298,7 @@ impl Events {
             .unwrap_or_else(now);
         let io = |p: &Path| {
             let p = p.to_path_buf();
-            move |source| RunlogError::Io { path: p, source }
+            move |err| RunlogError::Io { path: p, err }
         };
         // Not named `*tfevents*`, so that TensorBoard never reads a leftover one.
         let tmp = dir.join(".events.herd.tmp");
@@ -389,10 +389,10 @@ impl Events {
             .map_err(|s| self.io(s))
     }
 
-    fn io(&self, source: std::io::Error) -> RunlogError {
+    fn io(&self, err: std::io::Error) -> RunlogError {
         RunlogError::Io {
             path: self.path.clone(),
-            source,
+            err,
         }
     }
 }
@@ -643,9 +643,9 @@ pub fn records(mut bytes: &[u8]) -> Result<Vec<&[u8]>, String> {
 /// that is not one (a CRC that does not match, a malformed protobuf) is an error of kind
 /// `InvalidData` naming the record.
 pub fn read(path: &Path) -> Result<Vec<Event>, RunlogError> {
-    let io = |source| RunlogError::Io {
+    let io = |err| RunlogError::Io {
         path: path.to_path_buf(),
-        source,
+        err,
     };
     let bad = |m: String| io(std::io::Error::new(std::io::ErrorKind::InvalidData, m));
     let bytes = std::fs::read(path).map_err(io)?;

@@ -160,3 +160,17 @@ fn each_header_is_its_columns_joined() {
     assert_eq!(TrainRow::LOG, value::TRAIN);
     assert_eq!(PpoValRow::LOG.columns[0], "update");
 }
+
+#[test]
+fn an_io_error_is_not_printed_twice() {
+    let missing =
+        std::env::temp_dir().join(format!("herd-runlog-missing-{}.csv", std::process::id()));
+    let err = herd_runlog::read::<TrainRow>(&missing).unwrap_err();
+    // The cause is in the message, so it must not also be the source that `{:#}` appends.
+    assert!(std::error::Error::source(&err).is_none());
+    let text = err.to_string();
+    assert!(
+        text.contains("herd-runlog-missing") && text.matches("os error").count() == 1,
+        "{text}"
+    );
+}

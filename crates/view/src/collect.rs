@@ -73,9 +73,9 @@ fn labels(paths: &[PathBuf]) -> Vec<String> {
 }
 
 fn records_in(dir: &Path) -> Result<Vec<PathBuf>, ViewError> {
-    let io = |source| ViewError::Io {
+    let io = |err| ViewError::Io {
         path: dir.to_path_buf(),
-        source,
+        err,
     };
     let mut files = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(io)? {
@@ -140,9 +140,9 @@ fn candidates(rec: &EpisodeRecord) -> (Vec<[f64; 2]>, bool) {
 
 /// Test case `case` played by the run folder's policy, annotated.
 fn play_case(dir: &Path, source: &str, case: u64) -> Result<EpisodeEntry, ViewError> {
-    let run_err = |source| ViewError::Run {
+    let run_err = |err| ViewError::Run {
         path: dir.to_path_buf(),
-        source,
+        err,
     };
     let (run, mut policy) = herd_learn::load_policy(dir).map_err(run_err)?;
     policy.set_annotate(true);

@@ -34,21 +34,17 @@ pub use page::{EpisodeEntry, PAGE_FORMAT, Page, render};
 /// What can go wrong building a page. Every variant names the path concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewError {
-    /// A path could not be read.
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// A path could not be read. (The cause is in the message and is not also a
+    /// `source()`, so that `{:#}` prints it once.)
+    #[error("{}: {err}", path.display())]
+    Io { path: PathBuf, err: std::io::Error },
     /// A path is none of what the viewer plays, or its contents are not what its kind needs.
     #[error("{}: {message}", path.display())]
     Path { path: PathBuf, message: String },
-    /// Playing a case with a run folder's policy failed.
-    #[error("{}: {source}", path.display())]
+    /// Playing a case with a run folder's policy failed (`err` names the folder already).
+    #[error("{err}")]
     Run {
         path: PathBuf,
-        #[source]
-        source: herd_learn::LearnError,
+        err: herd_learn::LearnError,
     },
 }

@@ -79,9 +79,9 @@ impl RunCurves {
 /// Reads one CSV log: its header names the columns; a column whose every field is a number
 /// or empty is numbers, any other words.
 pub fn read_log(path: &Path) -> Result<LogTable, ViewError> {
-    let bytes = std::fs::read(path).map_err(|source| ViewError::Io {
+    let bytes = std::fs::read(path).map_err(|err| ViewError::Io {
         path: path.to_path_buf(),
-        source,
+        err,
     })?;
     let complete = match bytes.iter().rposition(|&b| b == b'\n') {
         Some(end) => &bytes[..=end],

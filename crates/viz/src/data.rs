@@ -19,7 +19,7 @@ pub const VAL_HEADER: &[&str] = herd_runlog::value::VAL.columns;
 impl From<herd_runlog::RunlogError> for VizError {
     fn from(e: herd_runlog::RunlogError) -> VizError {
         match e {
-            herd_runlog::RunlogError::Io { path, source } => VizError::Io { path, err: source },
+            herd_runlog::RunlogError::Io { path, err } => VizError::Io { path, err },
             herd_runlog::RunlogError::Csv {
                 path,
                 line,
