@@ -18,7 +18,8 @@ backward of a given ∂L/∂output, `clip_grad_norm_(0.5)`, `Adam(lr 4e-5, eps 1
 PPO loss itself is the learner's and left out on both sides). Inputs that come from an
 upstream network in the real model (the attentions') require grad in torch, as herd's layers
 always return ∂L/∂input; observations (MLP, edge RNN, lidar) do not. torch's recurrent case
-uses `nn.GRU` over the 30-step sequence (DS-RNN's own module), herd unrolls its GRU cell.
+uses `nn.GRU` over the 30-step sequence (DS-RNN's own module), herd its GRU cell's sequence
+form (`GruCell::forward_seq` / `backward_seq`, what its DS-RNN network runs).
 
 One thread each: `torch.set_num_threads(1)` with OMP/MKL at 1; herd is single-threaded. The
 machine may be shared, so herd and torch alternate case by case, each repeat timing calls for

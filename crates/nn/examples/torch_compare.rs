@@ -13,8 +13,9 @@
 //!   minibatch 180 (12 × 30 / 2).
 //! * `dsrnn_edge` — DS-RNN's spatial edge RNN: Linear(2, 64)+ReLU → GRU cell(64, 256);
 //!   forward: one step of 12 worlds × 5 edges (60 rows); update: 6 worlds × 5 edges over a
-//!   30-step sequence (the embedding on all 900 rows at once, the GRU unrolled, backward
-//!   through time).
+//!   30-step sequence (the embedding on all 900 rows at once, the GRU over the sequence with
+//!   `GruCell::forward_seq` / `backward_seq`, as `learn::ppo`'s networks run it: one GEMM for
+//!   every step's input projection and weight gradients, the recurrence per step).
 //! * `dsrnn_attn` — herd's `MultiHeadAttention` at DS-RNN's attention sizes: 1 query (the
 //!   temporal edge, 256) over 5 keys (the spatial edges, 256), embed 64, 1 head, q/k/v/out
 //!   projections (DS-RNN itself sums the unprojected 256-d values: this is herd's general
@@ -29,7 +30,7 @@
 
 use herd_nn::adam::{Adam, clip_grad_norm};
 use herd_nn::layers::{
-    Conv1d, GruCache, GruCell, Layer, Linear, MultiHeadAttention, ParamGrad, Params, Relu, Tanh,
+    Conv1d, GruCell, Layer, Linear, MultiHeadAttention, ParamGrad, Params, Relu, Tanh,
     backward_all, forward_all,
 };
 use rand::SeedableRng;
@@ -131,26 +132,13 @@ fn dsrnn_edge(upd: bool) -> Box<dyn FnMut()> {
         }
         let xe = forward_all(&mut embed, &x, steps * rows);
         let mut h = h0.clone();
-        let mut caches: Vec<GruCache> = Vec::with_capacity(steps);
-        for t in 0..steps {
-            let (hn, c) = gru.forward(&xe[t * rows * e..(t + 1) * rows * e], &h, rows);
-            h = hn;
-            caches.push(c);
-        }
-        black_box(&h);
+        // The whole sequence at once, as `learn::ppo`'s recurrent networks run it.
+        let (out, caches) = gru.forward_seq(&xe, &mut h, steps, |_, _| {});
+        black_box(&out);
         if !upd {
             return;
         }
-        let mut dxe = vec![0.0; steps * rows * e];
-        let mut dh = vec![0.0; rows * hd];
-        for t in (0..steps).rev() {
-            for (g, &d) in dh.iter_mut().zip(&dout[t * rows * hd..(t + 1) * rows * hd]) {
-                *g += d;
-            }
-            let (dx, dhp) = gru.backward(&caches[t], &dh);
-            dxe[t * rows * e..(t + 1) * rows * e].copy_from_slice(&dx);
-            dh = dhp;
-        }
+        let dxe = gru.backward_seq(&caches, &dout, |_, _| {});
         black_box(backward_all(&mut embed, &dxe));
         let mut ps = params(&mut embed);
         ps.extend(gru.params_and_grads());
