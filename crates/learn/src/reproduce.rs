@@ -810,6 +810,22 @@ fn footnote(rows: &[TableRow]) -> String {
     )
 }
 
+/// A row's published cell: the paper's own text, or its numbers as `success / collision /
+/// time / last`, or — for a row the paper does not have.
+fn published_cell(r: &TableRow, last: impl Fn(&PaperRow) -> String) -> String {
+    match (&r.paper_text, r.paper) {
+        (Some(t), _) => t.clone(),
+        (None, Some(p)) => format!(
+            "{:.2} / {} / {} / {}",
+            p.success,
+            opt(p.collision, 2),
+            opt(p.time, 2),
+            last(&p)
+        ),
+        (None, None) => "—".to_string(),
+    }
+}
+
 /// The SARL paper's comparison as Markdown: success, collision, time and reward beside the
 /// published ones (which give no danger), then herd's danger.
 pub fn markdown_crowdnav(rows: &[TableRow]) -> String {
@@ -818,17 +834,7 @@ pub fn markdown_crowdnav(rows: &[TableRow]) -> String {
          |---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let paper = match (&r.paper_text, r.paper) {
-            (Some(t), _) => t.clone(),
-            (None, Some(p)) => format!(
-                "{:.2} / {} / {} / {}",
-                p.success,
-                opt(p.collision, 2),
-                opt(p.time, 2),
-                opt(p.reward, 3)
-            ),
-            (None, None) => "—".to_string(),
-        };
+        let paper = published_cell(r, |p| opt(p.reward, 3));
         let seeds = if r.runs.is_empty() {
             "—".to_string()
         } else {
@@ -867,18 +873,10 @@ pub fn markdown_ppo(rows: &[TableRow]) -> String {
         n: 0,
     };
     for r in rows {
-        let paper = match (&r.paper_text, r.paper) {
-            (Some(t), _) => t.clone(),
-            (None, Some(p)) => format!(
-                "{:.2} / {} / {} / {}",
-                p.success,
-                opt(p.collision, 2),
-                opt(p.time, 2),
-                p.intrusion
-                    .map_or("—".into(), |i| format!("{:.2} %", 100.0 * i))
-            ),
-            (None, None) => "—".to_string(),
-        };
+        let paper = published_cell(r, |p| {
+            p.intrusion
+                .map_or("—".into(), |i| format!("{:.2} %", 100.0 * i))
+        });
         let intrusion = r.intrusion.as_ref().unwrap_or(&none);
         let percent = Stat {
             mean: intrusion.mean.map(|m| 100.0 * m),

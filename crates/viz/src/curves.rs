@@ -121,20 +121,44 @@ pub fn smooth_training(rows: &[TrainRow], window: usize) -> Curves {
     c
 }
 
+/// One validation as the curves take it: its x, success and collision rates, navigation
+/// time (none when no episode succeeded) and discounted reward.
+struct Validation {
+    x: f64,
+    success: f64,
+    collision: f64,
+    nav_time: Option<f64>,
+    reward: f64,
+}
+
+/// One point per validation, at its x; non-finite values are left out.
+fn curves_of(points: impl Iterator<Item = Validation>) -> Curves {
+    let mut c = Curves::default();
+    let push = |to: &mut Vec<(f64, f64)>, x: f64, y: f64| {
+        if y.is_finite() {
+            to.push((x, y));
+        }
+    };
+    for v in points {
+        push(&mut c.success, v.x, v.success);
+        push(&mut c.collision, v.x, v.collision);
+        if let Some(t) = v.nav_time {
+            push(&mut c.nav_time, v.x, t);
+        }
+        push(&mut c.reward, v.x, v.reward);
+    }
+    c
+}
+
 /// Validation curves: one point per validation row (non-finite values are left out).
 pub fn validation_curves(rows: &[ValRow]) -> Curves {
-    let keep = |v: Vec<(f64, f64)>| v.into_iter().filter(|p| p.1.is_finite()).collect();
-    let x = |r: &ValRow| r.episode as f64;
-    Curves {
-        success: keep(rows.iter().map(|r| (x(r), r.success_rate)).collect()),
-        collision: keep(rows.iter().map(|r| (x(r), r.collision_rate)).collect()),
-        nav_time: keep(
-            rows.iter()
-                .filter_map(|r| r.nav_time.map(|t| (x(r), t)))
-                .collect(),
-        ),
-        reward: keep(rows.iter().map(|r| (x(r), r.discounted_reward)).collect()),
-    }
+    curves_of(rows.iter().map(|r| Validation {
+        x: r.episode as f64,
+        success: r.success_rate,
+        collision: r.collision_rate,
+        nav_time: r.nav_time,
+        reward: r.discounted_reward,
+    }))
 }
 
 /// A PPO run's training curve: for each update, the share of the episodes that ended in the
@@ -177,18 +201,13 @@ pub fn smooth_updates(rows: &[UpdateRow], window: usize) -> Curves {
 /// A PPO run's validation curves: one point per row of its `val.csv`, at its `steps`
 /// (non-finite values are left out).
 pub fn ppo_validation_curves(rows: &[PpoValRow]) -> Curves {
-    let keep = |v: Vec<(f64, f64)>| v.into_iter().filter(|p| p.1.is_finite()).collect();
-    let x = |r: &PpoValRow| r.steps as f64;
-    Curves {
-        success: keep(rows.iter().map(|r| (x(r), r.success_rate)).collect()),
-        collision: keep(rows.iter().map(|r| (x(r), r.collision_rate)).collect()),
-        nav_time: keep(
-            rows.iter()
-                .filter_map(|r| r.nav_time.map(|t| (x(r), t)))
-                .collect(),
-        ),
-        reward: keep(rows.iter().map(|r| (x(r), r.discounted_reward)).collect()),
-    }
+    curves_of(rows.iter().map(|r| Validation {
+        x: r.steps as f64,
+        success: r.success_rate,
+        collision: r.collision_rate,
+        nav_time: r.nav_time,
+        reward: r.discounted_reward,
+    }))
 }
 
 fn thin(points: &[(f64, f64)], max_points: usize) -> Vec<(f64, f64)> {
