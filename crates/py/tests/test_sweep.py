@@ -214,3 +214,13 @@ def test_the_val_csv_the_sweep_reads_is_the_rust_schemas(tmp_path: pathlib.Path)
         f.write("episode,success\n0,1\n")
     with pytest.raises(ValueError, match=r"val\.csv"):
         sw._read_val(bad)
+
+
+def test_the_ppo_table_s_trials_are_its_committed_runs_configs():
+    # A sweep trial of `herd.sweep("ppo", …)` trains exactly what `herd reproduce --table ppo`
+    # would: the configuration of the committed seed-0 runs (nothing trains here).
+    for recipe in ["paper", "sarl-dsrnn"]:
+        text = _herd.reproduce_config("ppo", recipe, 0)
+        assert text == (ROOT / "results" / "ppo" / f"{recipe}-seed0" / "config.toml").read_text()
+    with pytest.raises(ValueError, match="--episodes"):
+        _herd.reproduce_config("ppo", "dsrnn", 0, 300)
