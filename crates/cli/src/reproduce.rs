@@ -54,6 +54,34 @@ pub struct ReproduceArgs {
     pub progress: progress::ProgressArgs,
 }
 
+/// A run's progress on its bar: a value run's episodes of the stage, a PPO run's updates.
+fn show(b: &indicatif::ProgressBar, p: &Progress) {
+    match p {
+        Progress::Episode {
+            stage,
+            stage_episode,
+            episodes,
+            recent_success,
+            ..
+        } => {
+            b.set_length(*episodes);
+            b.set_position(stage_episode + 1);
+            b.set_message(format!(
+                "stage {} success(100) {recent_success:.2}",
+                stage + 1
+            ));
+        }
+        Progress::Update {
+            update, updates, ..
+        } => {
+            b.set_length(*updates);
+            b.set_position(update + 1);
+            b.set_message("PPO updates");
+        }
+        _ => {}
+    }
+}
+
 /// Trains, tables and draws: exit status 0 when the table is written, [`STOPPED`] when a
 /// Ctrl-C stopped a run (with its checkpoint).
 pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
@@ -85,33 +113,8 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
         RunEvent::Progress { progress: p, .. } => {
             if let Some(lines) = lines.as_mut() {
                 lines.print(p, None);
-            } else if let (
-                Some(b),
-                Progress::Episode {
-                    stage,
-                    stage_episode,
-                    episodes,
-                    recent_success,
-                    ..
-                },
-            ) = (&bar, p)
-            {
-                b.set_length(*episodes);
-                b.set_position(stage_episode + 1);
-                b.set_message(format!(
-                    "stage {} success(100) {recent_success:.2}",
-                    stage + 1
-                ));
-            } else if let (
-                Some(b),
-                Progress::Update {
-                    update, updates, ..
-                },
-            ) = (&bar, p)
-            {
-                b.set_length(*updates);
-                b.set_position(update + 1);
-                b.set_message("PPO updates");
+            } else if let Some(b) = &bar {
+                show(b, p);
             }
         }
         RunEvent::Finished { dir, report } => {
