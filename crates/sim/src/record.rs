@@ -152,7 +152,13 @@ impl EpisodeRecord {
             path: path.to_path_buf(),
             err,
         })?;
-        let version = serde_json::from_str::<Versioned>(&text).map_or(None, |v| v.version);
+        Self::parse(&text, path)
+    }
+
+    /// A record from its JSON `text` (read from `path`, which errors name), checked as
+    /// [`EpisodeRecord::load`] checks it: for a caller that also keeps the text.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, SimError> {
+        let version = serde_json::from_str::<Versioned>(text).map_or(None, |v| v.version);
         if let Some(v) = version.filter(|&v| v > u64::from(RECORD_VERSION)) {
             return Err(SimError::File {
                 path: path.to_path_buf(),
@@ -162,7 +168,7 @@ impl EpisodeRecord {
                 ),
             });
         }
-        let rec: EpisodeRecord = serde_json::from_str(&text).map_err(|e| SimError::File {
+        let rec: EpisodeRecord = serde_json::from_str(text).map_err(|e| SimError::File {
             path: path.to_path_buf(),
             message: format!("not an episode record: {e}"),
         })?;

@@ -121,7 +121,8 @@
         el("span", { class: "file", text: m.entry.file, title: m.entry.file }));
       const box = el("div", { class: "lane" }, head, canvas, status, thoughts, spark);
       lanes.append(box);
-      const lane = { ...m, canvas, status, thoughts, spark, drawn: null, series: thoughtSeries(m.rec) };
+      const annotated = m.rec.steps.some((st) => st.annotation);
+      const lane = { ...m, canvas, status, thoughts, spark, drawn: null, annotated, series: thoughtSeries(m.rec) };
       attachPanZoom(lane);
       return lane;
     });
@@ -369,8 +370,7 @@
       ended ? el("span", { class: "event " + outcomeOf(rec), text: `ended: ${outcomeOf(rec)}${last}` })
         : el("span", { class: "event " + event, text: event + dmin }),
       step ? ` · reward ${step.reward}` : "");
-    const annotated = rec.steps.some((st) => st.annotation);
-    lane.thoughts.textContent = ann ? thoughtsText(ann, entry, fan) : (step && annotated ? "no annotation for this step" : "");
+    lane.thoughts.textContent = ann ? thoughtsText(ann, entry, fan) : (step && lane.annotated ? "no annotation for this step" : "");
     drawSpark(lane, fi);
     lane.drawn = {
       source: entry.source, file: entry.file, frame: fi, t: frame.t, ended,

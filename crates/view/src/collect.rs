@@ -107,16 +107,20 @@ fn record_entry(path: &Path, source: &str) -> EpisodeEntry {
         candidates: Vec::new(),
         turn: false,
     };
-    match EpisodeRecord::load(path) {
-        Ok(rec) => {
+    let checked = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: {e}", path.display()))
+        .and_then(|text| {
+            let rec = EpisodeRecord::parse(&text, path).map_err(|e| e.to_string())?;
+            // The text is a record, so it is JSON: the page carries it as written.
+            let json = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+            Ok((rec, json))
+        });
+    match checked {
+        Ok((rec, json)) => {
             (entry.candidates, entry.turn) = candidates(&rec);
-            let text = std::fs::read_to_string(path).unwrap_or_default();
-            entry.record = serde_json::from_str(&text).ok();
-            if entry.record.is_none() {
-                entry.error = Some(format!("{}: could not be read again", path.display()));
-            }
+            entry.record = Some(json);
         }
-        Err(e) => entry.error = Some(e.to_string()),
+        Err(e) => entry.error = Some(e),
     }
     entry
 }
