@@ -38,6 +38,9 @@ use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 use std::time::Instant;
 
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// PROTOCOLS.md's PPO: clip the gradient's global norm at 0.5.
 const MAX_NORM: f32 = 0.5;
 /// DS-RNN's learning rate.

@@ -629,7 +629,7 @@ macro_rules! simd_gemm {
                     // A strided in `p` (`Aᵀ` products): copied once into panels of `MR` rows
                     // read in order of `p` (the same values: no bit changes).
                     let packed = if g.csa != 1 && g.k > 1 {
-                        super::pack_a(g, a, MR)
+                        super::pack_a::<MR>(g, a)
                     } else {
                         std::ptr::null()
                     };
@@ -693,7 +693,7 @@ thread_local! {
     static PACKED_A: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// Copies `A`'s `m × k` values into this thread's [`PACKED_A`] in panels of `mr` rows (the
+/// Copies `A`'s `m × k` values into this thread's [`PACKED_A`] in panels of `MR` rows (the
 /// last may be shorter): rows `i0..i0 + r` at `i0·k`, laid out `[p][r]` (so a panel reads
 /// in order of `p`); returns where they start. The pointer stays valid until the next call
 /// on this thread (the GEMMs, which are not re-entrant, use it before that).
@@ -701,32 +701,50 @@ thread_local! {
 /// # Safety
 /// `a` readable at `i·rsa + p·csa` for `i < m`, `p < k`.
 #[cfg(target_arch = "x86_64")]
-unsafe fn pack_a(g: &Gemm, a: *const f32, mr: usize) -> *const f32 {
+unsafe fn pack_a<const MR: usize>(g: &Gemm, a: *const f32) -> *const f32 {
     PACKED_A.with(|cell| {
         let mut out = cell.borrow_mut();
         if out.len() < g.m * g.k {
             out.resize(g.m * g.k, 0.0);
         }
         // SAFETY: as this function's contract.
-        unsafe { fill_panels(g, a, mr, &mut out) };
+        unsafe { fill_panels::<MR>(g, a, &mut out) };
         out.as_ptr()
     })
 }
 
-/// The copy of [`pack_a`] into `out` (at least `m·k` long).
+/// The copy of [`pack_a`] into `out` (at least `m·k` long). Where A's rows are contiguous
+/// in `i` (`rsa = 1`, every `Aᵀ` product), each value of `p` copies `MR` adjacent values per
+/// full panel as one fixed-size move; the last panel and other strides go value by value.
 ///
 /// # Safety
 /// As [`pack_a`].
 #[cfg(target_arch = "x86_64")]
-unsafe fn fill_panels(g: &Gemm, a: *const f32, mr: usize, out: &mut [f32]) {
+unsafe fn fill_panels<const MR: usize>(g: &Gemm, a: *const f32, out: &mut [f32]) {
+    assert!(out.len() >= g.m * g.k, "gemm: panel buffer too short");
+    let full = if g.rsa == 1 { g.m / MR * MR } else { 0 };
+    let dst = out.as_mut_ptr();
     for p in 0..g.k {
         let mut i0 = 0;
+        while i0 < full {
+            // SAFETY: `i0 + MR ≤ m`, `p < k` (the caller's promise on `a`); the panel's
+            // `MR` values at `i0·k + p·MR` lie below `m·k` (asserted above).
+            unsafe {
+                let src = a.add(i0 + p * g.csa).cast::<[f32; MR]>().read_unaligned();
+                dst.add(i0 * g.k + p * MR)
+                    .cast::<[f32; MR]>()
+                    .write_unaligned(src);
+            }
+            i0 += MR;
+        }
         while i0 < g.m {
-            let r = mr.min(g.m - i0);
-            let dst = &mut out[i0 * g.k + p * r..i0 * g.k + (p + 1) * r];
-            for (ii, d) in dst.iter_mut().enumerate() {
-                // SAFETY: `i0 + ii < m` and `p < k`, as the caller promises.
-                *d = unsafe { *a.add((i0 + ii) * g.rsa + p * g.csa) };
+            let r = MR.min(g.m - i0);
+            for ii in 0..r {
+                // SAFETY: `i0 + ii < m` and `p < k`, as the caller promises; the index is
+                // below `m·k`.
+                unsafe {
+                    *dst.add(i0 * g.k + p * r + ii) = *a.add((i0 + ii) * g.rsa + p * g.csa);
+                }
             }
             i0 += r;
         }

@@ -23,6 +23,12 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::{Mutex, MutexGuard, TryLockError};
 
+/// mimalloc, as the `herd` binary: training from Python allocates as the CLI does (see
+/// `crates/cli/src/main.rs`). A `Vec` handed to numpy (`PyArray1::from_vec`) is freed by
+/// this module's own drop, so through the same allocator.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 pub mod crowd;
 pub mod policy;
 pub mod run;

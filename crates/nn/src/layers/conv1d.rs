@@ -82,33 +82,66 @@ impl Conv1d {
         (self.len + 2 * self.pad - self.kernel) / self.stride + 1
     }
 
-    /// Input index read by output `t`, tap `κ`, or `None` (zero padding).
-    fn src(&self, t: usize, kk: usize) -> Option<usize> {
-        let i = (t * self.stride + kk) as isize - self.pad as isize;
+    /// Where output `t` reads its taps: `(first, lo, hi)`, tap `κ ∈ lo..hi` reads input
+    /// `first + κ − lo` (wrapped modulo `len` if circular), taps outside `lo..hi` read 0.
+    /// With zero padding the taps read a contiguous run of the input; with circular padding
+    /// every tap reads (`lo = 0`, `hi = kernel`) and the index wraps.
+    fn taps(&self, t: usize) -> (usize, usize, usize) {
+        let start = (t * self.stride) as isize - self.pad as isize;
         let n = self.len as isize;
         if self.circular {
-            Some(i.rem_euclid(n) as usize)
-        } else {
-            (0..n).contains(&i).then_some(i as usize)
+            return (start.rem_euclid(n) as usize, 0, self.kernel);
+        }
+        let lo = (-start).clamp(0, self.kernel as isize) as usize;
+        let hi = (n - start).clamp(lo as isize, self.kernel as isize) as usize;
+        ((start + lo as isize) as usize, lo, hi)
+    }
+
+    /// Calls `f(κ, i)` for every tap `κ` of output `t` that reads input `i`, in increasing `κ`.
+    #[inline]
+    fn each_tap(&self, t: usize, mut f: impl FnMut(usize, usize)) {
+        let (first, lo, hi) = self.taps(t);
+        let mut i = first;
+        for kk in lo..hi {
+            f(kk, i);
+            i += 1;
+            if i == self.len {
+                i = 0;
+            }
         }
     }
 
     fn im2col(&self, x: &[f32], batch: usize) -> Vec<f32> {
         let (lo, w) = (self.len_out(), self.in_ch * self.kernel);
         let mut cols = vec![0.0; batch * lo * w];
-        for b in 0..batch {
+        for (b, xb) in x.chunks_exact(self.in_ch * self.len).enumerate() {
             for t in 0..lo {
-                for c in 0..self.in_ch {
-                    for kk in 0..self.kernel {
-                        if let Some(i) = self.src(t, kk) {
-                            cols[(b * lo + t) * w + c * self.kernel + kk] =
-                                x[(b * self.in_ch + c) * self.len + i];
-                        }
-                    }
+                let row = &mut cols[(b * lo + t) * w..(b * lo + t + 1) * w];
+                for (xc, rc) in xb
+                    .chunks_exact(self.len)
+                    .zip(row.chunks_exact_mut(self.kernel))
+                {
+                    self.each_tap(t, |kk, i| rc[kk] = xc[i]);
                 }
             }
         }
         cols
+    }
+
+    /// `[batch, rows, cols]` → `[batch, cols, rows]`.
+    fn transpose(x: &[f32], batch: usize, rows: usize, cols: usize) -> Vec<f32> {
+        let mut y = vec![0.0; batch * rows * cols];
+        for (xb, yb) in x
+            .chunks_exact(rows * cols)
+            .zip(y.chunks_exact_mut(rows * cols))
+        {
+            for (c, yc) in yb.chunks_exact_mut(rows).enumerate() {
+                for (r, v) in yc.iter_mut().enumerate() {
+                    *v = xb[r * cols + c];
+                }
+            }
+        }
+        y
     }
 }
 
@@ -140,15 +173,7 @@ impl Layer for Conv1d {
         let cols = self.im2col(x, batch);
         let lo = self.len_out();
         let yt = self.d.forward(&cols, batch * lo); // [batch·lo, out]
-        let out = self.d.out;
-        let mut y = vec![0.0; batch * out * lo];
-        for b in 0..batch {
-            for t in 0..lo {
-                for o in 0..out {
-                    y[(b * out + o) * lo + t] = yt[(b * lo + t) * out + o];
-                }
-            }
-        }
+        let y = Conv1d::transpose(&yt, batch, lo, self.d.out);
         self.cache = Some((cols, batch));
         y
     }
@@ -164,25 +189,18 @@ impl Layer for Conv1d {
             "Conv1d::backward: grad length"
         );
         let (lo, out, w) = (self.len_out(), self.d.out, self.in_ch * self.kernel);
-        let mut dyt = vec![0.0; batch * lo * out];
-        for b in 0..batch {
-            for t in 0..lo {
-                for o in 0..out {
-                    dyt[(b * lo + t) * out + o] = grad_out[(b * out + o) * lo + t];
-                }
-            }
-        }
+        let dyt = Conv1d::transpose(grad_out, batch, out, lo);
         let dcols = self.d.backward(cols, &dyt, batch * lo);
+        // col2im: every input's sum in the order of `t`, then `κ`.
         let mut dx = vec![0.0; batch * self.in_dim()];
-        for b in 0..batch {
+        for (b, db) in dx.chunks_exact_mut(self.in_ch * self.len).enumerate() {
             for t in 0..lo {
-                for c in 0..self.in_ch {
-                    for kk in 0..self.kernel {
-                        if let Some(i) = self.src(t, kk) {
-                            dx[(b * self.in_ch + c) * self.len + i] +=
-                                dcols[(b * lo + t) * w + c * self.kernel + kk];
-                        }
-                    }
+                let row = &dcols[(b * lo + t) * w..(b * lo + t + 1) * w];
+                for (dc, rc) in db
+                    .chunks_exact_mut(self.len)
+                    .zip(row.chunks_exact(self.kernel))
+                {
+                    self.each_tap(t, |kk, i| dc[i] += rc[kk]);
                 }
             }
         }

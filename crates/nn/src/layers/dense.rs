@@ -90,15 +90,33 @@ impl Dense {
         }
         let (inp, out) = (self.inp, self.out);
         let (op, ip) = (pad16(out), pad16(inp));
-        self.wt = vec![0.0; inp * op];
-        self.wp = vec![0.0; out * ip];
-        for o in 0..out {
-            for i in 0..inp {
-                self.wt[i * op + o] = self.w[o * inp + i];
-                self.wp[o * ip + i] = self.w[o * inp + i];
+        // The buffers keep their size (the padding stays zero), so a repack after every
+        // optimiser step allocates nothing; `Wᵀ` is written in 16 × 16 tiles, which keeps
+        // both sides of the transpose in cache.
+        self.wt.resize(inp * op, 0.0);
+        self.wp.resize(out * ip, 0.0);
+        self.bp.resize(op, 0.0);
+        const T: usize = 16;
+        for o0 in (0..out).step_by(T) {
+            let oh = T.min(out - o0);
+            for i0 in (0..inp).step_by(T) {
+                let ih = T.min(inp - i0);
+                let mut tile = [[0.0f32; T]; T];
+                for (oo, row) in tile.iter_mut().enumerate().take(oh) {
+                    let at = (o0 + oo) * inp + i0;
+                    row[..ih].copy_from_slice(&self.w[at..at + ih]);
+                }
+                let rows = self.wt[i0 * op..].chunks_exact_mut(op).take(ih);
+                for (ii, row) in rows.enumerate() {
+                    for (d, t) in row[o0..o0 + oh].iter_mut().zip(&tile) {
+                        *d = t[ii];
+                    }
+                }
             }
         }
-        self.bp = vec![0.0; op];
+        for o in 0..out {
+            self.wp[o * ip..o * ip + inp].copy_from_slice(&self.w[o * inp..(o + 1) * inp]);
+        }
         self.bp[..out].copy_from_slice(&self.b);
         self.fresh = true;
     }
