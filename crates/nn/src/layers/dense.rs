@@ -27,7 +27,8 @@ pub(crate) struct Dense {
     wt: Vec<f32>,
     /// `b`, `[pad16(out)]`, zero-padded.
     bp: Vec<f32>,
-    /// `W`, `[out, pad16(inp)]`, zero-padded.
+    /// `W`, `[out, pad16(inp)]`, zero-padded; empty where `inp` is a multiple of 16 (`W`
+    /// serves as it is).
     wp: Vec<f32>,
     /// Whether `wt`, `bp`, `wp` match `w`, `b`.
     fresh: bool,
@@ -94,7 +95,9 @@ impl Dense {
         // optimiser step allocates nothing; `Wᵀ` is written in 16 × 16 tiles, which keeps
         // both sides of the transpose in cache.
         self.wt.resize(inp * op, 0.0);
-        self.wp.resize(out * ip, 0.0);
+        if ip != inp {
+            self.wp.resize(out * ip, 0.0);
+        }
         self.bp.resize(op, 0.0);
         const T: usize = 16;
         for o0 in (0..out).step_by(T) {
@@ -114,8 +117,11 @@ impl Dense {
                 }
             }
         }
-        for o in 0..out {
-            self.wp[o * ip..o * ip + inp].copy_from_slice(&self.w[o * inp..(o + 1) * inp]);
+        // `W` itself where its rows need no padding (`input_grad` reads it then).
+        if ip != inp {
+            for o in 0..out {
+                self.wp[o * ip..o * ip + inp].copy_from_slice(&self.w[o * inp..(o + 1) * inp]);
+            }
         }
         self.bp[..out].copy_from_slice(&self.b);
         self.fresh = true;
@@ -176,7 +182,8 @@ impl Dense {
         let (inp, out) = (self.inp, self.out);
         let ip = pad16(inp);
         let mut dx = vec![0.0; rows * ip];
-        Gemm::nn(rows, ip, out, out, ip, ip).run(dy, &self.wp, &mut dx, None);
+        let w = if ip == inp { &self.w } else { &self.wp };
+        Gemm::nn(rows, ip, out, out, ip, ip).run(dy, w, &mut dx, None);
         if ip == inp {
             return dx;
         }

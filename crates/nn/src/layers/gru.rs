@@ -213,8 +213,14 @@ impl GruCell {
             "GruCell::backward_seq: grad length"
         );
         let rows = steps * batch;
-        let (mut dgi_r, mut dgh_r) = (Vec::with_capacity(rows * 3 * hd), Vec::new());
-        let (mut x_r, mut h_r) = (Vec::with_capacity(rows * inp), Vec::new());
+        let (mut dgi_r, mut dgh_r) = (
+            Vec::with_capacity(rows * 3 * hd),
+            Vec::with_capacity(rows * 3 * hd),
+        );
+        let (mut x_r, mut h_r) = (
+            Vec::with_capacity(rows * inp),
+            Vec::with_capacity(rows * hd),
+        );
         let mut carry = vec![0.0f32; batch * hd];
         for t in (0..steps).rev() {
             for (c, &d) in carry
