@@ -97,31 +97,35 @@ impl Conv1d {
         ((start + lo as isize) as usize, lo, hi)
     }
 
-    /// Calls `f(κ, i)` for every tap `κ` of output `t` that reads input `i`, in increasing `κ`.
-    #[inline]
-    fn each_tap(&self, t: usize, mut f: impl FnMut(usize, usize)) {
-        let (first, lo, hi) = self.taps(t);
-        let mut i = first;
-        for kk in lo..hi {
-            f(kk, i);
-            i += 1;
-            if i == self.len {
+    /// Every output's runs of taps, `(t, κ₀, i₀, n)`: taps `κ₀..κ₀ + n` of output `t` read
+    /// the inputs `i₀..i₀ + n`; in order of `t`, then `κ` (one run per output with zero
+    /// padding; circular padding starts a new run where the index wraps to 0).
+    fn runs(&self) -> Vec<(usize, usize, usize, usize)> {
+        let mut out = Vec::with_capacity(2 * self.len_out());
+        for t in 0..self.len_out() {
+            let (mut i, mut kk, hi) = self.taps(t);
+            while kk < hi {
+                let n = (hi - kk).min(self.len - i);
+                out.push((t, kk, i, n));
+                kk += n;
                 i = 0;
             }
         }
+        out
     }
 
     fn im2col(&self, x: &[f32], batch: usize) -> Vec<f32> {
-        let (lo, w) = (self.len_out(), self.in_ch * self.kernel);
+        let (lo, w, k) = (self.len_out(), self.in_ch * self.kernel, self.kernel);
+        let runs = self.runs();
         let mut cols = vec![0.0; batch * lo * w];
-        for (b, xb) in x.chunks_exact(self.in_ch * self.len).enumerate() {
-            for t in 0..lo {
-                let row = &mut cols[(b * lo + t) * w..(b * lo + t + 1) * w];
-                for (xc, rc) in xb
-                    .chunks_exact(self.len)
-                    .zip(row.chunks_exact_mut(self.kernel))
-                {
-                    self.each_tap(t, |kk, i| rc[kk] = xc[i]);
+        for (xb, cb) in x
+            .chunks_exact(self.in_ch * self.len)
+            .zip(cols.chunks_exact_mut(lo * w))
+        {
+            for &(t, k0, i0, n) in &runs {
+                let row = &mut cb[t * w..(t + 1) * w];
+                for (c, xc) in xb.chunks_exact(self.len).enumerate() {
+                    copy_short(&mut row[c * k + k0..c * k + k0 + n], &xc[i0..i0 + n]);
                 }
             }
         }
@@ -136,12 +140,33 @@ impl Conv1d {
             .zip(y.chunks_exact_mut(rows * cols))
         {
             for (c, yc) in yb.chunks_exact_mut(rows).enumerate() {
-                for (r, v) in yc.iter_mut().enumerate() {
-                    *v = xb[r * cols + c];
+                for (v, e) in yc.iter_mut().zip(xb[c..].iter().step_by(cols)) {
+                    *v = *e;
                 }
             }
         }
         y
+    }
+}
+
+/// `dst.copy_from_slice(src)` for the few values of one run of taps (a kernel's width), as at
+/// most two fixed-size moves where a call to `memcpy` per run would cost more than the copy.
+#[inline(always)]
+fn copy_short(dst: &mut [f32], src: &[f32]) {
+    let n = dst.len();
+    assert_eq!(n, src.len(), "Conv1d: run lengths");
+    if n >= 16 {
+        dst.copy_from_slice(src);
+    } else if n >= 8 {
+        dst[..8].copy_from_slice(&src[..8]);
+        dst[n - 8..][..8].copy_from_slice(&src[n - 8..][..8]);
+    } else if n >= 4 {
+        dst[..4].copy_from_slice(&src[..4]);
+        dst[n - 4..][..4].copy_from_slice(&src[n - 4..][..4]);
+    } else {
+        for (d, v) in dst.iter_mut().zip(src) {
+            *d = *v;
+        }
     }
 }
 
@@ -192,15 +217,19 @@ impl Layer for Conv1d {
         let dyt = Conv1d::transpose(grad_out, batch, out, lo);
         let dcols = self.d.backward(cols, &dyt, batch * lo);
         // col2im: every input's sum in the order of `t`, then `κ`.
+        let (k, runs) = (self.kernel, self.runs());
         let mut dx = vec![0.0; batch * self.in_dim()];
-        for (b, db) in dx.chunks_exact_mut(self.in_ch * self.len).enumerate() {
-            for t in 0..lo {
-                let row = &dcols[(b * lo + t) * w..(b * lo + t + 1) * w];
-                for (dc, rc) in db
-                    .chunks_exact_mut(self.len)
-                    .zip(row.chunks_exact(self.kernel))
-                {
-                    self.each_tap(t, |kk, i| dc[i] += rc[kk]);
+        for (db, gb) in dx
+            .chunks_exact_mut(self.in_ch * self.len)
+            .zip(dcols.chunks_exact(lo * w))
+        {
+            for &(t, k0, i0, n) in &runs {
+                let row = &gb[t * w..(t + 1) * w];
+                for (c, dc) in db.chunks_exact_mut(self.len).enumerate() {
+                    let src = &row[c * k + k0..c * k + k0 + n];
+                    for (d, r) in dc[i0..i0 + n].iter_mut().zip(src) {
+                        *d += r;
+                    }
                 }
             }
         }
