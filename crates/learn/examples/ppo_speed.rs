@@ -84,7 +84,8 @@ fn main() {
         cfg.entropy_coef = e;
     }
     let start = std::time::Instant::now();
-    let run = train_with(&cfg, &env, &mut |s| {
+    let run = train_with(&cfg, &env, &mut |stats| {
+        let s = &stats.row;
         println!(
             "update {:3} steps {:7} episodes {:4} return {:8.3} success {:.3} pi {:+.4} v {:.4} H {:.3} kl {:.4} clip {:.3} {:.0} steps/s",
             s.update,
@@ -97,7 +98,7 @@ fn main() {
             s.entropy,
             s.approx_kl,
             s.clip_fraction,
-            s.steps_per_s
+            stats.steps_per_s
         )
     });
     let mut run = match run {

@@ -263,7 +263,7 @@ fn test_success(cfg: &PpoConfig, env: &EnvConfig) -> f64 {
     let mut run = train(cfg, env).unwrap();
     let cases: Vec<u64> = (0..50).collect();
     let e = evaluate(&mut run.policy, cfg, env, Phase::Test, &cases).unwrap();
-    let first = run.stats[0].success_rate;
+    let first = run.stats[0].row.success_rate;
     assert!(
         first < 0.5,
         "the untrained policy already succeeds: {first}"
@@ -394,7 +394,7 @@ fn the_linear_learning_rate_decays_from_lr_to_lr_over_updates() {
     let lrs: Vec<f32> = (0..4).map(|u| cfg.lr_at(u)).collect();
     assert_eq!(lrs, vec![1e-3, 7.5e-4, 5e-4, 2.5e-4]);
     let run = train(&cfg, &empty_arena()).unwrap();
-    let logged: Vec<f32> = run.stats.iter().map(|s| s.lr).collect();
+    let logged: Vec<f32> = run.stats.iter().map(|s| s.row.lr).collect();
     assert_eq!(logged, lrs);
 }
 

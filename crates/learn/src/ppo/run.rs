@@ -28,7 +28,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use herd_runlog::tensorboard::Events;
-use herd_runlog::{PpoTimingRow, PpoValRow, Row, UpdateRow};
+use herd_runlog::{PpoTimingRow, PpoValRow, Row};
 use herd_sim::{EnvConfig, Metrics, Phase};
 
 use super::envs::{Envs, WorldsSnapshot};
@@ -196,31 +196,18 @@ impl PpoLearner {
     }
 
     fn log_update(&mut self, s: &UpdateStats, seconds: f64) -> Result<(), LearnError> {
-        let row = UpdateRow {
-            update: s.update,
-            steps: s.steps,
-            lr: s.lr,
-            episodes: s.episodes,
-            mean_return: s.mean_return,
-            success_rate: s.success_rate,
-            policy_loss: s.policy_loss,
-            value_loss: s.value_loss,
-            entropy: s.entropy,
-            approx_kl: s.approx_kl,
-            clip_fraction: s.clip_fraction,
-            grad_norm: s.grad_norm,
-        };
+        let row = &s.row;
         writeln!(self.logs[0], "{}", row.line())
             .map_err(|e| LearnError::io(&self.dir.join("updates.csv"), e))?;
         let timing = PpoTimingRow {
-            update: s.update,
+            update: row.update,
             seconds,
             steps_per_s: s.steps_per_s,
         };
         writeln!(self.logs[2], "{}", timing.line())
             .map_err(|e| LearnError::io(&self.dir.join("timing.csv"), e))?;
         self.events()?
-            .update(&row, Some(&timing))
+            .update(row, Some(&timing))
             .map_err(crate::logs::runlog_error)
     }
 }
@@ -309,10 +296,10 @@ impl Learner for PpoLearner {
         report(Progress::Update {
             update: u,
             updates,
-            steps: s.steps,
-            episodes: s.episodes,
-            success_rate: s.success_rate,
-            mean_return: s.mean_return,
+            steps: s.row.steps,
+            episodes: s.row.episodes,
+            success_rate: s.row.success_rate,
+            mean_return: s.row.mean_return,
         });
         Ok(Advance::Continue {
             checkpoint: self.update.is_multiple_of(self.core.cfg.checkpoint_every),

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use herd_nn::adam::{Adam, clip_grad_norm};
 use herd_nn::layers::{DiagGaussian, ParamGrad, Params};
+use herd_runlog::UpdateRow;
 use herd_sim::policy::mix;
 use herd_sim::{EnvConfig, Outcome, Phase};
 use rand::{RngExt as _, SeedableRng};
@@ -86,29 +87,14 @@ impl PpoPolicy {
     }
 }
 
-/// What one update did. Losses are means over every minibatch of every epoch; `grad_norm`
-/// is the mean global norm before clipping.
+/// What one update did: its row of `updates.csv` (the schema's [`UpdateRow`]: losses are
+/// means over every minibatch of every epoch, `grad_norm` the mean global norm before
+/// clipping) and its speed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UpdateStats {
-    /// Update index (0-based).
-    pub update: u64,
-    /// Env steps of the run so far (all worlds), this update's included.
-    pub steps: u64,
-    /// The learning rate of this update.
-    pub lr: f32,
-    /// Episodes that ended in this update's rollout.
-    pub episodes: u64,
-    /// Their mean undiscounted training return (NaN when none ended).
-    pub mean_return: f64,
-    /// Their share that reached the goal (NaN when none ended).
-    pub success_rate: f64,
-    pub policy_loss: f32,
-    pub value_loss: f32,
-    /// Mean entropy of the policy (nats).
-    pub entropy: f32,
-    pub approx_kl: f32,
-    pub clip_fraction: f32,
-    pub grad_norm: f32,
+    /// The update's row of `updates.csv`.
+    #[serde(flatten)]
+    pub row: UpdateRow,
     /// Env steps per second of wall clock over the rollout and the update (the one field
     /// that is not a function of the seed).
     pub steps_per_s: f64,
@@ -312,7 +298,7 @@ impl Core {
             (r + x, s + usize::from(ok))
         });
         let per = |x: f64| if n_ep == 0 { f64::NAN } else { x / n_ep as f64 };
-        Ok(UpdateStats {
+        let row = UpdateRow {
             update: u,
             steps: self.steps,
             lr,
@@ -325,6 +311,9 @@ impl Core {
             approx_kl: sums.mean(3),
             clip_fraction: sums.mean(4),
             grad_norm: (sums.grad_norm / sums.n.max(1) as f64) as f32,
+        };
+        Ok(UpdateStats {
+            row,
             steps_per_s: c.batch() as f64 / start.elapsed().as_secs_f64().max(1e-9),
         })
     }
