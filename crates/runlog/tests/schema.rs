@@ -10,6 +10,11 @@ use herd_sim::Outcome;
 
 /// The committed run folders (those with a `train.csv`) under `results/`.
 fn committed_runs() -> Vec<PathBuf> {
+    committed_with("train.csv")
+}
+
+/// The committed run folders holding a file named `log` under `results/`.
+fn committed_with(log: &str) -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results");
     let mut runs = Vec::new();
     let mut stack = vec![root];
@@ -18,7 +23,7 @@ fn committed_runs() -> Vec<PathBuf> {
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
-            } else if p.file_name().is_some_and(|n| n == "train.csv") {
+            } else if p.file_name().is_some_and(|n| n == log) {
                 runs.push(d.clone());
             }
         }
@@ -53,6 +58,17 @@ fn the_committed_value_logs_are_the_bytes_the_schema_writes() {
         if dir.join("timing.csv").exists() {
             same_bytes::<TimingRow>(dir);
         }
+    }
+}
+
+#[test]
+fn the_committed_ppo_logs_are_the_bytes_the_schema_writes() {
+    let runs = committed_with(ppo::UPDATES.file);
+    assert!(!runs.is_empty(), "no committed PPO run under results/");
+    for dir in &runs {
+        same_bytes::<UpdateRow>(dir);
+        same_bytes::<PpoValRow>(dir);
+        same_bytes::<PpoTimingRow>(dir);
     }
 }
 
