@@ -120,19 +120,20 @@ class CrowdNavVectorEnv(_spaces.WorldsBacked, gym.vector.VectorEnv[Observation, 
     def step(
         self, actions: Actions
     ) -> tuple[Observation, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        arr: np.ndarray
         if self._discrete:
-            actions = np.asarray(actions)
-            if actions.dtype.kind not in "iu":
-                raise TypeError(f"actions: expected integer indices, not an array of {actions.dtype}")
-            actions = np.ascontiguousarray(actions, dtype=np.int64)
+            given = np.asarray(actions)
+            if given.dtype.kind not in "iu":
+                raise TypeError(f"actions: expected integer indices, not an array of {given.dtype}")
+            arr = np.ascontiguousarray(given, dtype=np.int64)
         else:
             try:
-                actions = np.ascontiguousarray(actions, dtype=np.float32)
+                arr = np.ascontiguousarray(actions, dtype=np.float32)
             except (TypeError, ValueError):
                 raise TypeError(
                     f"actions: expected ({self.num_envs}, 2) floats in [-1, 1] (values outside are clipped to it)"
                 ) from None
-        obs, reward, terminated, truncated, event, dmin, final_obs = self._w.step(actions)
+        obs, reward, terminated, truncated, event, dmin, final_obs = self._w.step(arr)
         info: dict[str, Any] = self._masked({"event": _EVENTS[event], "min_dist": dmin})
         ended = terminated | truncated
         if ended.any():
