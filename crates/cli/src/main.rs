@@ -21,7 +21,7 @@ use clap::{Parser, Subcommand};
 
 /// mimalloc, not the system allocator: the networks' layers allocate their outputs and caches
 /// at every call, and glibc's allocator returns large freed blocks to the kernel and faults
-/// them in again (a third of a DS-RNN edge RNN's forward, `scripts/bench-torch`). Values and
+/// them in again (two thirds of a DS-RNN edge RNN's forward, `scripts/bench-torch`). Values and
 /// bits do not depend on the allocator.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;

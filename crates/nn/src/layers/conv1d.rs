@@ -27,6 +27,8 @@ pub struct Conv1d {
     d: Dense,
     /// im2col of the last forward and its batch size.
     cache: Option<(Vec<f32>, usize)>,
+    /// Every output's runs of taps ([`Conv1d::runs`]), fixed by the shape: worked out once.
+    runs: Vec<(usize, usize, usize, usize)>,
 }
 
 impl Conv1d {
@@ -65,7 +67,7 @@ impl Conv1d {
         let k = 1.0f32 / ((in_ch * kernel) as f32).sqrt();
         d.init_weight(&mut rng, k);
         d.init_bias(&mut rng, k);
-        Conv1d {
+        let mut conv = Conv1d {
             in_ch,
             len,
             kernel,
@@ -74,7 +76,10 @@ impl Conv1d {
             circular,
             d,
             cache: None,
-        }
+            runs: Vec::new(),
+        };
+        conv.runs = conv.runs();
+        conv
     }
 
     /// Output length.
@@ -116,13 +121,12 @@ impl Conv1d {
 
     fn im2col(&self, x: &[f32], batch: usize) -> Vec<f32> {
         let (lo, w, k) = (self.len_out(), self.in_ch * self.kernel, self.kernel);
-        let runs = self.runs();
         let mut cols = vec![0.0; batch * lo * w];
         for (xb, cb) in x
             .chunks_exact(self.in_ch * self.len)
             .zip(cols.chunks_exact_mut(lo * w))
         {
-            for &(t, k0, i0, n) in &runs {
+            for &(t, k0, i0, n) in &self.runs {
                 let row = &mut cb[t * w..(t + 1) * w];
                 for (c, xc) in xb.chunks_exact(self.len).enumerate() {
                     copy_short(&mut row[c * k + k0..c * k + k0 + n], &xc[i0..i0 + n]);
@@ -217,13 +221,13 @@ impl Layer for Conv1d {
         let dyt = Conv1d::transpose(grad_out, batch, out, lo);
         let dcols = self.d.backward(cols, &dyt, batch * lo);
         // col2im: every input's sum in the order of `t`, then `κ`.
-        let (k, runs) = (self.kernel, self.runs());
+        let k = self.kernel;
         let mut dx = vec![0.0; batch * self.in_dim()];
         for (db, gb) in dx
             .chunks_exact_mut(self.in_ch * self.len)
             .zip(dcols.chunks_exact(lo * w))
         {
-            for &(t, k0, i0, n) in &runs {
+            for &(t, k0, i0, n) in &self.runs {
                 let row = &gb[t * w..(t + 1) * w];
                 for (c, dc) in db.chunks_exact_mut(self.len).enumerate() {
                     let src = &row[c * k + k0..c * k + k0 + n];

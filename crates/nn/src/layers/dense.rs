@@ -95,9 +95,6 @@ impl Dense {
         // optimiser step allocates nothing; `Wᵀ` is written in 16 × 16 tiles, which keeps
         // both sides of the transpose in cache.
         self.wt.resize(inp * op, 0.0);
-        if ip != inp {
-            self.wp.resize(out * ip, 0.0);
-        }
         self.bp.resize(op, 0.0);
         const T: usize = 16;
         for o0 in (0..out).step_by(T) {
@@ -117,8 +114,9 @@ impl Dense {
                 }
             }
         }
-        // `W` itself where its rows need no padding (`input_grad` reads it then).
+        // `W` itself serves where its rows need no padding (`input_grad` reads it then).
         if ip != inp {
+            self.wp.resize(out * ip, 0.0);
             for o in 0..out {
                 self.wp[o * ip..o * ip + inp].copy_from_slice(&self.w[o * inp..(o + 1) * inp]);
             }
